@@ -39,7 +39,14 @@ from humantrack.stages import sequence_backgrounds
 from humantrack.tracking.apf import APFConfig
 from humantrack.tracking.tracker import BodyTracker, TrackerConfig
 
-__all__ = ["METHODS", "ExperimentResult", "clip_silhouettes", "track_clip", "paper_experiment"]
+__all__ = [
+    "METHODS",
+    "ExperimentResult",
+    "clip_silhouettes",
+    "error_figure",
+    "track_clip",
+    "paper_experiment",
+]
 
 #: method name -> (silhouette kind, fusion)
 METHODS: dict[str, tuple[str, str]] = {
@@ -103,7 +110,7 @@ def track_clip(
     return states, errors
 
 
-def _figure(errors: pd.DataFrame, clip: str, path: Path) -> None:
+def error_figure(errors: pd.DataFrame, clip: str, path: Path) -> None:
     """Error per frame (mean over seeds) of each method, drawn with OpenCV."""
     w, h, pad = 900, 420, 60
     img = np.full((h, w, 3), 255, np.uint8)
@@ -171,7 +178,7 @@ def paper_experiment(
                     _record(sink, seq, clip, method, states, errors)
         frame_errors = pd.DataFrame(rows)
         atomic_write_text(out_dir / "errors.csv", frame_errors.to_csv(index=False))
-        _figure(frame_errors, clip, out_dir / f"error_{clip}.png")
+        error_figure(frame_errors, clip, out_dir / f"error_{clip}.png")
     sink.close()
     errors = pd.DataFrame(rows)
     per_run = errors.groupby(["clip", "method", "seed"]).error_mm.mean().reset_index()

@@ -22,7 +22,7 @@ import numpy as np
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
 from humantrack.likelihood.fusion import view_weights
-from humantrack.tracking.apf import AnnealedParticleFilter, APFConfig
+from humantrack.tracking.apf import AnnealedParticleFilter, APFConfig, LayerCallback
 from humantrack.tracking.body_model import BodyTrackingModel, default_sigma
 
 __all__ = ["TrackerConfig", "FrameEstimate", "BodyTracker"]
@@ -45,16 +45,25 @@ class TrackerConfig:
     sigma : tuple of float, optional
         Per-frame diffusion standard deviations (D,); default
         :func:`~humantrack.tracking.body_model.default_sigma`.
+    velocity_gain : float
+        Constant-velocity prediction: before annealing, every particle is moved by
+        ``velocity_gain * (x_{t-1} - x_{t-2})``, the last change of the estimate. 0 (the paper,
+        pure diffusion) turns it off.
     """
 
     apf: APFConfig = field(default_factory=APFConfig)
     scale: int = 4
     fusion: str = "equal"
     sigma: tuple[float, ...] | None = None
+    velocity_gain: float = 0.0
 
     def __post_init__(self) -> None:
         if self.fusion not in FUSIONS:
             raise ValueError(f"fusion: expected one of {FUSIONS}, got {self.fusion!r}")
+        if self.scale not in (1, 2, 4):
+            raise ValueError(f"scale: expected 1, 2 or 4, got {self.scale!r}")
+        if not 0.0 <= self.velocity_gain <= 1.5:
+            raise ValueError(f"velocity_gain: expected 0 <= gain <= 1.5, got {self.velocity_gain}")
 
 
 @dataclass(frozen=True)
@@ -107,6 +116,8 @@ class BodyTracker:
         self.theta = np.full(k, 1.0 / k)
         self.particles: np.ndarray | None = None
         self.log_weights: np.ndarray | None = None
+        self.velocity: np.ndarray | None = None
+        self.last_estimate: np.ndarray | None = None
 
     def initialise(self, state: np.ndarray) -> None:
         """Start from one known state (D,) (for example the first frame's ground truth)."""
@@ -114,19 +125,77 @@ class BodyTracker:
         self.log_weights = None
         k = len(self.model.cameras)
         self.theta = np.full(k, 1.0 / k)
+        self.last_estimate = self.particles[0].copy()
+        self.velocity = np.zeros_like(self.last_estimate)
 
-    def step(self, silhouettes: Sequence[np.ndarray]) -> FrameEstimate:
-        """Track one frame given one boolean silhouette per camera (full or 1/scale size)."""
+    def step(
+        self, silhouettes: Sequence[np.ndarray], callback: LayerCallback | None = None
+    ) -> FrameEstimate:
+        """Track one frame given one boolean silhouette per camera (full or 1/scale size).
+
+        ``callback(layer, particles, log_weights, beta)`` is passed to the filter and sees
+        every annealing layer (for recording).
+        """
         if self.particles is None:
             raise RuntimeError("BodyTracker: call initialise before step")
         adaptive = self.config.fusion == "adaptive"
         theta = self.theta.copy()
         self.model.set_frame(silhouettes, theta if adaptive else None)
+        start = self.particles
+        if self.config.velocity_gain > 0.0 and self.velocity is not None:
+            start = np.clip(
+                start + self.config.velocity_gain * self.velocity,
+                self.model.lower,
+                self.model.upper,
+            )
         result = self.filter.step(
-            self.particles, self.log_weights, self.model, self.sigma, self.rng
+            start, self.log_weights, self.model, self.sigma, self.rng, callback
         )
         self.particles, self.log_weights = result.particles, result.log_weights
+        if self.last_estimate is not None:
+            self.velocity = result.estimate - self.last_estimate
+        self.last_estimate = result.estimate.copy()
         costs = self.model.view_costs(result.estimate[None])[0]
         if adaptive:
             self.theta = view_weights(costs)
         return FrameEstimate(result.estimate, costs, theta, result.betas)
+
+    def state_dict(self) -> dict[str, object]:
+        """Everything needed to continue tracking bit-identically (for checkpoints).
+
+        Returns arrays (``particles`` (P, D), ``log_weights`` (P,) or None, ``theta`` (K,),
+        ``velocity`` (D,), ``last_estimate`` (D,)) and ``rng``, the generator's
+        ``bit_generator.state`` dict. Restore with :meth:`load_state_dict`.
+        """
+        if self.particles is None:
+            raise RuntimeError("BodyTracker: nothing to save before initialise")
+        return {
+            "particles": self.particles.copy(),
+            "log_weights": None if self.log_weights is None else self.log_weights.copy(),
+            "theta": self.theta.copy(),
+            "velocity": None if self.velocity is None else self.velocity.copy(),
+            "last_estimate": None if self.last_estimate is None else self.last_estimate.copy(),
+            "rng": self.rng.bit_generator.state,
+        }
+
+    def load_state_dict(self, state: dict[str, object]) -> None:
+        """Restore what :meth:`state_dict` returned (same shape, cameras and config)."""
+
+        def arr(key: str) -> np.ndarray | None:
+            value = state[key]
+            return None if value is None else np.array(value, dtype=np.float64)
+
+        particles = arr("particles")
+        if particles is None or particles.ndim != 2:
+            raise ValueError("state: expected 'particles' of shape (P, D)")
+        self.particles = particles
+        self.log_weights = arr("log_weights")
+        theta = arr("theta")
+        if theta is None or theta.shape != (len(self.model.cameras),):
+            raise ValueError(
+                f"state: expected 'theta' of shape ({len(self.model.cameras)},) (one per camera)"
+            )
+        self.theta = theta
+        self.velocity = arr("velocity")
+        self.last_estimate = arr("last_estimate")
+        self.rng.bit_generator.state = state["rng"]
