@@ -25,25 +25,44 @@ from humantrack.camera import Camera
 from humantrack.likelihood.fusion import fuse_equal, fuse_weighted
 from humantrack.likelihood.silhouette import view_costs
 
-__all__ = ["DEFAULT_SIGMA", "default_sigma", "sigma_from_states", "BodyTrackingModel"]
+__all__ = [
+    "DEFAULT_SIGMA",
+    "SIGMA_DEFAULTS",
+    "default_sigma",
+    "sigma_from_states",
+    "BodyTrackingModel",
+]
+
+
+#: Default per-frame (60 Hz) diffusion standard deviation of each state dimension: twice the
+#: root-mean-square frame-to-frame change of the retargeted states of CMU subject 02's three
+#: bundled clips (walk, jog, balance; :func:`sigma_from_states`), rounded; the horizontal
+#: translation is isotropic (the travel direction is arbitrary) and DOFs the clips never move
+#: get 0.01 rad. Millimetres for the translation, radians for the angles.
+SIGMA_DEFAULTS: dict[str, float] = {
+    "root_tx": 40.0, "root_ty": 40.0, "root_tz": 20.0,
+    "root_yaw": 0.02, "root_pitch": 0.02, "root_roll": 0.03,
+    "waist_flexion": 0.03, "waist_side_bend": 0.03, "waist_twist": 0.025,
+    "neck_flexion": 0.025, "neck_side_bend": 0.01, "neck_twist": 0.01,
+    "shoulder_flexion": 0.08, "shoulder_abduction": 0.035, "shoulder_rotation": 0.065,
+    "elbow_flexion": 0.065, "wrist_flexion": 0.045,
+    "hip_flexion": 0.075, "hip_abduction": 0.04, "hip_rotation": 0.04,
+    "knee_flexion": 0.115, "ankle_dorsiflexion": 0.085,
+}  # fmt: skip
 
 
 def default_sigma() -> np.ndarray:
-    """Per-frame diffusion standard deviations at 60 Hz, (D,): 30 mm for the root translation,
-    0.025 rad for the pelvis orientation, 0.05 rad for every joint angle (wrists and ankles,
-    which barely show in silhouettes, 0.025).
+    """Per-frame diffusion standard deviations at 60 Hz, (D,), from :data:`SIGMA_DEFAULTS`.
 
-    Provisional, from a small sweep: tracking the first 20 frames on the studio's true
-    silhouettes at 1/4 resolution (5 layers, 200 particles, seed 0) gave a mean 3-D error of
-    37 mm on the walk and 87 mm on the jog (10 mm translation: 40 and 106 mm; joint angles at
-    0.08 rad: 53 and 83 mm). The diffusion has no velocity term, so fast motion needs more.
+    Measured with the paper's experiment (``pipelines/paper_experiment.py``): the earlier
+    guess (30 mm, 0.025 rad pelvis, 0.05 rad joints) was too small for the knees and ankles of
+    the jog (they change by up to 0.18 rad per frame) and lost the legs; Sigma from motion
+    capture halved the error there (README, tracking section).
     """
-    sigma = np.full(N_DOF, 0.05)
-    sigma[0:3] = 30.0
-    sigma[3:6] = 0.025
+    sigma = np.empty(N_DOF)
     for i, d in enumerate(DOFS):
-        if "wrist" in d.name or "ankle" in d.name:
-            sigma[i] = 0.025
+        key = d.name.replace("_l_", "_").replace("_r_", "_")
+        sigma[i] = SIGMA_DEFAULTS[key]
     return sigma
 
 
@@ -51,13 +70,37 @@ def default_sigma() -> np.ndarray:
 DEFAULT_SIGMA: np.ndarray = default_sigma()
 
 
-def sigma_from_states(states: np.ndarray, gain: float = 2.0, floor: float = 1e-3) -> np.ndarray:
-    """Diffusion standard deviations from a state sequence (T, D): ``gain`` times the standard
-    deviation of its frame-to-frame changes, at least ``floor``."""
-    x = np.asarray(states, dtype=np.float64)
-    if x.ndim != 2 or x.shape[1] != N_DOF or len(x) < 3:
-        raise ValueError(f"states: expected (T >= 3, {N_DOF}), got {x.shape}")
-    return np.maximum(gain * np.diff(x, axis=0).std(axis=0), floor)
+def sigma_from_states(
+    states: np.ndarray | Sequence[np.ndarray], gain: float = 2.0, floor: float = 0.01
+) -> np.ndarray:
+    """Diffusion standard deviations estimated from motion capture, (D,).
+
+    ``gain`` times the root-mean-square frame-to-frame change of each state dimension, pooled
+    over the given sequences; the two horizontal translations share the RMS of the horizontal
+    step length (so the travel direction does not matter); at least ``floor`` (mm or rad).
+    The filter's diffusion has no velocity term, so the RMS (not the standard deviation
+    about the mean change) is what a particle must cover each frame.
+
+    Parameters
+    ----------
+    states : (T, D) ndarray or sequence of them
+        State sequences at the tracker's frame rate (T >= 2 each).
+    gain : float
+        Multiplier (default 2: two standard deviations of the step).
+    floor : float
+        Smallest standard deviation returned.
+    """
+    seqs = [states] if isinstance(states, np.ndarray) else list(states)
+    steps = []
+    for x in seqs:
+        x = np.asarray(x, dtype=np.float64)
+        if x.ndim != 2 or x.shape[1] != N_DOF or len(x) < 2:
+            raise ValueError(f"states: expected (T >= 2, {N_DOF}) arrays, got {x.shape}")
+        steps.append(np.diff(x, axis=0))
+    d = np.concatenate(steps)
+    rms = np.sqrt(np.mean(d**2, axis=0))
+    rms[0] = rms[1] = np.sqrt(np.mean(d[:, 0] ** 2 + d[:, 1] ** 2))
+    return np.maximum(gain * rms, floor)
 
 
 class BodyTrackingModel:

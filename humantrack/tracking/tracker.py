@@ -19,8 +19,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from humantrack.body.layout import N_DOF
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
+from humantrack.errors import InputError
 from humantrack.likelihood.fusion import view_weights
 from humantrack.tracking.apf import AnnealedParticleFilter, APFConfig, LayerCallback
 from humantrack.tracking.body_model import BodyTrackingModel, default_sigma
@@ -48,7 +50,8 @@ class TrackerConfig:
     velocity_gain : float
         Constant-velocity prediction: before annealing, every particle is moved by
         ``velocity_gain * (x_{t-1} - x_{t-2})``, the last change of the estimate. 0 (the paper,
-        pure diffusion) turns it off.
+        pure diffusion) turns it off. Measured on the studio jog (87 frames, 2 seeds, scale 4):
+        no better than 0, because the estimate's frame-to-frame change is noisy.
     """
 
     apf: APFConfig = field(default_factory=APFConfig)
@@ -59,11 +62,22 @@ class TrackerConfig:
 
     def __post_init__(self) -> None:
         if self.fusion not in FUSIONS:
-            raise ValueError(f"fusion: expected one of {FUSIONS}, got {self.fusion!r}")
+            raise InputError(f"expected one of {FUSIONS}, found {self.fusion!r}", field="fusion")
         if self.scale not in (1, 2, 4):
-            raise ValueError(f"scale: expected 1, 2 or 4, got {self.scale!r}")
+            raise InputError(f"expected 1, 2 or 4, found {self.scale!r}", field="scale")
         if not 0.0 <= self.velocity_gain <= 1.5:
-            raise ValueError(f"velocity_gain: expected 0 <= gain <= 1.5, got {self.velocity_gain}")
+            raise InputError(
+                f"expected 0 <= velocity_gain <= 1.5, found {self.velocity_gain}",
+                field="velocity_gain",
+            )
+        if self.sigma is not None:
+            sigma = np.asarray(self.sigma, dtype=np.float64)
+            if sigma.shape != (N_DOF,) or not np.all(np.isfinite(sigma) & (sigma >= 0)):
+                raise InputError(
+                    f"expected {N_DOF} finite standard deviations >= 0, found shape "
+                    f"{sigma.shape}",
+                    field="sigma",
+                )
 
 
 @dataclass(frozen=True)
