@@ -34,57 +34,32 @@ def _project(cam: np.ndarray, x: float, y: float, z: float, f: float) -> tuple[f
     return (u - half) / f, (v - half) / f, zc
 
 
-@nb.njit(cache=True)
-def _part_hull(
-    rot: np.ndarray,
-    org: np.ndarray,
-    ends: np.ndarray,
-    axes: np.ndarray,
-    radii: np.ndarray,
-    cam: np.ndarray,
-    f: float,
-    ring: np.ndarray,
-    pts: np.ndarray,
-    hull: np.ndarray,
-) -> tuple[int, float]:
-    """Convex hull of the projected end rings of one cone.
+@nb.njit(cache=True, inline="always")
+def _ring_point(
+    ends: np.ndarray, axes: np.ndarray, radii: np.ndarray, ring: np.ndarray, e: int, k: int
+) -> tuple[float, float, float]:
+    """Point k of end ring e of a cone, in part coordinates (see :func:`_part_hull`)."""
+    lx = ends[e, 0] + radii[e, 0] * ring[k, 0] * axes[0, 0] + radii[e, 1] * ring[k, 1] * axes[1, 0]
+    ly = ends[e, 1] + radii[e, 0] * ring[k, 0] * axes[0, 1] + radii[e, 1] * ring[k, 1] * axes[1, 1]
+    lz = ends[e, 2] + radii[e, 0] * ring[k, 0] * axes[0, 2] + radii[e, 1] * ring[k, 1] * axes[1, 2]
+    return lx, ly, lz
 
-    rot (3, 3), org (3,): part pose; ends (2, 3) proximal/distal and axes (2, 3) u/v in part
-    coordinates; radii (2, 2); ring (K, 2) unit-circle samples (already area-corrected);
-    pts (2K, 2) and hull (2K + 1, 2) scratch. Returns (number of hull vertices, mean depth);
-    0 vertices when any ring point is nearer than NEAR_MM.
-    """
-    k_ring = ring.shape[0]
-    depth_sum = 0.0
-    for e in range(2):
-        for k in range(k_ring):
-            lx = (
-                ends[e, 0]
-                + radii[e, 0] * ring[k, 0] * axes[0, 0]
-                + radii[e, 1] * ring[k, 1] * axes[1, 0]
-            )
-            ly = (
-                ends[e, 1]
-                + radii[e, 0] * ring[k, 0] * axes[0, 1]
-                + radii[e, 1] * ring[k, 1] * axes[1, 1]
-            )
-            lz = (
-                ends[e, 2]
-                + radii[e, 0] * ring[k, 0] * axes[0, 2]
-                + radii[e, 1] * ring[k, 1] * axes[1, 2]
-            )
-            wx = org[0] + rot[0, 0] * lx + rot[0, 1] * ly + rot[0, 2] * lz
-            wy = org[1] + rot[1, 0] * lx + rot[1, 1] * ly + rot[1, 2] * lz
-            wz = org[2] + rot[2, 0] * lx + rot[2, 1] * ly + rot[2, 2] * lz
-            u, v, depth = _project(cam, wx, wy, wz, f)
-            if depth < NEAR_MM:
-                return 0, depth
-            depth_sum += depth
-            i = e * k_ring + k
-            pts[i, 0] = u
-            pts[i, 1] = v
-    m = 2 * k_ring
-    # Sort by (u, v): insertion sort, the point count is small.
+
+@nb.njit(cache=True, inline="always")
+def _project_local(
+    rot: np.ndarray, org: np.ndarray, cam: np.ndarray, lx: float, ly: float, lz: float, f: float
+) -> tuple[float, float, float]:
+    """Project a point given in a part's frame (rot (3, 3), org (3,)); as :func:`_project`."""
+    wx = org[0] + rot[0, 0] * lx + rot[0, 1] * ly + rot[0, 2] * lz
+    wy = org[1] + rot[1, 0] * lx + rot[1, 1] * ly + rot[1, 2] * lz
+    wz = org[2] + rot[2, 0] * lx + rot[2, 1] * ly + rot[2, 2] * lz
+    return _project(cam, wx, wy, wz, f)
+
+
+@nb.njit(cache=True)
+def _sort_points(pts: np.ndarray, m: int) -> None:
+    """Sort the first m points (u, v) of ``pts`` by u, then v: insertion sort, linear time on
+    nearly sorted input."""
     for i in range(1, m):
         pu = pts[i, 0]
         pv = pts[i, 1]
@@ -95,7 +70,15 @@ def _part_hull(
             j -= 1
         pts[j + 1, 0] = pu
         pts[j + 1, 1] = pv
-    # Andrew's monotone chain.
+
+
+@nb.njit(cache=True)
+def _hull_of_sorted(pts: np.ndarray, m: int, hull: np.ndarray) -> int:
+    """Andrew's monotone chain over m points sorted by :func:`_sort_points`.
+
+    Writes the hull into ``hull`` (m + 1, 2) counter-clockwise in (u, v), first vertex repeated
+    at the end, and returns the number of distinct vertices (collinear points dropped).
+    """
     n = 0
     for i in range(m):
         while (
@@ -124,7 +107,44 @@ def _part_hull(
         hull[n, 0] = pts[i, 0]
         hull[n, 1] = pts[i, 1]
         n += 1
-    return n - 1, depth_sum / m
+    return n - 1
+
+
+@nb.njit(cache=True)
+def _part_hull(
+    rot: np.ndarray,
+    org: np.ndarray,
+    ends: np.ndarray,
+    axes: np.ndarray,
+    radii: np.ndarray,
+    cam: np.ndarray,
+    f: float,
+    ring: np.ndarray,
+    pts: np.ndarray,
+    hull: np.ndarray,
+) -> tuple[int, float]:
+    """Convex hull of the projected end rings of one cone.
+
+    rot (3, 3), org (3,): part pose; ends (2, 3) proximal/distal and axes (2, 3) u/v in part
+    coordinates; radii (2, 2); ring (K, 2) unit-circle samples (already area-corrected);
+    pts (2K, 2) and hull (2K + 1, 2) scratch. Returns (number of hull vertices, mean depth);
+    0 vertices when any ring point is nearer than NEAR_MM.
+    """
+    k_ring = ring.shape[0]
+    depth_sum = 0.0
+    for e in range(2):
+        for k in range(k_ring):
+            lx, ly, lz = _ring_point(ends, axes, radii, ring, e, k)
+            u, v, depth = _project_local(rot, org, cam, lx, ly, lz, f)
+            if depth < NEAR_MM:
+                return 0, depth
+            depth_sum += depth
+            i = e * k_ring + k
+            pts[i, 0] = u
+            pts[i, 1] = v
+    m = 2 * k_ring
+    _sort_points(pts, m)
+    return _hull_of_sorted(pts, m, hull), depth_sum / m
 
 
 @nb.njit(cache=True)
