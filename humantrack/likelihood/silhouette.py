@@ -25,6 +25,17 @@ With both rules, when ``S`` is empty every particle costs exactly ``w_m2i`` in t
 (visible models have all their pixels off the silhouette), so an empty view carries no
 information and does not change the ranking of particles.
 
+Counting without masks
+----------------------
+The costs need only ``|M|`` and ``|M and S|``. :func:`pose_overlap_counts` finds them without
+drawing ``M``: per image row, the pixel spans of every part's polygon (the rasteriser's own
+hulls and inclusion rule), merged into disjoint intervals and counted against per-row prefix
+sums of ``S``. The counts are identical to drawing the masks with
+:func:`~humantrack.render.rasterize.rasterize_poses` and counting with :func:`overlap_counts`;
+the work per particle grows with the number of rows the body covers, not with the image area.
+:func:`view_costs` uses it by default (``method="scanline"``); ``method="masks"`` keeps the
+drawn-mask path as the reference.
+
 References
 ----------
 .. [1] L. Sigal, A. O. Balan and M. J. Black, "HumanEva: Synchronized video and motion capture
@@ -36,25 +47,43 @@ References
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 
+import numba as nb
 import numpy as np
 
-from humantrack.body.kinematics import forward_kinematics
+from humantrack.body.kinematics import PartPoses, forward_kinematics
+from humantrack.body.layout import N_PARTS
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
-from humantrack.likelihood import _kernels
-from humantrack.render.rasterize import block_downsample, rasterize_poses, scaled_size
+from humantrack.likelihood import _kernels, _scanline
+from humantrack.render.rasterize import (
+    _cone_arrays,
+    block_downsample,
+    camera_parameters,
+    rasterize_poses,
+    ring_samples,
+    scaled_size,
+)
 
 __all__ = [
     "DEFAULT_WEIGHTS",
+    "METHODS",
     "overlap_counts",
+    "pose_overlap_counts",
+    "row_prefix_sums",
     "silhouette_costs",
     "view_costs",
 ]
 
 #: ``(w_m2i, w_i2m)``: weights of the model-to-image and image-to-model terms, as in [1]_.
 DEFAULT_WEIGHTS: tuple[float, float] = (0.5, 0.5)
+#: How :func:`view_costs` counts: ``"scanline"`` (default, no masks drawn) or ``"masks"``.
+METHODS: tuple[str, ...] = ("scanline", "masks")
+#: Batches at least this large run the scan-line kernel on all threads (measured with
+#: ``pipelines/benchmark.py``; below it the threads' start-up costs more than they save).
+PARALLEL_MIN = 64
 
 
 def _check_weights(weights: Sequence[float]) -> tuple[float, float]:
@@ -162,6 +191,101 @@ def _costs_from_counts(counts: np.ndarray, s_area: int, w_m2i: float, w_i2m: flo
     return w_m2i * term1 + w_i2m * term2
 
 
+def row_prefix_sums(silhouette: np.ndarray) -> np.ndarray:
+    """Per-row prefix sums of a silhouette: ``P[r, c] = sum(S[r, :c])``.
+
+    Parameters
+    ----------
+    silhouette : (h, w) bool ndarray
+
+    Returns
+    -------
+    (h, w + 1) int32 ndarray
+        ``P[:, 0] = 0``; ``P[r, b + 1] - P[r, a]`` counts the silhouette pixels of row r in
+        columns ``a..b``.
+    """
+    silhouette = np.asarray(silhouette)
+    if silhouette.dtype != np.bool_ or silhouette.ndim != 2:
+        raise ValueError(
+            f"silhouette: expected a (h, w) bool array, got {silhouette.dtype} {silhouette.shape}"
+        )
+    h, w = silhouette.shape
+    prefix = np.zeros((h, w + 1), dtype=np.int32)
+    np.cumsum(silhouette, axis=1, dtype=np.int32, out=prefix[:, 1:])
+    return prefix
+
+
+def pose_overlap_counts(
+    poses: PartPoses,
+    shape: BodyShape,
+    camera: Camera,
+    silhouette: np.ndarray,
+    scale: int = 4,
+    prefix: np.ndarray | None = None,
+) -> np.ndarray:
+    """``|M_i|`` and ``|M_i and S|`` of posed bodies in one view, without drawing the masks.
+
+    Scan-line counting (module docstring): equal, count for count, to
+    ``overlap_counts(rasterize_poses(poses, shape, camera, scale), silhouette)``, the model side
+    of the bi-directional likelihood of [1]_ (section 5.2) and [2]_ (section 2.3).
+
+    Parameters
+    ----------
+    poses : PartPoses
+        ``rotations`` (N, 15, 3, 3) and ``origins`` (N, 15, 3) from
+        :func:`~humantrack.body.forward_kinematics`.
+    shape : BodyShape
+    camera : Camera
+    silhouette : (H // scale, W // scale) bool ndarray
+        Observed silhouette ``S`` at the comparison scale.
+    scale : {1, 2, 4}
+        Resolution divisor (see :func:`~humantrack.render.rasterize.rasterize_cones`).
+    prefix : (H // scale, W // scale + 1) int32 ndarray, optional
+        :func:`row_prefix_sums` of ``silhouette``, when the caller already has it.
+
+    Returns
+    -------
+    (N, 2) int64 ndarray
+        ``[:, 0] = |M_i|``, ``[:, 1] = |M_i and S|``.
+
+    Raises
+    ------
+    ValueError
+        On a wrong shape or dtype; the message names the argument.
+    """
+    rot = np.ascontiguousarray(poses.rotations, dtype=np.float64)
+    org = np.ascontiguousarray(poses.origins, dtype=np.float64)
+    if rot.ndim != 4 or rot.shape[1:] != (N_PARTS, 3, 3) or org.shape != rot.shape[:3]:
+        raise ValueError(
+            f"poses: expected rotations (N, {N_PARTS}, 3, 3) and origins (N, {N_PARTS}, 3), "
+            f"got {rot.shape} and {org.shape}"
+        )
+    small = scaled_size(camera, scale)
+    silhouette = np.asarray(silhouette)
+    if silhouette.dtype != np.bool_ or silhouette.shape != small:
+        raise ValueError(
+            f"silhouette: expected a {small} bool mask (1/{scale} of camera {camera.name!r}), "
+            f"got {silhouette.dtype} {silhouette.shape}"
+        )
+    if prefix is None:
+        prefix = row_prefix_sums(silhouette)
+    elif prefix.dtype != np.int32 or prefix.shape != (small[0], small[1] + 1):
+        raise ValueError(
+            f"prefix: expected a {(small[0], small[1] + 1)} int32 array, "
+            f"got {prefix.dtype} {prefix.shape}"
+        )
+    ends, axes, radii = _cone_arrays(shape)
+    out = np.zeros((rot.shape[0], 2), dtype=np.int64)
+    args = (rot, org, ends, axes, radii, camera_parameters(camera), float(scale), ring_samples())
+    prefix = np.ascontiguousarray(prefix)
+    if rot.shape[0] >= PARALLEL_MIN:
+        chunks = min(rot.shape[0], 4 * nb.get_num_threads())
+        _scanline._scanline_counts(*args, prefix, chunks, out)
+    else:
+        _scanline._scanline_counts_serial(*args, prefix, out)
+    return out
+
+
 def view_costs(
     states: np.ndarray,
     shape: BodyShape,
@@ -169,8 +293,9 @@ def view_costs(
     silhouettes: Mapping[str, np.ndarray] | Sequence[np.ndarray],
     scale: int = 4,
     weights: Sequence[float] = DEFAULT_WEIGHTS,
+    method: str = "scanline",
 ) -> np.ndarray:
-    """Rasterise N states into every view and score each against its silhouette.
+    """Score N states in every view against its silhouette.
 
     Parameters
     ----------
@@ -186,6 +311,10 @@ def view_costs(
         Resolution of the comparison (see :func:`~humantrack.render.rasterize.render_masks`).
     weights : (2,) sequence of float, optional
         ``(w_m2i, w_i2m)`` of :func:`silhouette_costs`.
+    method : {"scanline", "masks"}
+        ``"scanline"`` counts without drawing masks (:func:`pose_overlap_counts`);
+        ``"masks"`` draws them with :func:`~humantrack.render.rasterize.rasterize_poses` and
+        counts with :func:`overlap_counts`. Both give the same costs, bit for bit.
 
     Returns
     -------
@@ -195,9 +324,18 @@ def view_costs(
     Raises
     ------
     ValueError
-        When a camera has no silhouette, or a silhouette has the wrong dtype or shape; the
-        message names the camera.
+        When a camera has no silhouette, or a silhouette has the wrong dtype or shape (the
+        message names the camera), or on an unknown method.
+
+    Notes
+    -----
+    With ``"scanline"``, the down-sampled silhouette and its row prefix sums are kept for the
+    last few masks seen (checked against a copy, so a mask changed in place is seen as new):
+    the filter scores every annealing layer against the same frame.
     """
+    if method not in METHODS:
+        raise ValueError(f"method: expected one of {METHODS}, got {method!r}")
+    w_m2i, w_i2m = _check_weights(weights)
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
     cameras = list(cameras)
     if isinstance(silhouettes, Mapping):
@@ -216,22 +354,60 @@ def view_costs(
     out = np.empty((states.shape[0], len(cameras)), dtype=np.float64)
     poses = forward_kinematics(states, shape)  # once for every view
     for k, (camera, mask) in enumerate(zip(cameras, masks, strict=True)):
-        small = scaled_size(camera, scale)
-        mask = np.asarray(mask)
-        if mask.dtype != np.bool_:
-            raise ValueError(
-                f"silhouettes[{camera.name!r}]: expected a bool mask, got dtype {mask.dtype}"
-            )
-        width, height = camera.size
-        if mask.shape == small:
-            pass
-        elif mask.shape == (height, width):
-            mask = block_downsample(mask, scale)
+        if method == "masks":
+            small = _scaled_silhouette(camera, mask, scale)
+            model = rasterize_poses(poses, shape, camera, scale)
+            out[:, k] = silhouette_costs(model, small, weights)
         else:
-            raise ValueError(
-                f"silhouettes[{camera.name!r}]: expected shape {(height, width)} (full) or "
-                f"{small} (1/{scale}), got {mask.shape}"
-            )
-        model = rasterize_poses(poses, shape, camera, scale)
-        out[:, k] = silhouette_costs(model, mask, weights)
+            small, prefix, s_area = _prepared_silhouette(camera, mask, scale)
+            counts = pose_overlap_counts(poses, shape, camera, small, scale, prefix)
+            out[:, k] = _costs_from_counts(counts, s_area, w_m2i, w_i2m)
     return out
+
+
+def _scaled_silhouette(camera: Camera, mask: np.ndarray, scale: int) -> np.ndarray:
+    """The silhouette of ``camera`` at 1/scale, checked; the message names the camera."""
+    small = scaled_size(camera, scale)
+    mask = np.asarray(mask)
+    if mask.dtype != np.bool_:
+        raise ValueError(
+            f"silhouettes[{camera.name!r}]: expected a bool mask, got dtype {mask.dtype}"
+        )
+    width, height = camera.size
+    if mask.shape == small:
+        return mask
+    if mask.shape == (height, width):
+        return block_downsample(mask, scale)
+    raise ValueError(
+        f"silhouettes[{camera.name!r}]: expected shape {(height, width)} (full) or "
+        f"{small} (1/{scale}), got {mask.shape}"
+    )
+
+
+#: (id, scale, camera size) -> (copy of the mask as given, scaled mask, prefix sums, |S|).
+_PREPARED: OrderedDict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, int]] = OrderedDict()
+_PREPARED_MAX = 16
+
+
+def _prepared_silhouette(
+    camera: Camera, mask: np.ndarray, scale: int
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Scaled silhouette, its :func:`row_prefix_sums` and area, from a small cache."""
+    key = (id(mask), scale, tuple(camera.size))
+    hit = _PREPARED.get(key)
+    mask_arr = np.asarray(mask)
+    if (
+        hit is not None
+        and hit[0].dtype == mask_arr.dtype
+        and hit[0].shape == mask_arr.shape
+        and np.array_equal(hit[0], mask_arr)
+    ):
+        _PREPARED.move_to_end(key)
+        return hit[1], hit[2], hit[3]
+    small = _scaled_silhouette(camera, mask, scale)
+    prefix = row_prefix_sums(small)
+    entry = (np.array(mask, copy=True), small, prefix, int(prefix[:, -1].sum()))
+    _PREPARED[key] = entry
+    if len(_PREPARED) > _PREPARED_MAX:
+        _PREPARED.popitem(last=False)
+    return entry[1], entry[2], entry[3]
