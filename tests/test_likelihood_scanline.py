@@ -146,9 +146,9 @@ def test_kernels_match_py_func(scene) -> None:
         rows = np.zeros((15, 2), np.int64)
         for p in range(15):
             hull_a, hull_b = np.empty((m + 1, 2)), np.empty((m + 1, 2))
-            pts = np.empty((m, 2))
+            pts, tmp = np.empty((m, 2)), np.empty((m, 2))
             n_fast = _scanline._part_hull_fast.py_func(
-                few.rotations[s, p], few.origins[s, p], local[p], args[5], 4.0, pts, hull_a
+                few.rotations[s, p], few.origins[s, p], local[p], args[5], 4.0, pts, tmp, hull_a
             )
             n_ref, _ = render_kernels._part_hull(
                 few.rotations[s, p], few.origins[s, p], ends[p], axes[p], radii[p], args[5],
@@ -162,6 +162,32 @@ def test_kernels_match_py_func(scene) -> None:
         got = _scanline._union_counts.py_func(c0, c1, rows, args[8], a, b)
         assert got == _scanline._union_counts(c0, c1, rows, args[8], a, b)
         assert got == tuple(expected[s])
+
+
+def test_fast_hull_equals_rasteriser_hull_on_degenerate_cones() -> None:
+    """Cones with a point end (16 equal ring points), a flat or a zero ring, seen end-on."""
+    rng = np.random.default_rng(5)
+    cam = camera_parameters(humaneva_like_rig()[2])
+    ring = ring_samples()
+    m = 2 * len(ring)
+    axes = np.array([[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
+    for trial in range(200):
+        ends = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, rng.choice([0.0, 300.0])]]])
+        radii = rng.uniform(0.0, 80.0, (1, 2, 2))
+        radii[0, trial % 2] = [0.0, 0.0] if trial % 3 else [radii[0, 0, 0], 0.0]
+        rot = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        org = rng.normal([0.0, 0.0, 900.0], 500.0)
+        local = _scanline._local_rings(ends, axes, radii, ring)[0]
+        hull_a, hull_b = np.empty((m + 1, 2)), np.empty((m + 1, 2))
+        pts, tmp = np.empty((m, 2)), np.empty((m, 2))
+        for f in (1.0, 4.0):
+            n_a = _scanline._part_hull_fast(rot, org, local, cam, f, pts, tmp, hull_a)
+            n_b, _ = render_kernels._part_hull(
+                rot, org, ends[0], axes[0], radii[0], cam, f, ring, pts, hull_b
+            )
+            assert n_a == n_b
+            if n_a:
+                np.testing.assert_array_equal(hull_a[: n_a + 1], hull_b[: n_b + 1])
 
 
 @pytest.mark.parametrize("scale", SCALES)

@@ -12,13 +12,13 @@ The row spans are those of the rasteriser's ``_fill_hull`` / ``_row_span``, bit 
 same edge interpolation with the same operands, walked edge by edge instead of row by row (each
 edge visits only the rows it crosses), so the counts equal those of the drawn masks exactly.
 The rings' part-frame points are computed once per call instead of once per state (the same
-arithmetic, so the same bits).
+arithmetic, so the same bits), and each ring is sorted alone before the two are merged.
 
 Where the time goes (``pipelines/benchmark.py``): projecting the 2 x 16 ring points of a part,
 sorting them and the monotone chain cost about the same each, and together about three
 quarters of a particle's time; the spans and their union the rest, growing with the rows the
-body covers. Merging the projected rings (each convex in cyclic order) instead of the
-insertion sort was tried and was slower: both are dominated by mispredicted branches.
+body covers. Walking each projected ring (convex in cyclic order) from its leftmost point
+instead of sorting it was tried and was slower: both are dominated by mispredicted branches.
 """
 
 from __future__ import annotations
@@ -175,21 +175,40 @@ def _part_hull_fast(
     cam: np.ndarray,
     f: float,
     pts: np.ndarray,
+    tmp: np.ndarray,
     hull: np.ndarray,
 ) -> int:
     """The hull of ``_part_hull`` (same vertices, same order) from part-frame points.
 
-    local (2K, 3) from :func:`_local_rings`; pts (2K, 2) and hull (2K + 1, 2) scratch.
-    Returns the number of hull vertices, 0 when a ring point is nearer than NEAR_MM.
+    local (2K, 3) from :func:`_local_rings`; pts, tmp (2K, 2) and hull (2K + 1, 2) scratch.
+    Returns the number of hull vertices, 0 when a ring point is nearer than NEAR_MM. Each ring
+    is sorted on its own and the two merged: the same order as sorting all 2K points at once
+    (the sorted order is unique), about 10% faster.
     """
     m = local.shape[0]
     for i in range(m):
         u, v, depth = _project_local(rot, org, cam, local[i, 0], local[i, 1], local[i, 2], f)
         if depth < NEAR_MM:
             return 0
-        pts[i, 0] = u
-        pts[i, 1] = v
-    _sort_points(pts, m)
+        tmp[i, 0] = u
+        tmp[i, 1] = v
+    k = m // 2
+    _sort_points(tmp[:k], k)
+    _sort_points(tmp[k:], m - k)
+    a = 0
+    b = k
+    for t in range(m):
+        # Take from the first ring unless the second ring's point sorts strictly before.
+        if b >= m or (
+            a < k and (tmp[b, 0] > tmp[a, 0] or (tmp[b, 0] == tmp[a, 0] and tmp[b, 1] >= tmp[a, 1]))
+        ):
+            pts[t, 0] = tmp[a, 0]
+            pts[t, 1] = tmp[a, 1]
+            a += 1
+        else:
+            pts[t, 0] = tmp[b, 0]
+            pts[t, 1] = tmp[b, 1]
+            b += 1
     return _hull_of_sorted(pts, m, hull)
 
 
@@ -210,6 +229,7 @@ def _count_range(
     h = prefix.shape[0]
     w = prefix.shape[1] - 1
     pts = np.empty((m, 2))
+    tmp = np.empty((m, 2))
     hull = np.empty((m + 1, 2))
     lo = np.empty(h)
     hi = np.empty(h)
@@ -220,7 +240,7 @@ def _count_range(
     b = np.empty(n_parts, dtype=np.int64)
     for s in range(start, stop):
         for p in range(n_parts):
-            nv = _part_hull_fast(rot[s, p], org[s, p], local[p], cam, f, pts, hull)
+            nv = _part_hull_fast(rot[s, p], org[s, p], local[p], cam, f, pts, tmp, hull)
             rows[p, 0], rows[p, 1] = _hull_spans(hull, nv, w, lo, hi, c0[p], c1[p])
         out[s, 0], out[s, 1] = _union_counts(c0, c1, rows, prefix, a, b)
 

@@ -81,9 +81,12 @@ __all__ = [
 DEFAULT_WEIGHTS: tuple[float, float] = (0.5, 0.5)
 #: How :func:`view_costs` counts: ``"scanline"`` (default, no masks drawn) or ``"masks"``.
 METHODS: tuple[str, ...] = ("scanline", "masks")
-#: Batches at least this large run the scan-line kernel on all threads (measured with
-#: ``pipelines/benchmark.py``; below it the threads' start-up costs more than they save).
-PARALLEL_MIN = 64
+#: Batches at least this large run the scan-line kernel on all threads. Measured with
+#: ``pipelines/benchmark.py`` on the 2-core machine shared with other jobs: a threaded call
+#: waited about 12 ms for its second thread whenever the other core was busy, more than the
+#: whole 200-particle batch takes in one thread (5-10 ms), so threads pay only for batches of
+#: thousands of particles.
+PARALLEL_MIN = 4096
 
 
 def _check_weights(weights: Sequence[float]) -> tuple[float, float]:
