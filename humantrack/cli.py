@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
+# Numba's OpenMP threads spin while they wait; on a machine shared with other busy processes
+# that made the level set 20x slower (1.2 s instead of 36 ms per view-frame, 2 cores, load 4).
+# Passive waiting must be chosen before the first parallel kernel runs.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 from humantrack import __version__
 from humantrack.errors import HumantrackError
+from humantrack.progress import Progress
 
 __all__ = ["main", "build_parser"]
 
@@ -35,44 +42,45 @@ def build_parser() -> argparse.ArgumentParser:
         "demo",
         help="run the main job on the bundled data",
         description=(
-            "Film the bundled CMU subject-02 clips (walk, jog, balance) in the synthetic studio "
-            "(cached after the first run), stream each sequence frame by frame, render the "
-            "15-part body model at the ground-truth state into the 4 views, measure its overlap "
-            "with the true person, and record everything to one .rrd per clip."
+            "Film the bundled CMU subject-02 clips in the synthetic studio (cached after the "
+            "first run), extract baseline and improved silhouettes, track every clip with the "
+            "three methods of the paper's experiment (baseline + equal fusion, improved + equal, "
+            "improved + view adaptive) from the first frame's true state, print the 3-D errors, "
+            "and write one .rrd per clip, error-curve PNGs, errors.csv, summary.csv and a run "
+            "folder per clip and method. Default: walk and jog, every frame, 5 layers x 200 "
+            "particles, one seed (a few minutes on 2 cores). --quick: 20 jog frames, 3 layers x "
+            "60 particles (under a minute)."
         ),
     )
     demo.add_argument(
-        "--out",
-        type=Path,
-        default=Path("out/demo"),
-        help="output folder, one sub-folder per clip (default: out/demo)",
+        "--out", type=Path, default=Path("out/demo"), help="output folder (default: out/demo)"
+    )
+    demo.add_argument(
+        "--quick",
+        action="store_true",
+        help="20 frames of the jog, 3 layers x 60 particles: under a minute",
     )
     demo.add_argument(
         "--clips",
         type=_clip_list,
-        default=["walk", "jog", "balance"],
-        help="comma-separated clips to process (default: walk,jog,balance)",
+        default=None,
+        help="comma-separated clips (default: walk,jog; with --quick: jog)",
     )
     demo.add_argument(
-        "--frames",
-        type=int,
-        default=None,
-        help="use only the first N frames of each clip (default: all)",
+        "--frames", type=int, default=None, help="first N frames of each clip (default: all)"
     )
-    demo.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default: 0)")
+    demo.add_argument(
+        "--seeds", type=int, default=1, help="tracker seeds 0..N-1 per method (default: 1)"
+    )
+    demo.add_argument(
+        "--studio-seed", type=int, default=0, help="seed of the studio's sensor noise (default: 0)"
+    )
     demo.add_argument(
         "--cache",
         type=Path,
         default=None,
         help="folder of the rendered studio sequences (default: $HUMANTRACK_CACHE or "
         "~/.cache/humantrack, under studio/s2like-seed<SEED>)",
-    )
-    demo.add_argument(
-        "--scale",
-        type=int,
-        choices=(1, 2, 4),
-        default=2,
-        help="resolution divisor of the rendered model masks (default: 2)",
     )
     synth = sub.add_parser(
         "synth",
@@ -161,23 +169,141 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="run on this video instead ('bundled' for the bundled real clip)",
     )
+    _add_track(sub)
+    _add_evaluate(sub)
+    config = sub.add_parser(
+        "config",
+        help="print every setting of `track` with its default and description",
+        description=(
+            "Print the documented default configuration of `humantrack track` as TOML (generated "
+            "from the settings' dataclasses, so every setting appears). Save it, keep the keys "
+            "you change, and pass it with --config."
+        ),
+    )
+    config.add_argument("--out", type=Path, default=None, help="write to this file instead")
     return parser
 
 
-class _Progress:
-    """A one-line progress report on a terminal; silent otherwise."""
+def _add_track(sub) -> None:
+    from humantrack.config import METHOD_NAMES
 
-    def __init__(self) -> None:
-        self.enabled = sys.stderr.isatty()
+    track = sub.add_parser(
+        "track",
+        help="track the person in a sequence folder",
+        description=(
+            "Track a multi-view sequence (docs/sequence-format.md) frame by frame: silhouettes "
+            "(improved chain by default), the annealed particle filter started at the first "
+            "frame's ground-truth state, and errors against the ground truth when the folder "
+            "has it. Writes joints.csv (15 markers, mm, anipose columns), poses.csv (the body "
+            "state), views.csv (view weights and costs), joints.trc (OpenSim), metrics.csv "
+            "(with ground truth), the resolved config.toml, run.toml, track.log, track.rrd and "
+            "checkpoint.npz into the output folder. Settings: defaults < --config < --set < the "
+            "dedicated options (see `humantrack config`)."
+        ),
+    )
+    track.add_argument("sequence", type=Path, metavar="SEQUENCE_DIR", help="sequence folder")
+    track.add_argument(
+        "--out", type=Path, default=None, help="output folder (default: out/track/<sequence name>)"
+    )
+    track.add_argument("--config", type=Path, default=None, help="settings TOML (any subset)")
+    track.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one setting, e.g. --set tracker.apf.particles=100 (repeatable)",
+    )
+    track.add_argument("--seed", type=int, default=None, help="seed (run.seed; default 0)")
+    track.add_argument(
+        "--frames", type=int, default=None, help="track only the first N frames (run.max_frames)"
+    )
+    track.add_argument(
+        "--method",
+        choices=list(METHOD_NAMES),
+        default=None,
+        help="silhouettes and view fusion (run.silhouettes, tracker.fusion; default "
+        "improved+equal)",
+    )
+    track.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the interrupted run in the output folder from its checkpoint (its "
+        "config.toml is used unless --config is given); results equal an uninterrupted run",
+    )
+    track.add_argument(
+        "--force", action="store_true", help="start again in a folder holding a previous run"
+    )
+    track.add_argument(
+        "--no-record", action="store_true", help="do not write the recording (output.record)"
+    )
 
-    def __call__(self, label: str, done: int, total: int) -> None:
-        if not self.enabled:
-            return
-        width = 30
-        filled = int(width * done / max(total, 1))
-        bar = "#" * filled + "." * (width - filled)
-        end = "\n" if done >= total else ""
-        print(f"\r{label:>8} [{bar}] {done}/{total} frames", end=end, file=sys.stderr, flush=True)
+
+def _add_evaluate(sub) -> None:
+    ev = sub.add_parser(
+        "evaluate",
+        help="recompute and print the errors of a run folder",
+        description=(
+            "Recompute the HumanEva 3-D error (mm) and 2-D error per view (px) of a run folder's "
+            "joints.csv against the ground truth of the sequence it tracked (named in its "
+            "run.toml), print a summary and rewrite metrics.csv."
+        ),
+    )
+    ev.add_argument("run", type=Path, metavar="RUN_DIR", help="a folder written by `track`")
+    ev.add_argument("--no-write", action="store_true", help="print only; keep metrics.csv")
+
+
+def _track(args: argparse.Namespace) -> int:
+    from humantrack.config import METHOD_NAMES, load_config, parse_override
+    from humantrack.track_job import run_track
+
+    out = args.out if args.out is not None else Path("out/track") / args.sequence.name
+    config_path = args.config
+    if config_path is None and args.resume and (out / "config.toml").is_file():
+        config_path = out / "config.toml"
+    overrides = [parse_override(o) for o in args.overrides]
+    if args.seed is not None:
+        overrides.append({"run": {"seed": args.seed}})
+    if args.frames is not None:
+        overrides.append({"run": {"max_frames": args.frames}})
+    if args.method is not None:
+        kind, fusion = METHOD_NAMES[args.method]
+        overrides.append({"run": {"silhouettes": kind}, "tracker": {"fusion": fusion}})
+    if args.no_record:
+        overrides.append({"output": {"record": False}})
+    if args.frames is not None and args.frames < 1:
+        raise HumantrackError(f"--frames: expected a positive number, got {args.frames}")
+    config = load_config(config_path, overrides)
+    result = run_track(
+        args.sequence, out, config, resume=args.resume, force=args.force, progress=Progress()
+    )
+    print(f"{result.frames} frames in {out.resolve()}")
+    if result.mean_error_3d_mm is not None:
+        print(f"mean 3-D error: {result.mean_error_3d_mm:.1f} mm (metrics.csv)")
+    if result.recording is not None:
+        print(f"  open the recording with:  rerun {result.recording}")
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from humantrack.track_job import evaluate_run
+
+    result = evaluate_run(args.run, write=not args.no_write)
+    print(result.summary)
+    return 0
+
+
+def _config(args: argparse.Namespace) -> int:
+    from humantrack.config import default_toml
+    from humantrack.fileio import atomic_write_text
+
+    text = default_toml()
+    if args.out is None:
+        print(text, end="")
+    else:
+        atomic_write_text(args.out, text)
+        print(f"defaults written to {args.out}")
+    return 0
 
 
 def _synth(args: argparse.Namespace) -> int:
@@ -198,7 +324,7 @@ def _synth(args: argparse.Namespace) -> int:
         cameras=cameras,
         force=args.force,
         record=not args.no_record,
-        progress=_Progress(),
+        progress=Progress(),
     )
     for folder in folders:
         print(f"{folder.name}: {folder}")
@@ -237,7 +363,7 @@ def _silhouettes(args: argparse.Namespace) -> int:
         max_frames=args.frames,
         cache_root=args.cache,
         config=config,
-        progress=_Progress(),
+        progress=Progress(),
         record_frames=args.record_frames,
     )
     print((args.out / "silhouettes.md").read_text())
@@ -251,28 +377,43 @@ def _silhouettes(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from humantrack.demo import report_table, run_demo
+    from dataclasses import replace
 
-    if args.frames is not None and args.frames < 1:
-        raise HumantrackError(f"--frames: expected a positive number, got {args.frames}")
-    reports = run_demo(
-        args.out,
-        clips=args.clips,
-        max_frames=args.frames,
-        scale=args.scale,
-        seed=args.seed,
-        cache_root=args.cache,
-        progress=_Progress(),
+    from humantrack.demo import DEFAULT, QUICK, run_demo, summary_table
+    from humantrack.progress import run_logging
+
+    for name in ("frames", "seeds"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            raise HumantrackError(f"--{name}: expected a positive number, got {value}")
+    settings = QUICK if args.quick else DEFAULT
+    if args.clips is not None:
+        settings = replace(settings, clips=tuple(args.clips))
+    if args.frames is not None:
+        settings = replace(settings, max_frames=args.frames)
+    settings = replace(settings, seeds=tuple(range(args.seeds)))
+    frames = "every frame" if settings.max_frames is None else f"{settings.max_frames} frames"
+    print(
+        f"demo: {', '.join(settings.clips)} ({frames}), {settings.layers} layers x "
+        f"{settings.particles} particles, silhouettes at 1/{settings.scale}, "
+        f"{len(settings.seeds)} seed(s), 3 methods"
     )
+    with run_logging(None, "info"):
+        result = run_demo(
+            args.out,
+            settings,
+            studio_seed=args.studio_seed,
+            cache_root=args.cache,
+            progress=Progress(),
+        )
     print()
-    print("Retarget residual (mean and worst marker-frame, mm: the floor under any 3-D error)")
-    print("and IoU of the body model at the true state with the true person, per view:")
-    print(report_table(reports))
+    print("Mean 3-D error (mm) +- its standard deviation over frames:")
+    print(summary_table(result.summary))
     print()
-    print(f"Studio sequences in {reports[0].sequence.parent}")
-    print(f"Outputs in {args.out.resolve()}")
-    for r in reports:
-        print(f"  open the recording with:  rerun {r.recording}")
+    print(f"Studio sequences in {result.sequences[0].parent}")
+    print(f"Outputs in {args.out.resolve()} (errors.csv, summary.csv, error_<clip>.png, runs)")
+    for path in result.recordings:
+        print(f"  open the recording with:  rerun {path}")
     return 0
 
 
@@ -284,7 +425,14 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        commands = {"demo": _demo, "synth": _synth, "silhouettes": _silhouettes}
+        commands = {
+            "demo": _demo,
+            "synth": _synth,
+            "silhouettes": _silhouettes,
+            "track": _track,
+            "evaluate": _evaluate,
+            "config": _config,
+        }
         return commands[args.command](args)
     except HumantrackError as exc:
         print(f"humantrack {args.command}: error: {exc}", file=sys.stderr)

@@ -1,155 +1,231 @@
-"""The main job on the bundled data, as far as the project has come.
+"""The main job on the bundled data: film, extract silhouettes, track with the paper's 3 methods.
 
-1. Film the bundled CMU clips (walk, jog, balance) in the synthetic studio with the default
-   HumanEva-II-like rig, or reuse them from the cache (:func:`humantrack.jobs.synthesize_default`).
-2. For every clip, stream the sequence frame by frame: render the 15-part body model at the
-   retargeted ground-truth state into every view and measure how well it covers the true person
-   (silhouette IoU per view), and record images, ground-truth masks and shadows, skeleton and
-   model to one ``.rrd`` per clip.
-3. Report the retarget residual (the 3-D floor under any tracking error) and the model's best
-   silhouette overlap (the 2-D floor of model mismatch).
+1. Film the bundled CMU clips in the synthetic studio with the default HumanEva-II-like rig, or
+   reuse them from the cache (:func:`humantrack.jobs.synthesize_default`).
+2. For every clip and each of the three methods of the paper's experiment
+   (:data:`humantrack.experiment.METHODS`: baseline silhouettes with equal fusion, improved
+   silhouettes with equal fusion, improved silhouettes with view adaptive fusion), run
+   :func:`humantrack.track_job.run_track` from the first frame's true state: a complete run
+   folder per method (joints, poses, TRC, metrics, config, log).
+3. Record every clip to one ``.rrd`` in which the three methods share the images, silhouettes
+   and ground truth, each with its own body, outlines, particles and error curves
+   (``world/method1`` ...; ``metrics/error_3d_mm/method1`` ...).
+4. Write ``errors.csv`` (every frame of every run), ``summary.csv`` (mean and standard deviation
+   of the 3-D error per clip and method) and an error-curve PNG per clip like the paper's Fig. 3.
+
+The default (walk and jog, every frame, 5 layers x 200 particles, one seed) takes a few minutes
+on 2 cores; :data:`QUICK` settings (20 jog frames, 3 layers x 60 particles) under a minute.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from pathlib import Path
 
-import numpy as np
+import pandas as pd
 
-from humantrack.body.kinematics import markers
-from humantrack.body.layout import MARKER_NAMES
-from humantrack.datasets import CMU_CLIPS
-from humantrack.errors import SequenceError
+from humantrack.config import TrackConfig, resolve
+from humantrack.experiment import METHODS, error_figure
+from humantrack.fileio import atomic_write_text
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.jobs import synthesize_default
-from humantrack.record.rerun_sink import RerunSink
-from humantrack.record.scalar_table import ScalarTableSink
-from humantrack.runner import RunContext, Runner
-from humantrack.stages import ModelOverlapStage, ModelRenderStage, sequence_packets
+from humantrack.progress import LOGGER_NAME
+from humantrack.record.rerun_sink import TRACK_SERIES, RerunSink
+from humantrack.track_job import run_track
 
-__all__ = ["ClipReport", "run_demo", "report_table"]
+__all__ = ["DemoSettings", "DEFAULT", "QUICK", "DemoResult", "run_demo", "summary_table"]
+
+log = logging.getLogger(LOGGER_NAME)
 
 
 @dataclass(frozen=True)
-class ClipReport:
-    """What the demo measured for one clip."""
+class DemoSettings:
+    """What the demo runs.
 
-    clip: str
-    frames: int
-    mean_residual_mm: float
-    max_residual_mm: float
-    worst_marker: str
-    model_iou: dict[str, float]
-    sequence: Path
-    recording: Path
-    metrics: Path
-    seconds: float
+    Attributes
+    ----------
+    clips : tuple of str
+    max_frames : int or None
+        First frames of each clip (None: all).
+    layers, particles : int
+        Annealed particle filter size.
+    scale : int
+        Resolution divisor of the silhouette comparison.
+    seeds : tuple of int
+        Tracker seeds (one run per method and seed; the recording shows the first).
+    """
+
+    clips: tuple[str, ...] = ("walk", "jog")
+    max_frames: int | None = None
+    layers: int = 5
+    particles: int = 200
+    scale: int = 4
+    seeds: tuple[int, ...] = (0,)
 
 
-def report_table(reports: Sequence[ClipReport]) -> str:
-    """Plain-text table of the demo's measurements."""
-    cams = list(reports[0].model_iou) if reports else []
-    head = f"{'clip':<8} {'frames':>6} {'residual mm':>11} {'max mm':>7}  " + " ".join(
-        f"{'IoU ' + c:>8}" for c in cams
-    )
+#: The full demo: walk (172 frames) and jog (87), the paper's filter size.
+DEFAULT = DemoSettings()
+#: ``--quick``: 20 frames of the jog, a smaller filter.
+QUICK = DemoSettings(clips=("jog",), max_frames=20, layers=3, particles=60)
+
+
+@dataclass(frozen=True)
+class DemoResult:
+    """Outputs of the demo."""
+
+    out_dir: Path
+    errors: pd.DataFrame
+    summary: pd.DataFrame
+    recordings: list[Path]
+    figures: list[Path]
+    sequences: list[Path]
+
+
+def method_slug(method: str) -> str:
+    """``"1 baseline + equal"`` -> ``"method1"``."""
+    return f"method{method.split()[0]}"
+
+
+def summary_table(summary: pd.DataFrame) -> str:
+    """Plain-text table: one row per clip, the mean 3-D error of each method."""
+    methods = list(METHODS)
+    head = f"{'clip':<8} {'frames':>6}  " + "  ".join(f"{m:>22}" for m in methods)
     lines = [head]
-    for r in reports:
-        ious = " ".join(f"{r.model_iou.get(c, float('nan')):>8.3f}" for c in cams)
-        lines.append(
-            f"{r.clip:<8} {r.frames:>6} {r.mean_residual_mm:>11.2f} {r.max_residual_mm:>7.1f}  "
-            + ious
-        )
+    for clip, rows in summary.groupby("clip", sort=False):
+        cells = []
+        for m in methods:
+            row = rows[rows["method"] == m]
+            if row.empty:
+                cells.append(f"{'-':>22}")
+                continue
+            mean, std = float(row["mean_mm"].iloc[0]), float(row["std_mm"].iloc[0])
+            cells.append(f"{mean:>13.1f} +- {std:>5.1f}")
+        lines.append(f"{clip:<8} {int(rows['frames'].iloc[0]):>6}  " + "  ".join(cells))
     return "\n".join(lines)
-
-
-def _residuals(seq: SequenceFolder) -> np.ndarray:
-    truth = seq.ground_truth_joints()
-    states = seq.ground_truth_states()
-    shape = seq.ground_truth_shape()
-    if truth is None or states is None or shape is None:
-        raise SequenceError(
-            "the demo needs groundtruth/joints.csv, states.csv and shape.toml", path=seq.root
-        )
-    return np.linalg.norm(markers(states[1], shape) - truth[1], axis=-1)
 
 
 def run_demo(
     out_dir: str | Path,
-    clips: Sequence[str] = tuple(CMU_CLIPS),
-    max_frames: int | None = None,
-    scale: int = 2,
-    seed: int = 0,
+    settings: DemoSettings = DEFAULT,
+    studio_seed: int = 0,
     cache_root: str | Path | None = None,
-    log: Callable[[str], None] = print,
     progress: Callable[[str, int, int], None] | None = None,
-) -> list[ClipReport]:
-    """Run the demo (see the module notes); returns one report per clip.
+) -> DemoResult:
+    """Run the demo (see the module notes) into ``out_dir``.
 
     Parameters
     ----------
     out_dir : str or Path
-        Output folder: ``<clip>/demo.rrd`` and ``<clip>/metrics.csv`` per clip.
-    clips : sequence of str
-        Bundled clips.
-    max_frames : int, optional
-        Use only the first frames of each clip (a shorter studio sequence, cached apart).
-    scale : {1, 2, 4}
-        Resolution divisor of the model masks.
-    seed : int
+        ``<clip>.rrd``, ``error_<clip>.png``, ``errors.csv``, ``summary.csv`` and one run folder
+        per clip and method, ``<clip>/method<k>/`` (seed > first: ``method<k>-seed<s>``).
+    settings : DemoSettings
+    studio_seed : int
         Seed of the studio's sensor noise.
     cache_root : str or Path, optional
         Where the studio sequences live (default: the user cache).
-    log : callable
-        Receives progress lines.
     progress : callable, optional
-        ``progress(label, done, total)`` for frames rendered and processed.
+        ``progress(label, done, total)`` for frames rendered and tracked.
     """
-    out_dir = Path(out_dir)
-    log("studio: rendering the S2-like sequence, or reusing it from the cache ...")
+    out = Path(out_dir)
+    log.info("studio: rendering the S2-like sequence, or reusing it from the cache ...")
     folders = synthesize_default(
-        cache_root, clips=clips, seed=seed, max_frames=max_frames, record=False, progress=progress
+        cache_root,
+        clips=settings.clips,
+        seed=studio_seed,
+        max_frames=settings.max_frames,
+        record=False,
+        progress=progress,
     )
-    reports = []
-    for clip, folder in zip(clips, folders, strict=True):
-        seq = SequenceFolder(folder)
-        res = _residuals(seq)
-        shape = seq.ground_truth_shape()
-        assert shape is not None
-        recording = out_dir / clip / "demo.rrd"
-        metrics = out_dir / clip / "metrics.csv"
-        table = ScalarTableSink(metrics)
-        context = RunContext(clip, seq.cameras, seq.info.fps, seq.n_frames)
-
-        def step(packet, clip=clip, n=seq.n_frames):
-            if progress is not None:
-                progress(clip, packet.index + 1, n)
-
-        summary = Runner(
-            context,
-            sequence_packets(seq),
-            stages=[ModelRenderStage(shape, seq.cameras, scale=scale), ModelOverlapStage(scale)],
-            sinks=[RerunSink(recording), table],
-        ).run(on_frame=step)
-        frame_table = table.table()
-        ious = {cam.name: float(frame_table[f"model_iou/{cam.name}"].mean()) for cam in seq.cameras}
-        worst = MARKER_NAMES[int(np.argmax(res.mean(axis=0)))]
-        reports.append(
-            ClipReport(
-                clip=clip,
-                frames=seq.n_frames,
-                mean_residual_mm=float(res.mean()),
-                max_residual_mm=float(res.max()),
-                worst_marker=worst,
-                model_iou=ious,
-                sequence=folder,
-                recording=recording,
-                metrics=metrics,
-                seconds=summary.seconds,
-            )
+    base = TrackConfig()
+    base = replace(
+        base,
+        tracker=replace(
+            base.tracker,
+            apf=replace(base.tracker.apf, layers=settings.layers, particles=settings.particles),
+            scale=settings.scale,
+        ),
+        run=replace(base.run, max_frames=settings.max_frames or 0),
+    )
+    rows, recordings, figures = [], [], []
+    for clip, folder in zip(settings.clips, folders, strict=True):
+        n = SequenceFolder(folder).n_frames
+        recording = out / f"{clip}.rrd"
+        sink = RerunSink(
+            recording,
+            application_id="humantrack-demo",
+            series=TRACK_SERIES,
+            masks_as_png=True,
+            silhouette_stages=base.output.silhouette_stages,
+            compact=True,
         )
-        log(
-            f"{clip}: {summary.frames} frames x {len(seq.cameras)} views in {summary.seconds:.1f} s"
-        )
-    return reports
+        sink.keep_open = True
+        kinds_recorded: set[str] = set()
+        try:
+            for k, (method, (kind, fusion)) in enumerate(METHODS.items()):
+                for seed in settings.seeds:
+                    slug = method_slug(method)
+                    config = resolve(
+                        replace(
+                            base,
+                            run=replace(base.run, seed=seed, silhouettes=kind),
+                            tracker=replace(base.tracker, fusion=fusion),
+                        )
+                    )
+                    first_seed = seed == settings.seeds[0]
+                    sink.estimate_name, sink.scalar_group = slug, slug
+                    sink.record_images = sink.record_truth = k == 0 and first_seed
+                    sink.record_silhouettes = first_seed and kind not in kinds_recorded
+                    kinds_recorded.add(kind)
+                    run_dir = out / clip / (slug if first_seed else f"{slug}-seed{seed}")
+                    label = f"{clip} {slug}"
+                    result = run_track(
+                        folder,
+                        run_dir,
+                        config,
+                        force=True,
+                        recorder=sink if first_seed else None,
+                        console=False,
+                        progress=None
+                        if progress is None
+                        else (lambda _, d, t, lab=label: progress(lab, d, t)),
+                    )
+                    metrics = pd.read_csv(run_dir / "metrics.csv")
+                    rows += [
+                        {
+                            "clip": clip,
+                            "method": method,
+                            "seed": seed,
+                            "frame": int(f),
+                            "error_mm": e,
+                        }
+                        for f, e in zip(metrics["frame"], metrics["error_3d_mm"], strict=True)
+                    ]
+                    log.info(
+                        "%s %s seed %d: mean 3-D error %.1f mm (%d frames, %.1f s)",
+                        clip, method, seed, result.mean_error_3d_mm, n, result.seconds,
+                    )  # fmt: skip
+        finally:
+            sink.keep_open = False
+            sink.close()
+        recordings.append(recording)
+        errors = pd.DataFrame(rows)
+        figure = out / f"error_{clip}.png"
+        error_figure(errors, clip, figure)
+        figures.append(figure)
+    errors = pd.DataFrame(rows)
+    atomic_write_text(out / "errors.csv", errors.to_csv(index=False, float_format="%.4f"))
+    per_run = errors.groupby(["clip", "method", "seed"], sort=False).error_mm.mean()
+    per_frame_count = errors.groupby(["clip", "method"], sort=False).frame.nunique()
+    summary = (
+        per_run.groupby(["clip", "method"], sort=False)
+        .agg(["mean", "count"])
+        .rename(columns={"mean": "mean_mm", "count": "seeds"})
+    )
+    frame_std = errors.groupby(["clip", "method"], sort=False).error_mm.std()
+    summary["std_mm"] = frame_std
+    summary["frames"] = per_frame_count
+    summary = summary.reset_index()
+    atomic_write_text(out / "summary.csv", summary.to_csv(index=False, float_format="%.2f"))
+    return DemoResult(out, errors, summary, recordings, figures, list(folders))

@@ -6,24 +6,31 @@ Each stage documents the ``packet.data`` entries it reads and adds.
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
+from humantrack.body.kinematics import forward_kinematics, markers, part_endpoints
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
 from humantrack.io.retarget import RetargetResult
 from humantrack.io.sequence import Sequence as SequenceFolder
-from humantrack.metrics import segmentation_scores
+from humantrack.metrics import pose_error_2d, pose_error_3d, segmentation_scores
 from humantrack.render.rasterize import block_downsample, render_labels
 from humantrack.runner import FramePacket
 from humantrack.silhouette.chain import ViewBackground, baseline_silhouette, improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
+from humantrack.tracking.tracker import BodyTracker
 
 __all__ = [
     "block_downsample",
     "ModelRenderStage",
     "ModelOverlapStage",
     "SilhouetteStage",
+    "TrackerStage",
+    "PoseErrorStage",
+    "LayerSnapshot",
+    "pose_errors",
     "sequence_backgrounds",
     "ground_truth_packets",
     "sequence_packets",
@@ -77,7 +84,10 @@ class ModelRenderStage:
     cameras : sequence of Camera
     scale : {1, 2, 4}
     state_key : str
-        Which state to render (``"gt_state"``, or later a tracker's estimate).
+        Which state to render (``"gt_state"``, or ``"est_state"`` for the tracker's estimate).
+    out_key : str
+        Where the labels go (``"model_labels"``; with another key, e.g. ``"est_labels"``, no
+        pixel counts are added).
     """
 
     def __init__(
@@ -86,11 +96,13 @@ class ModelRenderStage:
         cameras: Sequence[Camera],
         scale: int = 2,
         state_key: str = "gt_state",
+        out_key: str = "model_labels",
     ) -> None:
         self.shape = shape
         self.cameras = list(cameras)
         self.scale = scale
         self.state_key = state_key
+        self.out_key = out_key
 
     def process(self, packet: FramePacket) -> None:
         state = np.asarray(packet.data[self.state_key])
@@ -98,8 +110,9 @@ class ModelRenderStage:
         scalars = packet.data.setdefault("scalars", {})
         for cam in self.cameras:
             labels[cam.name] = render_labels(state, self.shape, cam, self.scale)[0]
-            scalars[f"model_pixels/{cam.name}"] = float(np.count_nonzero(labels[cam.name]))
-        packet.data["model_labels"] = labels
+            if self.out_key == "model_labels":
+                scalars[f"model_pixels/{cam.name}"] = float(np.count_nonzero(labels[cam.name]))
+        packet.data[self.out_key] = labels
 
 
 class ModelOverlapStage:
@@ -161,6 +174,8 @@ class SilhouetteStage:
         Camera order (index i takes the i-th baseline delta).
     baseline_deltas : sequence of float, optional
         log10 delta of the baseline per camera (default: from the config).
+    kinds : sequence of {"baseline", "improved"}
+        Which chains to run (default both); the entries of the other are left out.
     """
 
     def __init__(
@@ -169,11 +184,16 @@ class SilhouetteStage:
         config: SilhouetteConfig,
         cameras: Sequence[str],
         baseline_deltas: Sequence[float] | None = None,
+        kinds: Sequence[str] = ("baseline", "improved"),
     ) -> None:
+        unknown = [k for k in kinds if k not in ("baseline", "improved")]
+        if unknown or not kinds:
+            raise ValueError(f"kinds: expected some of 'baseline', 'improved', got {kinds}")
         self.backgrounds = backgrounds
         self.config = config
         self.cameras = list(cameras)
         self.deltas = None if baseline_deltas is None else list(baseline_deltas)
+        self.kinds = tuple(kinds)
 
     def process(self, packet: FramePacket) -> None:
         out = {}
@@ -183,18 +203,145 @@ class SilhouetteStage:
             image = packet.images[cam]
             bg = self.backgrounds[cam]
             delta = None if self.deltas is None else self.deltas[k]
-            base = baseline_silhouette(image, bg, self.config, k, log10_delta=delta)
-            imp = improved_silhouette(image, bg, self.config)
-            masks = {
-                "baseline": base.silhouette,
-                "eq5": imp.foreground,
-                "shadow": imp.shadow,
-                "shadow_free": imp.shadow_free,
-                "improved": imp.silhouette,
-            }
+            masks: dict = {}
+            if "baseline" in self.kinds:
+                base = baseline_silhouette(image, bg, self.config, k, log10_delta=delta)
+                masks["baseline"] = base.silhouette
+            if "improved" in self.kinds:
+                imp = improved_silhouette(image, bg, self.config)
+                masks |= {
+                    "eq5": imp.foreground,
+                    "shadow": imp.shadow,
+                    "shadow_free": imp.shadow_free,
+                    "improved": imp.silhouette,
+                    "contours": imp.levelset.contours,
+                }
             if cam in truth:
                 for stage in ("baseline", "eq5", "shadow_free", "improved"):
-                    f = segmentation_scores(masks[stage], truth[cam]).f_measure
-                    scalars[f"F/{stage}/{cam}"] = f
-            out[cam] = masks | {"contours": imp.levelset.contours}
+                    if stage in masks:
+                        f = segmentation_scores(masks[stage], truth[cam]).f_measure
+                        scalars[f"F/{stage}/{cam}"] = f
+            out[cam] = masks
         packet.data["silhouettes"] = out
+
+
+@dataclass(frozen=True)
+class LayerSnapshot:
+    """One annealing layer of one frame, for recording.
+
+    Attributes
+    ----------
+    layer : int
+        m, from M (first, widest) down to 1.
+    roots : (N, 3) ndarray
+        Root (pelvis) positions of the particles, world mm.
+    weights : (N,) ndarray
+        Normalised weights (they sum to 1).
+    beta : float
+        Annealing exponent of the layer.
+    """
+
+    layer: int
+    roots: np.ndarray
+    weights: np.ndarray
+    beta: float
+
+
+class TrackerStage:
+    """Track one frame with a :class:`~humantrack.tracking.tracker.BodyTracker`.
+
+    Reads ``silhouettes[cam][kind]`` (full-resolution bool masks, from
+    :class:`SilhouetteStage`); adds ``estimate`` (the
+    :class:`~humantrack.tracking.tracker.FrameEstimate`), ``est_state`` (D,), ``est_markers``
+    (15, 3) mm, ``est_parts`` (15, 2, 3) mm (proximal and distal end of every part),
+    ``scalars["theta/<cam>"]`` and ``scalars["view_cost/<cam>"]``, and with ``record_layers``
+    ``layers``: a list of :class:`LayerSnapshot`, layer M first.
+
+    Parameters
+    ----------
+    tracker : BodyTracker
+        Initialised (or restored from a checkpoint) before the first frame.
+    cameras : sequence of str
+        Camera order of the tracker.
+    kind : {"baseline", "improved"}
+        Which silhouettes to fit.
+    record_layers : bool
+    """
+
+    def __init__(
+        self,
+        tracker: BodyTracker,
+        cameras: Sequence[str],
+        kind: str = "improved",
+        record_layers: bool = False,
+    ) -> None:
+        self.tracker = tracker
+        self.cameras = list(cameras)
+        self.kind = kind
+        self.record_layers = record_layers
+
+    def process(self, packet: FramePacket) -> None:
+        scale = self.tracker.config.scale
+        sils = [
+            block_downsample(packet.data["silhouettes"][c][self.kind], scale) for c in self.cameras
+        ]
+        layers: list[LayerSnapshot] = []
+
+        def on_layer(m: int, particles: np.ndarray, log_weights: np.ndarray, beta: float) -> None:
+            w = np.exp(log_weights - np.max(log_weights))
+            layers.append(LayerSnapshot(m, particles[:, :3].copy(), w / w.sum(), beta))
+
+        est = self.tracker.step(sils, on_layer if self.record_layers else None)
+        shape = self.tracker.model.shape
+        packet.data["estimate"] = est
+        packet.data["est_state"] = est.state
+        packet.data["est_parts"] = part_endpoints(forward_kinematics(est.state, shape), shape)[0]
+        packet.data["est_markers"] = markers(est.state, shape)[0]
+        scalars = packet.data.setdefault("scalars", {})
+        for k, cam in enumerate(self.cameras):
+            scalars[f"theta/{cam}"] = float(est.theta[k])
+            scalars[f"view_cost/{cam}"] = float(est.view_costs[k])
+        if self.record_layers:
+            packet.data["layers"] = layers
+
+
+def pose_errors(
+    estimate: np.ndarray, truth: np.ndarray, cameras: Sequence[Camera]
+) -> tuple[np.ndarray, np.ndarray]:
+    """HumanEva errors of markers (T, 15, 3) against the truth (T, 15, 3), mm.
+
+    Returns the 3-D error per frame (T,) mm and the 2-D error per frame and view (T, K) px,
+    both markers projected with the project's own lens model.
+    """
+    estimate, truth = np.asarray(estimate, float), np.asarray(truth, float)
+    e3 = pose_error_3d(estimate, truth)
+    e2 = np.empty((len(e3), len(cameras)))
+    n = estimate.shape[-2]
+    for k, cam in enumerate(cameras):
+        a = cam.project(estimate.reshape(-1, 3)).reshape(-1, n, 2)
+        b = cam.project(truth.reshape(-1, 3)).reshape(-1, n, 2)
+        e2[:, k] = pose_error_2d(a, b)
+    return e3, e2
+
+
+class PoseErrorStage:
+    """The estimate's HumanEva errors against the ground truth, when the packet has it.
+
+    Reads ``est_markers`` and ``gt_markers`` (15, 3); adds ``errors`` ((K + 1,) ndarray: the
+    3-D error mm, then the 2-D error px per view), ``scalars["error_3d_mm"]`` and
+    ``scalars["error_2d_px/<cam>"]``.
+    """
+
+    def __init__(self, cameras: Sequence[Camera]) -> None:
+        self.cameras = list(cameras)
+
+    def process(self, packet: FramePacket) -> None:
+        truth = packet.data.get("gt_markers")
+        if truth is None or "est_markers" not in packet.data:
+            return
+        e3, e2 = pose_errors(packet.data["est_markers"][None], truth[None], self.cameras)
+        packet.data["errors"] = np.concatenate([e3, e2[0]])
+        scalars = packet.data.setdefault("scalars", {})
+        scalars["error_3d_mm"] = float(e3[0])
+        for k, cam in enumerate(self.cameras):
+            scalars[f"error_2d_px/{cam.name}"] = float(e2[0, k])

@@ -129,19 +129,24 @@ def test_model_render_stage_draws_every_view(retargeted):
         assert np.count_nonzero(labels) > 500
 
 
-def test_demo_command_films_tracks_truth_and_records(tmp_path, capsys):
+def test_demo_command_films_tracks_three_methods_and_records(tmp_path, capsys):
     out, cache = tmp_path / "demo", tmp_path / "cache"
-    args = ["demo", "--out", str(out), "--cache", str(cache), "--clips", "jog", "--frames", "3"]
-    assert main([*args, "--scale", "4"]) == 0
+    args = ["demo", "--quick", "--out", str(out), "--cache", str(cache), "--frames", "3"]
+    assert main(args) == 0
     printed = capsys.readouterr().out
-    assert "rerun " in printed and "jog" in printed and "IoU C1" in printed
+    assert "rerun " in printed and "jog" in printed and "3 improved + adaptive" in printed
     assert (cache / "jog" / "sequence.toml").is_file()
-    assert (out / "jog" / "metrics.csv").is_file()
-    rec = out / "jog" / "demo.rrd"
+    for name in ("errors.csv", "summary.csv", "error_jog.png", "jog.rrd"):
+        assert (out / name).is_file(), name
+    for k in (1, 2, 3):
+        assert (out / "jog" / f"method{k}" / "metrics.csv").is_file()
+    rec = out / "jog.rrd"
     assert rrd_frames(rec, "/world/ground_truth/markers") == {0, 1, 2}
     ents = rrd_entities(rec)
-    assert "SegmentationImage:buffer" in ents["/world/C1/image/truth"]
-    assert "SegmentationImage:buffer" in ents["/world/C1/image/model"]
+    assert "EncodedImage:blob" in ents["/world/C1/image/truth"]
+    for k in (1, 2, 3):
+        assert "Capsules3D:lengths" in ents[f"/world/method{k}/body"]
+        assert "Scalars:scalars" in ents[f"/metrics/error_3d_mm/method{k}"]
 
 
 def test_demo_refuses_an_unknown_clip(capsys):

@@ -23,24 +23,48 @@ Packet entries it records (when present in ``packet.data``)
     shadow mask, the baseline and final silhouettes as segmentation images under
     ``world/<cam>/image/silhouette/``, and the level-set contour as 2-D line strips.
 ``scalars`` : dict of str to float
-    Time series under ``metrics/<name>``.
+    Time series under ``metrics/<name>`` (with a ``scalar_group`` g, ``metrics/<head>/g/<rest>``
+    so that the runs of several methods share a panel).
+``est_markers`` : (15, 3) ndarray
+    The tracker's estimated markers: ``world/<estimate>/skeleton`` in 3-D and projected as
+    ``world/<cam>/image/<estimate>/skeleton``.
+``est_parts`` : (15, 2, 3) ndarray
+    End points of the estimated body's parts, drawn as capsules at ``world/<estimate>/body``
+    (radii from ``context.info["part_radii"]``, (15,) mm), coloured by part.
+``est_labels`` : dict of camera name to (h, w) uint8
+    Part labels of the estimated body (any 1/s resolution); their outlines, per part and in the
+    project's own lens model, as ``world/<cam>/image/<estimate>/outline`` line strips.
+``layers`` : list of LayerSnapshot
+    The particles of every annealing layer (root positions, radius growing with weight) at
+    ``world/<estimate>/particles`` on the ``layer`` timeline, which counts layers over the whole
+    run (``frame * M + (M - m)``), and each layer's ``beta`` under ``metrics/beta``.
 ``packet.images``
     RGB frames, JPEG-compressed, as ``world/<cam>/image``.
 """
 
 from __future__ import annotations
 
+import os
+from collections.abc import Sequence
 from pathlib import Path
 
+import cv2
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+import rerun.chunk as rrc
 
 from humantrack.body.layout import PART_NAMES, SKELETON_EDGES
 from humantrack.camera import Camera
 from humantrack.runner import FramePacket, RunContext
 
-__all__ = ["RerunSink", "PART_COLORS", "default_blueprint"]
+__all__ = [
+    "RerunSink",
+    "PART_COLORS",
+    "TRACK_SERIES",
+    "compact_recording",
+    "default_blueprint",
+]
 
 #: One colour per part (RGB), left side blue-ish, right side orange-ish, as in the paper's figures.
 PART_COLORS: dict[str, tuple[int, int, int]] = {
@@ -61,24 +85,45 @@ PART_COLORS: dict[str, tuple[int, int, int]] = {
     "foot_r": (245, 175, 90),
 }
 _GT_COLOR = (40, 220, 90)
+_EST_COLOR = (250, 60, 60)
 _TRUTH_COLORS = {1: (40, 220, 90), 2: (220, 40, 200)}
 #: Silhouette stages logged, with their class id in the silhouette annotation context.
 _SILHOUETTE_CLASSES = {"eq5": 1, "shadow": 2, "baseline": 3, "improved": 4}
+_SILHOUETTE_COLORS = {1: (80, 160, 255), 2: (220, 40, 200), 3: (255, 140, 0), 4: (40, 220, 90)}
 
 
 def _camera_entity(cam: Camera) -> str:
     return f"world/{cam.name}"
 
 
-def default_blueprint(cameras: list[Camera]) -> rrb.Blueprint:
-    """A 3-D view of the rig beside a grid of the camera views, and a metrics panel."""
+#: Time-series panels of a tracking recording: (panel name, entity origin).
+TRACK_SERIES: tuple[tuple[str, str], ...] = (
+    ("3-D error (mm)", "metrics/error_3d_mm"),
+    ("2-D error (px)", "metrics/error_2d_px"),
+    ("view weights theta", "metrics/theta"),
+)
+
+
+def default_blueprint(
+    cameras: Sequence[Camera], series: Sequence[tuple[str, str]] = (("metrics", "metrics"),)
+) -> rrb.Blueprint:
+    """A 3-D view of the rig, body and particles above time-series panels, beside a grid of the
+    camera views (each holding the image, silhouette stages, projected model and ground truth).
+
+    Parameters
+    ----------
+    cameras : sequence of Camera
+    series : sequence of (str, str)
+        One time-series panel per (name, origin entity), e.g. :data:`TRACK_SERIES`.
+    """
     views = [rrb.Spatial2DView(origin=f"{_camera_entity(c)}/image", name=c.name) for c in cameras]
+    panels = [rrb.TimeSeriesView(origin=origin, name=name) for name, origin in series]
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial3DView(origin="world", name="rig and body"),
-                rrb.TimeSeriesView(origin="metrics", name="metrics"),
-                row_shares=[3, 1],
+                rrb.Spatial3DView(origin="world", name="rig, body and particles"),
+                *panels,
+                row_shares=[3] + [1] * len(panels),
             ),
             rrb.Grid(*views),
             column_shares=[2, 3],
@@ -100,6 +145,34 @@ class RerunSink:
         Quality of the JPEG-compressed RGB frames.
     frustum_mm : float
         Distance of the drawn image plane from each camera centre, mm.
+    series : sequence of (str, str)
+        Time-series panels of the default blueprint (see :func:`default_blueprint`).
+    estimate_name : str
+        Entity name of the tracker's estimate (``world/<estimate_name>/...``).
+    scalar_group : str, optional
+        Group inserted in the scalars' entity paths (see the module notes).
+    record_images, record_truth, record_silhouettes : bool
+        Whether to log the camera frames, the ground truth (masks and skeleton) and the
+        silhouette stages when packets carry them.
+    recording_id : str, optional
+        Rerun recording id (default: the run's name); two files with the same id open as one
+        recording.
+    silhouette_stages : sequence of str
+        Which silhouette stages to log (default all: ``eq5``, ``shadow``, ``baseline``,
+        ``improved`` and ``contour``).
+    compact : bool
+        Rewrite the file when the recording ends (:func:`compact_recording`); it holds the
+        whole recording in memory meanwhile, so it is for bounded runs such as the demo.
+    masks_as_png : bool
+        Log the ground-truth and silhouette masks as colour PNG overlays (``EncodedImage``,
+        about 4 kB each) instead of ``SegmentationImage`` (about 17 kB each in an ``.rrd``),
+        so that long recordings stay small.
+
+    Attributes
+    ----------
+    keep_open : bool
+        When true, :meth:`close` only flushes, so that several runs (the demo's methods) log to
+        one recording; set it false before the last close.
     """
 
     def __init__(
@@ -108,19 +181,49 @@ class RerunSink:
         application_id: str = "humantrack",
         jpeg_quality: int = 75,
         frustum_mm: float = 400.0,
+        series: Sequence[tuple[str, str]] = (("metrics", "metrics"),),
+        estimate_name: str = "estimate",
+        scalar_group: str | None = None,
+        record_images: bool = True,
+        record_truth: bool = True,
+        record_silhouettes: bool = True,
+        recording_id: str | None = None,
+        masks_as_png: bool = False,
+        silhouette_stages: Sequence[str] = ("eq5", "shadow", "baseline", "improved", "contour"),
+        compact: bool = False,
     ) -> None:
         self.path = Path(path)
         self.application_id = application_id
         self.jpeg_quality = int(jpeg_quality)
         self.frustum_mm = float(frustum_mm)
+        self.series = tuple(series)
+        self.estimate_name = estimate_name
+        self.scalar_group = scalar_group
+        self.record_images = record_images
+        self.record_truth = record_truth
+        self.record_silhouettes = record_silhouettes
+        self.recording_id = recording_id
+        self.masks_as_png = masks_as_png
+        self.silhouette_stages = tuple(silhouette_stages)
+        self.compact = compact
+        self.keep_open = False
         self.rec: rr.RecordingStream | None = None
         self.cameras: list[Camera] = []
+        self.part_radii = np.full(len(PART_NAMES), 40.0)
 
     def open(self, context: RunContext) -> None:
+        """Start the recording (static rig and annotations); continue it if already open."""
+        radii = context.info.get("part_radii")
+        if radii is not None:
+            self.part_radii = np.asarray(radii, dtype=np.float64)
+        if self.rec is not None:
+            return
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.cameras = list(context.cameras)
-        rec = rr.RecordingStream(self.application_id, recording_id=f"{context.name}")
-        rec.save(self.path, default_blueprint=default_blueprint(self.cameras))
+        rec = rr.RecordingStream(
+            self.application_id, recording_id=self.recording_id or f"{context.name}"
+        )
+        rec.save(self.path, default_blueprint=default_blueprint(self.cameras, self.series))
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         rec.log(
             "world",
@@ -148,10 +251,10 @@ class RerunSink:
                 rr.AnnotationContext(
                     [
                         (0, "background", (0, 0, 0, 0)),
-                        (1, "eq. 5 foreground", (80, 160, 255)),
-                        (2, "eq. 6 shadow", (220, 40, 200)),
-                        (3, "baseline silhouette", (255, 140, 0)),
-                        (4, "improved silhouette", (40, 220, 90)),
+                        (1, "eq. 5 foreground", _SILHOUETTE_COLORS[1]),
+                        (2, "eq. 6 shadow", _SILHOUETTE_COLORS[2]),
+                        (3, "baseline silhouette", _SILHOUETTE_COLORS[3]),
+                        (4, "improved silhouette", _SILHOUETTE_COLORS[4]),
                     ]
                 ),
                 static=True,
@@ -175,13 +278,13 @@ class RerunSink:
             raise RuntimeError("RerunSink.write before open")
         rec.set_time("frame", sequence=int(packet.index))
         for cam in self.cameras:
-            image = packet.images.get(cam.name)
+            image = packet.images.get(cam.name) if self.record_images else None
             if image is not None:
                 rec.log(
                     f"{_camera_entity(cam)}/image",
                     rr.Image(image).compress(jpeg_quality=self.jpeg_quality),
                 )
-        markers = packet.data.get("gt_markers")
+        markers = packet.data.get("gt_markers") if self.record_truth else None
         if markers is not None:
             self.log_skeleton("world/ground_truth", markers)
         labels = packet.data.get("model_labels")
@@ -193,8 +296,8 @@ class RerunSink:
                         f"{_camera_entity(cam)}/image/model",
                         rr.SegmentationImage(full, opacity=0.5),
                     )
-        masks = packet.data.get("gt_masks", {})
-        shadows = packet.data.get("gt_shadows", {})
+        masks = packet.data.get("gt_masks", {}) if self.record_truth else {}
+        shadows = packet.data.get("gt_shadows", {}) if self.record_truth else {}
         for cam in self.cameras:
             if cam.name in masks or cam.name in shadows:
                 truth = np.zeros((cam.height, cam.width), dtype=np.uint8)
@@ -202,27 +305,86 @@ class RerunSink:
                     truth[shadows[cam.name]] = 2
                 if cam.name in masks:
                     truth[masks[cam.name]] = 1
-                rec.log(
-                    f"{_camera_entity(cam)}/image/truth", rr.SegmentationImage(truth, opacity=0.4)
-                )
+                rec.log(f"{_camera_entity(cam)}/image/truth", self._mask(truth, _TRUTH_COLORS, 0.4))
         for cam in self.cameras:
             sil = packet.data.get("silhouettes", {}).get(cam.name)
-            if sil is None:
+            if sil is None or not self.record_silhouettes:
                 continue
             base = f"{_camera_entity(cam)}/image/silhouette"
             for stage, class_id in _SILHOUETTE_CLASSES.items():
-                if stage in sil:
-                    rec.log(
-                        f"{base}/{stage}",
-                        rr.SegmentationImage(sil[stage].astype(np.uint8) * class_id, opacity=0.5),
-                    )
-            if sil.get("contours"):
+                if stage in sil and stage in self.silhouette_stages:
+                    classes = sil[stage].astype(np.uint8) * class_id
+                    rec.log(f"{base}/{stage}", self._mask(classes, _SILHOUETTE_COLORS, 0.5))
+            if sil.get("contours") and "contour" in self.silhouette_stages:
                 rec.log(
                     f"{base}/contour",
                     rr.LineStrips2D(sil["contours"], radii=0.8, colors=(255, 220, 0)),
                 )
+        self._log_estimate(packet)
         for name, value in packet.data.get("scalars", {}).items():
-            rec.log(f"metrics/{name}", rr.Scalars([float(value)]))
+            rec.log(self._scalar_entity(name), rr.Scalars([float(value)]))
+        layers = packet.data.get("layers")
+        if layers:
+            self._log_layers(packet.index, layers)
+
+    def _mask(self, classes: np.ndarray, colors: dict, opacity: float):
+        """A class image (H, W) uint8 as a segmentation image or a colour PNG overlay."""
+        if not self.masks_as_png:
+            return rr.SegmentationImage(classes, opacity=opacity)
+        rgba = np.zeros((*classes.shape, 4), dtype=np.uint8)
+        for class_id, color in colors.items():
+            rgba[classes == class_id] = (*color[::-1], int(255 * opacity))  # OpenCV wants BGRA
+        ok, png = cv2.imencode(".png", rgba)
+        if not ok:
+            raise RuntimeError("cannot encode a mask as PNG")
+        return rr.EncodedImage(contents=png.tobytes(), media_type="image/png")
+
+    def _scalar_entity(self, name: str) -> str:
+        if self.scalar_group is None:
+            return f"metrics/{name}"
+        head, _, rest = name.partition("/")
+        return f"metrics/{head}/{self.scalar_group}" + (f"/{rest}" if rest else "")
+
+    def _log_estimate(self, packet: FramePacket) -> None:
+        rec = self.rec
+        assert rec is not None
+        base = f"world/{self.estimate_name}"
+        est = packet.data.get("est_markers")
+        if est is not None:
+            self.log_skeleton(
+                f"{base}/skeleton",
+                est,
+                color=_EST_COLOR,
+                image_name=f"{self.estimate_name}/skeleton",
+            )
+        parts = packet.data.get("est_parts")
+        if parts is not None:
+            rec.log(f"{base}/body", _capsules(parts, self.part_radii))
+        for cam in self.cameras:
+            labels = packet.data.get("est_labels", {}).get(cam.name)
+            if labels is None:
+                continue
+            strips, ids = _label_outlines(labels, cam.height // labels.shape[0])
+            rec.log(
+                f"{_camera_entity(cam)}/image/{self.estimate_name}/outline",
+                rr.LineStrips2D(strips, class_ids=ids, radii=1.0),
+            )
+
+    def _log_layers(self, frame: int, layers: list) -> None:
+        rec = self.rec
+        assert rec is not None
+        n_layers = len(layers)
+        for j, snap in enumerate(layers):
+            rec.set_time("layer", sequence=int(frame) * n_layers + j)
+            w = np.asarray(snap.weights, dtype=np.float64)
+            rel = w / max(float(w.max()), 1e-300)
+            colors = np.stack([255 * rel, 80 + 0 * rel, 255 * (1 - rel)], axis=1).astype(np.uint8)
+            rec.log(
+                f"world/{self.estimate_name}/particles",
+                rr.Points3D(snap.roots, radii=4.0 + 16.0 * np.sqrt(rel), colors=colors),
+            )
+            rec.log(self._scalar_entity(f"beta/layer{snap.layer}"), rr.Scalars([snap.beta]))
+        rec.disable_timeline("layer")
 
     def log_skeleton(
         self,
@@ -230,9 +392,11 @@ class RerunSink:
         markers: np.ndarray,
         project: bool = True,
         color: tuple[int, int, int] = _GT_COLOR,
+        image_name: str = "ground_truth",
     ) -> None:
         """Log 15 markers (15, 3) as points and bones at ``entity`` for the current frame, and
-        with ``project`` their projection into every view (the project's lens model)."""
+        with ``project`` their projection into every view (the project's lens model) at
+        ``world/<cam>/image/<image_name>``."""
         rec = self.rec
         if rec is None:
             raise RuntimeError("RerunSink.log_skeleton before open")
@@ -245,14 +409,76 @@ class RerunSink:
             uv, depth = cam.project(markers, return_depth=True)
             if np.all(depth > 0):
                 rec.log(
-                    f"{_camera_entity(cam)}/image/ground_truth",
+                    f"{_camera_entity(cam)}/image/{image_name}",
                     rr.LineStrips2D(uv[edges], radii=1.5, colors=color),
                 )
 
     def close(self) -> None:
-        if self.rec is not None:
-            self.rec.flush()
-            self.rec = None
+        """Flush; end the recording unless :attr:`keep_open` (then, with ``compact``, rewrite
+        the file with fewer, larger chunks: about half the size)."""
+        if self.rec is None:
+            return
+        self.rec.flush()
+        if self.keep_open:
+            return
+        rec, self.rec = self.rec, None
+        rec.disconnect()
+        if self.compact:
+            compact_recording(self.path, default_blueprint(self.cameras, self.series))
+
+
+def compact_recording(path: str | Path, blueprint: rrb.Blueprint | None = None) -> None:
+    """Rewrite an ``.rrd`` with its chunks merged (fewer, larger, better compressed), keeping
+    its application and recording ids; the file is replaced atomically. Loads it into memory."""
+    path = Path(path)
+    reader = rrc.RrdReader(path)
+    entry = reader.recordings()[0]
+    store = reader.stream().collect()
+    tmp = path.with_name(f".{path.name}.compact")
+    rec = rr.RecordingStream(entry.application_id, recording_id=entry.recording_id)
+    rec.save(tmp, default_blueprint=blueprint)
+    rr.send_chunks(store, recording=rec)
+    rec.flush()
+    rec.disconnect()
+    os.replace(tmp, path)
+
+
+def _capsules(parts: np.ndarray, radii: np.ndarray) -> rr.Capsules3D:
+    """Capsules from (15, 2, 3) part end points: Rerun's capsule runs along its local +z."""
+    start, axis = parts[:, 0], parts[:, 1] - parts[:, 0]
+    length = np.linalg.norm(axis, axis=1)
+    d = axis / np.maximum(length, 1e-9)[:, None]
+    z = np.array([0.0, 0.0, 1.0])
+    cross = np.cross(z, d)  # rotation axis * sin(angle)
+    cos = d @ z
+    quats = np.concatenate([cross, (1.0 + cos)[:, None]], axis=1)  # unnormalised, xyzw
+    flip = cos < -1 + 1e-9  # pointing straight down: half turn about x
+    quats[flip] = [1.0, 0.0, 0.0, 0.0]
+    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
+    return rr.Capsules3D(
+        lengths=length,
+        radii=radii,
+        translations=start,
+        quaternions=quats,
+        class_ids=np.arange(1, len(parts) + 1),
+        fill_mode=rr.components.FillMode.MajorWireframe,
+    )
+
+
+def _label_outlines(labels: np.ndarray, scale: int) -> tuple[list[np.ndarray], list[int]]:
+    """Outline of every part in a 1/``scale`` label image, as full-resolution pixel polylines."""
+    strips, ids = [], []
+    for label in np.unique(labels):
+        if label == 0:
+            continue
+        mask = (labels == label).astype(np.uint8)
+        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        for c in contours:
+            pts = c[:, 0, :].astype(np.float64)
+            pts = (pts + 0.5) * scale - 0.5
+            strips.append(np.vstack([pts, pts[:1]]))
+            ids.append(int(label))
+    return strips, ids
 
 
 def _to_full_resolution(image: np.ndarray, cam: Camera) -> np.ndarray:

@@ -1,0 +1,380 @@
+"""``humantrack track`` and ``humantrack evaluate``: track a sequence folder into a run folder.
+
+The job streams the sequence (docs/sequence-format.md) frame by frame through the runner:
+reader, silhouette stage (improved chain by default, or the baseline), body tracker (started at
+the ground-truth state of the first frame), pose errors when ground truth exists, and sinks:
+the Rerun recording and the run folder's tables and checkpoints. Nothing is kept per frame, so
+memory does not grow with the sequence length.
+
+Run folder
+----------
+``config.toml``
+    The resolved configuration (every setting, as run).
+``run.toml``
+    The sequence it tracked, the frames, the method, the settings' fingerprint and whether the
+    run is complete.
+``joints.csv``, ``poses.csv``, ``views.csv``, ``metrics.csv``, ``joints.trc``
+    Results (see :mod:`humantrack.outputs`).
+``checkpoint.npz``
+    Filter state for ``--resume`` (:mod:`humantrack.checkpoint`).
+``track.log``
+    Every log line of every (resumed) run.
+``track.rrd``
+    The recording; a resumed run writes ``track.from<NNNNNN>.rrd`` beside it with the same
+    recording id, so ``rerun track.rrd track.from*.rrd`` opens them as one recording.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from humantrack import __version__
+from humantrack.checkpoint import fingerprint, load_checkpoint
+from humantrack.config import TrackConfig, config_to_toml
+from humantrack.errors import InputError, SequenceError
+from humantrack.fileio import atomic_write_text
+from humantrack.io import toml_write
+from humantrack.io.sequence import Sequence as SequenceFolder
+from humantrack.io.tables import read_joints_csv
+from humantrack.outputs import RunTables, format_row, metrics_columns, write_trc
+from humantrack.progress import LOGGER_NAME, run_logging
+from humantrack.record.rerun_sink import TRACK_SERIES, RerunSink
+from humantrack.record.run_folder import RunFolderSink
+from humantrack.runner import FramePacket, RunContext, Runner
+from humantrack.stages import (
+    ModelRenderStage,
+    PoseErrorStage,
+    SilhouetteStage,
+    TrackerStage,
+    pose_errors,
+    sequence_backgrounds,
+    sequence_packets,
+)
+from humantrack.tracking.tracker import BodyTracker
+
+__all__ = ["TrackInputs", "TrackResult", "open_track_inputs", "run_track", "evaluate_run"]
+
+log = logging.getLogger(LOGGER_NAME)
+
+
+@dataclass
+class TrackInputs:
+    """A sequence checked for tracking: the folder, the body shape and the starting state."""
+
+    sequence: SequenceFolder
+    shape: object
+    initial_state: np.ndarray
+    has_truth_joints: bool
+    n_frames: int
+
+
+@dataclass(frozen=True)
+class TrackResult:
+    """What a call of :func:`run_track` did.
+
+    Attributes
+    ----------
+    out_dir : Path
+    start : int
+        First frame tracked by this call (0, or where a resumed run continued).
+    frames : int
+        Frames in the results (the run's length).
+    seconds : float
+        Wall time of this call's tracking.
+    recording : Path or None
+    mean_error_3d_mm : float or None
+        Mean 3-D error over the run's frames (None without ground truth).
+    """
+
+    out_dir: Path
+    start: int
+    frames: int
+    seconds: float
+    recording: Path | None
+    mean_error_3d_mm: float | None
+
+
+def open_track_inputs(sequence_dir: str | Path, config: TrackConfig) -> TrackInputs:
+    """Open and check a sequence for tracking, before any long work.
+
+    Raises
+    ------
+    SequenceError
+        The folder does not follow the sequence format, or has no starting state.
+    """
+    seq = SequenceFolder(sequence_dir)
+    states = seq.ground_truth_states()
+    shape = seq.ground_truth_shape()
+    if states is None or shape is None or len(states[0]) == 0 or states[0][0] != 0:
+        missing = "groundtruth/states.csv" if states is None else "groundtruth/shape.toml"
+        if states is not None and shape is not None:
+            missing = "groundtruth/states.csv (a row for frame 0)"
+        raise SequenceError(
+            f"cannot start tracking: the tracker starts at the body state of the first frame, "
+            f"expected in {missing} (with the body shape in groundtruth/shape.toml); starting "
+            "from init_joints.csv alone is not implemented yet",
+            path=seq.root / missing.split(" ")[0],
+        )
+    n = seq.n_frames if config.run.max_frames == 0 else min(config.run.max_frames, seq.n_frames)
+    return TrackInputs(seq, shape, states[1][0], seq.ground_truth_joints() is not None, n)
+
+
+def _fingerprint(seq: SequenceFolder, config: TrackConfig) -> str:
+    settings = replace(config, run=replace(config.run, max_frames=0))
+    return fingerprint(config_to_toml(settings), str(seq.root.resolve()), str(seq.n_frames))
+
+
+def _write_run_info(
+    out: Path, seq: SequenceFolder, config: TrackConfig, n: int, fp: str, done: int
+):
+    info = {
+        "humantrack": __version__,
+        "sequence": str(seq.root.resolve()),
+        "name": seq.info.name,
+        "fps": seq.info.fps,
+        "frames": n,
+        "frames_done": done,
+        "complete": done >= n,
+        "method": config.method,
+        "seed": config.run.seed,
+        "fingerprint": fp,
+    }
+    atomic_write_text(out / "run.toml", toml_write.dumps(info))
+
+
+def _baseline_deltas(seq: SequenceFolder, config: TrackConfig, backgrounds) -> tuple | None:
+    if config.run.silhouettes != "baseline" or not config.run.calibrate_baseline_delta:
+        return None
+    if seq.ground_truth_mask(seq.camera_names[0], 0, "shadows") is None:
+        return None
+    from humantrack.evaluate_silhouettes import calibrate_baseline_delta
+
+    deltas = calibrate_baseline_delta(seq, backgrounds)
+    log.info("baseline log10 delta per camera, from the true shadows: %s", deltas)
+    return deltas
+
+
+def run_track(
+    sequence_dir: str | Path,
+    out_dir: str | Path,
+    config: TrackConfig,
+    resume: bool = False,
+    force: bool = False,
+    progress: Callable[[str, int, int], None] | None = None,
+    on_frame: Callable[[FramePacket], None] | None = None,
+    recorder: RerunSink | None = None,
+    console: bool = True,
+) -> TrackResult:
+    """Track a sequence folder into ``out_dir`` (see the module notes).
+
+    Parameters
+    ----------
+    sequence_dir, out_dir : str or Path
+    config : TrackConfig
+        Resolved settings (:func:`humantrack.config.load_config`).
+    resume : bool
+        Continue the run in ``out_dir`` from its checkpoint (same settings; ``max_frames`` may
+        differ). The results equal those of an uninterrupted run.
+    force : bool
+        Start again in a folder that holds a previous run.
+    progress : callable, optional
+        ``progress(label, done, total)`` after every frame.
+    on_frame : callable, optional
+        Called with every finished packet (after the sinks).
+    recorder : RerunSink, optional
+        Record to this sink instead of ``out_dir/track.rrd`` (the demo shares one).
+    console : bool
+        Also log to standard error (the log file is always written).
+    """
+    out = Path(out_dir)
+    inputs = open_track_inputs(sequence_dir, config)
+    seq, n = inputs.sequence, inputs.n_frames
+    fp = _fingerprint(seq, config)
+    ckpt_path = out / "checkpoint.npz"
+    checkpoint = None
+    if resume:
+        checkpoint = load_checkpoint(ckpt_path)
+        if checkpoint.fingerprint != fp:
+            raise InputError(
+                "cannot resume: this run folder was tracked with other settings or another "
+                "sequence (its config.toml and run.toml say which); resume with those, or start "
+                "again with --force",
+                path=ckpt_path,
+            )
+    elif not force and any((out / f).exists() for f in ("checkpoint.npz", "joints.csv")):
+        raise InputError(
+            "the folder holds a previous run: pass --resume to continue it or --force to start "
+            "again",
+            path=out,
+        )
+    elif force:
+        for name in ("checkpoint.npz", "track.log"):
+            (out / name).unlink(missing_ok=True)
+        for old in out.glob("track.from*.rrd"):
+            old.unlink()
+    start = 0 if checkpoint is None else checkpoint.next_frame
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(
+        out / "config.toml",
+        config_to_toml(config, header=f"resolved configuration of {seq.root.resolve()}"),
+    )
+    t0 = time.perf_counter()
+    with run_logging(out / "track.log", config.output.log_level, console=console):
+        _write_run_info(out, seq, config, n, fp, start)
+        log.info(
+            "track %s: frames %d-%d of %d, %d views, method %s, seed %d",
+            seq.root, start, n - 1, seq.n_frames, len(seq.cameras), config.method, config.run.seed,
+        )  # fmt: skip
+        recording = None
+        if start < n:
+            recording = _track_frames(
+                inputs, out, config, checkpoint, fp, start, progress, on_frame, recorder
+            )
+        tables_done = _finish(out, seq, config, n, fp, inputs.has_truth_joints)
+        seconds = time.perf_counter() - t0
+        log.info("%d frames tracked in %.1f s; results in %s", n - start, seconds, out)
+    return TrackResult(out, start, n, seconds, recording, tables_done)
+
+
+def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame, recorder):
+    seq, n, out_cfg = inputs.sequence, inputs.n_frames, config.output
+    names = list(seq.camera_names)
+    backgrounds = sequence_backgrounds(seq, config.silhouette, log=log.info)
+    deltas = _baseline_deltas(seq, config, backgrounds)
+    tracker = BodyTracker(
+        inputs.shape, seq.cameras, config.tracker, np.random.default_rng(config.run.seed)
+    )
+    if checkpoint is None:
+        tracker.initialise(inputs.initial_state)
+    else:
+        tracker.load_state_dict(checkpoint.tracker)
+        log.info("resuming from the checkpoint after frame %d", start - 1)
+    record = recorder is not None or out_cfg.record
+    stages = [
+        SilhouetteStage(backgrounds, config.silhouette, names, deltas, (config.run.silhouettes,)),
+        TrackerStage(tracker, names, config.run.silhouettes, record and out_cfg.record_particles),
+        PoseErrorStage(seq.cameras),
+    ]
+    sinks = []
+    recording = None
+    if record:
+        outline = ModelRenderStage(
+            inputs.shape, seq.cameras, out_cfg.outline_scale, "est_state", "est_labels"
+        )
+        stages.append(outline)
+        if recorder is None:
+            recording = out / ("track.rrd" if start == 0 else f"track.from{start:06d}.rrd")
+            recorder = RerunSink(
+                recording,
+                application_id="humantrack-track",
+                jpeg_quality=out_cfg.jpeg_quality,
+                series=TRACK_SERIES,
+                record_images=out_cfg.record_images,
+                record_silhouettes=out_cfg.record_silhouettes,
+                recording_id=f"{seq.info.name}-{fp}",
+                masks_as_png=True,
+                silhouette_stages=out_cfg.silhouette_stages,
+            )
+        else:
+            recording = recorder.path
+        sinks.append(recorder)
+    tables = RunTables(out, names, inputs.has_truth_joints)
+    sinks.append(
+        RunFolderSink(
+            tables,
+            out / "checkpoint.npz",
+            tracker.state_dict,
+            fp,
+            every=out_cfg.checkpoint_every,
+            last_frame=n - 1,
+            sizes=None if checkpoint is None else checkpoint.table_sizes,
+        )
+    )
+    radii = inputs.shape.cone_table().radii.mean(axis=(1, 2))
+    context = RunContext(
+        seq.info.name, seq.cameras, seq.info.fps, n, info={"part_radii": radii, "config": config}
+    )
+
+    def step(packet: FramePacket) -> None:
+        err = packet.data.get("scalars", {}).get("error_3d_mm")
+        log.debug("frame %d: 3-D error %s mm", packet.index, "-" if err is None else f"{err:.1f}")
+        if progress is not None:
+            progress("tracked", packet.index + 1, n)
+        if on_frame is not None:
+            on_frame(packet)
+
+    Runner(context, sequence_packets(seq, start, n), stages, sinks).run(on_frame=step)
+    return recording
+
+
+def _finish(out: Path, seq, config, n: int, fp: str, with_truth: bool) -> float | None:
+    """After the last frame: the TRC, the run info; returns the mean 3-D error."""
+    write_trc(out / "joints.trc", out / "joints.csv", seq.info.fps)
+    _write_run_info(out, seq, config, n, fp, n)
+    if not with_truth:
+        return None
+    errors = pd.read_csv(out / "metrics.csv")["error_3d_mm"]
+    log.info("mean 3-D error %.1f mm (std %.1f) over %d frames", errors.mean(), errors.std(), n)
+    return float(errors.mean())
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Errors of a run folder against its sequence's ground truth."""
+
+    table: pd.DataFrame
+    summary: str
+
+
+def evaluate_run(run_dir: str | Path, write: bool = True) -> Evaluation:
+    """Recompute a run's errors from its ``joints.csv`` and the sequence's ground truth.
+
+    With ``write``, ``metrics.csv`` is rewritten (atomically) from the recomputed errors; for a
+    finished run it is byte-identical to the one the run wrote.
+    """
+    run = Path(run_dir)
+    info_path = run / "run.toml"
+    if not info_path.is_file():
+        raise InputError("not a run folder: run.toml is missing", path=info_path)
+    info = tomllib.loads(info_path.read_text(encoding="utf-8"))
+    seq = SequenceFolder(info["sequence"])
+    truth = seq.ground_truth_joints()
+    if truth is None:
+        raise SequenceError(
+            "cannot evaluate: the sequence has no ground truth", path=seq.root / "groundtruth"
+        )
+    frames, est = read_joints_csv(run / "joints.csv")
+    gt_index = {int(f): i for i, f in enumerate(truth[0])}
+    missing = [int(f) for f in frames if int(f) not in gt_index]
+    if missing:
+        raise SequenceError(
+            f"no ground-truth joints for frame {missing[0]}",
+            path=seq.root / "groundtruth" / "joints.csv",
+            frame=missing[0],
+        )
+    gt = truth[1][[gt_index[int(f)] for f in frames]]
+    e3, e2 = pose_errors(est, gt, seq.cameras)
+    values = np.column_stack([e3, e2])
+    columns = metrics_columns(seq.camera_names)
+    if write:
+        text = ",".join(["frame", *columns]) + "\n"
+        text += "".join(format_row(f, v, "%.6g") for f, v in zip(frames, values, strict=True))
+        atomic_write_text(run / "metrics.csv", text)
+    table = pd.DataFrame(values, columns=columns)
+    table.insert(0, "frame", frames)
+    lines = [
+        f"{run}: {len(frames)} frames of {info.get('name', seq.info.name)}, "
+        f"method {info.get('method', '?')}, seed {info.get('seed', '?')}",
+        f"3-D error: mean {e3.mean():.1f} mm, std {e3.std():.1f} mm, max {e3.max():.1f} mm",
+        "2-D error (px), mean per view: "
+        + ", ".join(f"{c} {e2[:, k].mean():.2f}" for k, c in enumerate(seq.camera_names)),
+    ]
+    return Evaluation(table, "\n".join(lines))
