@@ -38,6 +38,7 @@ from humantrack.fileio import atomic_write_text
 from humantrack.io.tables import joint_columns
 
 __all__ = [
+    "JOINT_DECIMALS",
     "AppendingCsv",
     "RunTables",
     "metrics_columns",
@@ -45,6 +46,10 @@ __all__ = [
     "format_row",
     "write_trc",
 ]
+
+
+#: Decimals of the joints table (mm); the run's errors are measured on the joints so rounded.
+JOINT_DECIMALS = 4
 
 
 def metrics_columns(cameras: Sequence[str]) -> list[str]:
@@ -140,7 +145,7 @@ class RunTables:
     def __init__(self, folder: str | Path, cameras: Sequence[str], with_metrics: bool) -> None:
         folder = Path(folder)
         self.tables = {
-            "joints": AppendingCsv(folder / "joints.csv", joint_columns(), "%.4f"),
+            "joints": AppendingCsv(folder / "joints.csv", joint_columns(), f"%.{JOINT_DECIMALS}f"),
             "poses": AppendingCsv(folder / "poses.csv", list(DOF_NAMES), "%.9g"),
             "views": AppendingCsv(folder / "views.csv", views_columns(cameras), "%.6g"),
         }

@@ -330,16 +330,28 @@ class PoseErrorStage:
     Reads ``est_markers`` and ``gt_markers`` (15, 3); adds ``errors`` ((K + 1,) ndarray: the
     3-D error mm, then the 2-D error px per view), ``scalars["error_3d_mm"]`` and
     ``scalars["error_2d_px/<cam>"]``.
+
+    Parameters
+    ----------
+    cameras : sequence of Camera
+    decimals : int, optional
+        Measure the estimate rounded as a table writes it (``"%.<decimals>f"``), so that the
+        errors recomputed from that table are the same numbers.
     """
 
-    def __init__(self, cameras: Sequence[Camera]) -> None:
+    def __init__(self, cameras: Sequence[Camera], decimals: int | None = None) -> None:
         self.cameras = list(cameras)
+        self.decimals = decimals
 
     def process(self, packet: FramePacket) -> None:
         truth = packet.data.get("gt_markers")
         if truth is None or "est_markers" not in packet.data:
             return
-        e3, e2 = pose_errors(packet.data["est_markers"][None], truth[None], self.cameras)
+        est = np.asarray(packet.data["est_markers"], dtype=np.float64)
+        if self.decimals is not None:
+            fmt = f"%.{self.decimals}f"
+            est = np.array([float(fmt % v) for v in est.ravel()]).reshape(est.shape)
+        e3, e2 = pose_errors(est[None], truth[None], self.cameras)
         packet.data["errors"] = np.concatenate([e3, e2[0]])
         scalars = packet.data.setdefault("scalars", {})
         scalars["error_3d_mm"] = float(e3[0])

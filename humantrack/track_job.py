@@ -43,8 +43,8 @@ from humantrack.errors import InputError, SequenceError
 from humantrack.fileio import atomic_write_text
 from humantrack.io import toml_write
 from humantrack.io.sequence import Sequence as SequenceFolder
-from humantrack.io.tables import read_joints_csv
-from humantrack.outputs import RunTables, format_row, metrics_columns, write_trc
+from humantrack.io.tables import joint_columns, read_joints_csv
+from humantrack.outputs import JOINT_DECIMALS, RunTables, format_row, metrics_columns, write_trc
 from humantrack.progress import LOGGER_NAME, run_logging
 from humantrack.record.rerun_sink import TRACK_SERIES, RerunSink
 from humantrack.record.run_folder import RunFolderSink
@@ -261,7 +261,7 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
     stages = [
         SilhouetteStage(backgrounds, config.silhouette, names, deltas, (config.run.silhouettes,)),
         TrackerStage(tracker, names, config.run.silhouettes, record and out_cfg.record_particles),
-        PoseErrorStage(seq.cameras),
+        PoseErrorStage(seq.cameras, decimals=JOINT_DECIMALS),
     ]
     sinks = []
     recording = None
@@ -351,7 +351,12 @@ def evaluate_run(run_dir: str | Path, write: bool = True) -> Evaluation:
         raise SequenceError(
             "cannot evaluate: the sequence has no ground truth", path=seq.root / "groundtruth"
         )
-    frames, est = read_joints_csv(run / "joints.csv")
+    frames, _ = read_joints_csv(run / "joints.csv")  # checks the table, names bad cells
+    # Parse again with correctly rounded floats: the errors are then those the run measured.
+    header = (run / "joints.csv").open(encoding="utf-8").readline().strip().split(",")
+    cols = [header.index(c) for c in joint_columns()]
+    exact = np.loadtxt(run / "joints.csv", delimiter=",", skiprows=1, usecols=cols, ndmin=2)
+    est = exact.reshape(len(exact), -1, 3)
     gt_index = {int(f): i for i, f in enumerate(truth[0])}
     missing = [int(f) for f in frames if int(f) not in gt_index]
     if missing:

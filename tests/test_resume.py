@@ -1,0 +1,98 @@
+"""A run killed part-way and resumed with --resume writes the bytes of an uninterrupted run."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from track_helpers import FRAMES, TINY, small_sequence
+
+from humantrack.checkpoint import load_checkpoint
+from humantrack.cli import main
+from humantrack.config import load_config, parse_override
+from humantrack.track_job import run_track
+
+RESULTS = ("joints.csv", "poses.csv", "views.csv", "metrics.csv", "joints.trc")
+
+
+class Killed(RuntimeError):
+    pass
+
+
+def _config(*extra: str):
+    sets = [TINY[i + 1] for i in range(0, len(TINY), 2)] + list(extra)
+    return load_config(None, [parse_override(s) for s in sets + ["run.seed=7"]])
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    out = tmp_path_factory.mktemp("resume") / "whole"
+    run_track(small_sequence(), out, _config("output.record=false"), console=False)
+    return out
+
+
+def _kill_after(k: int):
+    def on_frame(packet):
+        if packet.index == k - 1:
+            raise Killed(f"killed after frame {packet.index}")
+
+    return on_frame
+
+
+@pytest.mark.parametrize("every", [1, 2])
+def test_resume_after_a_crash_equals_an_uninterrupted_run(uninterrupted, tmp_path, every):
+    out = tmp_path / "run"
+    config = _config("output.record=false", f"output.checkpoint_every={every}")
+    with pytest.raises(Killed):
+        run_track(small_sequence(), out, config, on_frame=_kill_after(3), console=False)
+    ckpt = load_checkpoint(out / "checkpoint.npz")
+    assert ckpt.next_frame == (3 if every == 1 else 2)
+    assert not (out / "joints.trc").exists()
+    result = run_track(small_sequence(), out, config, resume=True, console=False)
+    assert result.start == ckpt.next_frame and result.frames == FRAMES
+    for name in RESULTS:
+        assert (out / name).read_bytes() == (uninterrupted / name).read_bytes(), name
+    log = (out / "track.log").read_text()
+    assert "resuming from the checkpoint" in log
+
+
+def test_resume_refuses_other_settings_and_a_missing_checkpoint(tmp_path, capsys):
+    out = tmp_path / "run"
+    config = _config("output.record=false")
+    with pytest.raises(Killed):
+        run_track(small_sequence(), out, config, on_frame=_kill_after(2), console=False)
+    seq = str(small_sequence())
+    assert main(["track", seq, "--out", str(out), "--resume", "--seed", "8", *TINY]) == 1
+    assert "other settings" in capsys.readouterr().err
+    assert main(["track", seq, "--out", str(tmp_path / "none"), "--resume", *TINY]) == 1
+    assert "nothing to resume" in capsys.readouterr().err
+
+
+def test_resume_after_the_process_is_killed(uninterrupted, tmp_path):
+    """SIGKILL a real `humantrack track` process once it has checkpointed, then resume it."""
+    out = tmp_path / "run"
+    seq = str(small_sequence())
+    args = [sys.executable, "-m", "humantrack", "track", seq, "--out", str(out), "--seed", "7"]
+    args += [*TINY, "--no-record"]
+    env = dict(os.environ, NUMBA_NUM_THREADS="1")
+    proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    ckpt = Path(out / "checkpoint.npz")
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if ckpt.is_file() and load_checkpoint(ckpt).next_frame >= 2:
+            break
+        time.sleep(0.05)
+    if proc.poll() is not None:
+        pytest.skip("the run finished before it could be killed")
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (out / "joints.trc").exists()
+    resumed = subprocess.run([*args, "--resume"], env=env, capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    for name in RESULTS:
+        assert (out / name).read_bytes() == (uninterrupted / name).read_bytes(), name

@@ -1,0 +1,110 @@
+"""`humantrack track` and `humantrack evaluate` on a tiny studio sequence: every output, parsed."""
+
+from __future__ import annotations
+
+import tomllib
+
+import numpy as np
+import pandas as pd
+import pytest
+from track_helpers import FRAMES, TINY, small_sequence
+
+from humantrack.body.layout import DOF_NAMES, MARKER_NAMES
+from humantrack.cli import main
+from humantrack.io.tables import read_joints_csv, read_states_csv
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    seq = small_sequence()
+    out = tmp_path_factory.mktemp("track") / "run"
+    assert main(["track", str(seq), "--out", str(out), "--seed", "3", *TINY]) == 0
+    return seq, out
+
+
+def test_track_writes_every_output(run):
+    _, out = run
+    for name in (
+        "joints.csv", "poses.csv", "views.csv", "metrics.csv", "joints.trc", "config.toml",
+        "run.toml", "track.log", "track.rrd", "checkpoint.npz",
+    ):  # fmt: skip
+        assert (out / name).is_file(), name
+    joints = pd.read_csv(out / "joints.csv")
+    assert list(joints.columns[:4]) == ["frame", "pelvis_x", "pelvis_y", "pelvis_z"]
+    assert len(joints.columns) == 1 + 3 * len(MARKER_NAMES) and len(joints) == FRAMES
+    poses = pd.read_csv(out / "poses.csv")
+    assert list(poses.columns) == ["frame", *DOF_NAMES]
+    metrics = pd.read_csv(out / "metrics.csv")
+    assert list(metrics.columns) == ["frame", "error_3d_mm"] + [
+        f"error_2d_px_C{k}" for k in range(1, 5)
+    ]
+    assert (metrics["error_3d_mm"] > 0).all() and (metrics["error_3d_mm"] < 300).all()
+    views = pd.read_csv(out / "views.csv")
+    assert np.allclose(views[[f"theta_C{k}" for k in range(1, 5)]].sum(axis=1), 1.0)
+    # The project's own readers accept the tables.
+    frames, markers = read_joints_csv(out / "joints.csv")
+    assert markers.shape == (FRAMES, 15, 3) and list(frames) == list(range(FRAMES))
+    assert read_states_csv(out / "poses.csv")[1].shape == (FRAMES, len(DOF_NAMES))
+    config = tomllib.loads((out / "config.toml").read_text())
+    assert config["run"]["seed"] == 3 and config["tracker"]["apf"]["particles"] == 30
+    info = tomllib.loads((out / "run.toml").read_text())
+    assert info["complete"] and info["frames"] == FRAMES
+    assert "mean 3-D error" in (out / "track.log").read_text()
+
+
+def test_trc_header_is_opensims(run):
+    _, out = run
+    lines = (out / "joints.trc").read_text().splitlines()
+    assert lines[0].split("\t")[:3] == ["PathFileType", "4", "(X/Y/Z)"]
+    assert lines[1].split("\t") == [
+        "DataRate", "CameraRate", "NumFrames", "NumMarkers", "Units", "OrigDataRate",
+        "OrigDataStartFrame", "OrigNumFrames",
+    ]  # fmt: skip
+    assert lines[2].split("\t") == [
+        "60.00",
+        "60.00",
+        str(FRAMES),
+        "15",
+        "mm",
+        "60.00",
+        "1",
+        str(FRAMES),
+    ]
+    assert lines[3].split("\t")[:3] == ["Frame#", "Time", "pelvis"]
+    assert lines[4].split("\t")[2:5] == ["X1", "Y1", "Z1"]
+    rows = [line.split("\t") for line in lines[6:]]
+    assert len(rows) == FRAMES and all(len(r) == 2 + 45 for r in rows)
+    joints = pd.read_csv(out / "joints.csv")
+    assert float(rows[1][2]) == pytest.approx(joints["pelvis_x"][1])
+    assert float(rows[1][1]) == pytest.approx(1 / 60, abs=1e-6)
+
+
+def test_evaluate_recomputes_the_same_metrics(run, capsys):
+    _, out = run
+    before = (out / "metrics.csv").read_bytes()
+    assert main(["evaluate", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "3-D error: mean" in printed and "C4" in printed
+    assert (out / "metrics.csv").read_bytes() == before
+
+
+def test_same_seed_gives_identical_results_and_a_folder_is_not_overwritten(run, tmp_path, capsys):
+    seq, out = run
+    again = tmp_path / "again"
+    assert main(["track", str(seq), "--out", str(again), "--seed", "3", "--no-record", *TINY]) == 0
+    for name in ("joints.csv", "poses.csv", "views.csv", "metrics.csv", "joints.trc"):
+        assert (again / name).read_bytes() == (out / name).read_bytes(), name
+    assert not (again / "track.rrd").exists()
+    assert main(["track", str(seq), "--out", str(again), *TINY]) == 1
+    assert "--resume" in capsys.readouterr().err
+
+
+def test_track_without_a_first_frame_state_names_the_file(tmp_path, capsys):
+    import shutil
+
+    seq = tmp_path / "seq"
+    shutil.copytree(small_sequence(), seq)
+    (seq / "groundtruth" / "states.csv").unlink()
+    assert main(["track", str(seq), "--out", str(tmp_path / "o"), *TINY]) == 1
+    err = capsys.readouterr().err
+    assert "groundtruth/states.csv" in err and "first frame" in err
