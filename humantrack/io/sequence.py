@@ -210,6 +210,44 @@ class FrameSource:
         else:
             raise SequenceError("no video file or image folder here", path=self.path, camera=camera)
 
+    def check_readable(self) -> None:
+        """Check up front, cheaply, that every frame can be read: every image file has a format
+        OpenCV can decode; a video's last declared frame decodes (a truncated or damaged file
+        fails there). Frames that still fail while streaming are reported then, by index.
+
+        Raises
+        ------
+        SequenceError
+            Naming the file, camera and frame.
+        """
+        if self.kind == "images":
+            for i, path in enumerate(self.files):
+                if path.stat().st_size == 0 or not cv2.haveImageReader(str(path)):
+                    raise SequenceError(
+                        "cannot decode the image (empty or not an image file)",
+                        path=path,
+                        camera=self.camera,
+                        frame=i,
+                    )
+            return
+        if self.n_frames < 1:
+            return
+        cap = cv2.VideoCapture(str(self.path))
+        try:
+            last = self.n_frames - 1
+            cap.set(cv2.CAP_PROP_POS_FRAMES, last)
+            ok, _ = cap.read()
+        finally:
+            cap.release()
+        if not ok:
+            raise SequenceError(
+                f"cannot read frame {last}, the last of the {self.n_frames} the video declares: "
+                "the file is truncated or damaged",
+                path=self.path,
+                camera=self.camera,
+                frame=last,
+            )
+
     def size(self) -> tuple[int, int]:
         """(width, height) of the frames (from the first image or the video header)."""
         if self.kind == "video":
@@ -350,11 +388,15 @@ class Sequence:
             counts[cam.name] = src.n_frames
         if len(set(counts.values())) > 1 or self.n_frames not in counts.values():
             listing = ", ".join(f"{k}: {v}" for k, v in counts.items())
+            odd = next((k for k, v in counts.items() if v != self.n_frames), None)
             raise SequenceError(
                 f"cameras must all have n_frames = {self.n_frames} frames; found {listing}",
                 path=self.root,
+                camera=odd,
                 field="n_frames",
             )
+        for src in self.sources.values():
+            src.check_readable()
 
     @property
     def n_frames(self) -> int:

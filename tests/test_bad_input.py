@@ -1,0 +1,110 @@
+"""Each kind of bad input stops `humantrack track` with one message naming what and where, and a
+non-zero exit, before any tracking starts."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+
+import cv2
+import pytest
+from track_helpers import TINY, small_sequence
+
+from humantrack.cli import main
+
+
+@pytest.fixture()
+def seq(tmp_path):
+    folder = tmp_path / "seq"
+    shutil.copytree(small_sequence(), folder)
+    return folder
+
+
+def _track(seq, tmp_path, capsys, *extra):
+    out = tmp_path / "out"
+    code = main(["track", str(seq), "--out", str(out), "--no-record", *TINY, *extra])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert len([line for line in err.splitlines() if "error:" in line]) == 1, err
+    assert not (out / "joints.csv").exists()  # stopped before any tracking
+    return err
+
+
+def test_missing_camera_video(seq, tmp_path, capsys):
+    (seq / "video" / "C2.avi").unlink()
+    err = _track(seq, tmp_path, capsys)
+    assert "camera 'C2'" in err and "expected video/C2.avi" in err
+
+
+def test_cameras_with_different_frame_counts(seq, tmp_path, capsys):
+    path = seq / "video" / "C3.avi"
+    cap = cv2.VideoCapture(str(path))
+    frames = [cap.read()[1] for _ in range(3)]
+    cap.release()
+    h, w = frames[0].shape[:2]
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 60.0, (w, h))
+    for f in frames:
+        writer.write(f)
+    writer.release()
+    err = _track(seq, tmp_path, capsys)
+    assert "n_frames = 5" in err and "C3: 3" in err and "camera 'C3'" in err
+
+
+def test_unreadable_frame(seq, tmp_path, capsys):
+    path = seq / "video" / "C2.avi"
+    os.truncate(path, path.stat().st_size // 2)
+    err = _track(seq, tmp_path, capsys)
+    assert "C2.avi" in err and "camera 'C2'" in err and "frame 4" in err
+    assert "truncated or damaged" in err
+
+
+def test_unreadable_image_in_an_image_folder(seq, tmp_path, capsys):
+    (seq / "video" / "C4.avi").unlink()
+    folder = seq / "images" / "C4"
+    folder.mkdir(parents=True)
+    for i in range(5):
+        (folder / f"{i:06d}.png").write_bytes(b"" if i == 3 else _png(seq))
+    err = _track(seq, tmp_path, capsys)
+    assert "000003.png" in err and "camera 'C4'" in err and "frame 3" in err
+
+
+def _png(seq) -> bytes:
+    cap = cv2.VideoCapture(str(seq / "video" / "C1.avi"))
+    ok, image = cap.read()
+    cap.release()
+    return cv2.imencode(".png", image)[1].tobytes()
+
+
+def test_calibration_not_matching_the_video_size(seq, tmp_path, capsys):
+    calib = seq / "calibration.toml"
+    text = calib.read_text()
+    calib.write_text(re.sub(r"size = \[656\.?0?, 490\.?0?\]", "size = [640, 480]", text, count=1))
+    err = _track(seq, tmp_path, capsys)
+    assert "656x490" in err and "640x480" in err and "camera 'C1'" in err
+
+
+def test_unknown_config_key(seq, tmp_path, capsys):
+    config = tmp_path / "my.toml"
+    config.write_text("[tracker.apf]\npartcles = 100\n")
+    err = _track(seq, tmp_path, capsys, "--config", str(config))
+    assert "my.toml" in err and "tracker.apf.partcles" in err and "particles" in err
+
+
+@pytest.mark.parametrize(
+    ("setting", "expected"),
+    [
+        ("tracker.apf.particles=0", "'tracker.apf.particles': expected particles >= 1"),
+        ("tracker.scale=3", "'tracker.scale': expected 1, 2 or 4"),
+        (
+            "silhouette.shadow.omega=1.5",
+            "'silhouette.shadow.omega': expected a value in [0.0, 1.0]",
+        ),
+        ("output.jpeg_quality=0", "'output.jpeg_quality': expected a value in [1, 100]"),
+        ("tracker.velocity_gain=fast", "'tracker.velocity_gain': expected a number"),
+        ("run.silhouettes=best", "'run.silhouettes': expected one of improved, baseline"),
+    ],
+)
+def test_value_out_of_range_or_of_the_wrong_type(seq, tmp_path, capsys, setting, expected):
+    err = _track(seq, tmp_path, capsys, "--set", setting)
+    assert expected in err
