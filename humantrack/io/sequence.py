@@ -211,9 +211,9 @@ class FrameSource:
             raise SequenceError("no video file or image folder here", path=self.path, camera=camera)
 
     def check_readable(self) -> None:
-        """Check up front, cheaply, that every frame can be read: every image file has a format
-        OpenCV can decode; a video's last declared frame decodes (a truncated or damaged file
-        fails there). Frames that still fail while streaming are reported then, by index.
+        """Check up front, cheaply, that every frame can be read: no image file is empty; a
+        video's last declared frame decodes (a truncated or damaged file fails there). Frames
+        that still fail while streaming (a corrupt image) are reported then, by index.
 
         Raises
         ------
@@ -222,9 +222,9 @@ class FrameSource:
         """
         if self.kind == "images":
             for i, path in enumerate(self.files):
-                if path.stat().st_size == 0 or not cv2.haveImageReader(str(path)):
+                if path.stat().st_size == 0:
                     raise SequenceError(
-                        "cannot decode the image (empty or not an image file)",
+                        "cannot decode the image: the file is empty",
                         path=path,
                         camera=self.camera,
                         frame=i,
