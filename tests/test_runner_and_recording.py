@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import rerun.chunk as rrc
 
@@ -153,3 +154,13 @@ def test_demo_refuses_an_unknown_clip(capsys):
     with pytest.raises(SystemExit):
         main(["demo", "--clips", "swim"])
     assert "unknown clip" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_demo_quick_end_to_end(tmp_path, capsys):
+    """`humantrack demo --quick` exactly as a user runs it (about 30 s with the studio cached)."""
+    out = tmp_path / "demo"
+    assert main(["demo", "--quick", "--out", str(out), "--cache", str(tmp_path / "cache")]) == 0
+    printed = capsys.readouterr().out
+    assert "20 frames" in printed and f"rerun {out / 'jog.rrd'}" in printed
+    assert len(pd.read_csv(out / "errors.csv")) == 3 * 20

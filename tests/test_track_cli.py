@@ -108,3 +108,15 @@ def test_track_without_a_first_frame_state_names_the_file(tmp_path, capsys):
     assert main(["track", str(seq), "--out", str(tmp_path / "o"), *TINY]) == 1
     err = capsys.readouterr().err
     assert "groundtruth/states.csv" in err and "first frame" in err
+
+
+def test_progress_is_quiet_off_a_terminal():
+    import io
+
+    from humantrack.progress import Progress
+
+    stream = io.StringIO()
+    Progress(stream)("tracked", 1, 2)
+    assert stream.getvalue() == ""
+    Progress(stream, enabled=True)("tracked", 2, 2)
+    assert "2/2 frames" in stream.getvalue()
