@@ -330,14 +330,14 @@ def _fmt(v: object) -> str:
 
 def print_table(title: str, rows: list[dict], ms_keys: tuple[str, ...] = ()) -> None:
     """Print rows as an aligned table; keys in ``ms_keys`` shown in milliseconds."""
-    print(f"\n{title}")
+    print(f"\n{title}", flush=True)
     keys = list(rows[0])
     cells = [[k + (" (ms)" if k in ms_keys else "") for k in keys]]
     for r in rows:
         cells.append([_fmt(1e3 * r[k] if k in ms_keys else r[k]) for k in keys])
     widths = [max(len(c[i]) for c in cells) for i in range(len(keys))]
     for c in cells:
-        print("  " + "  ".join(s.rjust(wd) for s, wd in zip(c, widths, strict=True)))
+        print("  " + "  ".join(s.rjust(wd) for s, wd in zip(c, widths, strict=True)), flush=True)
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
@@ -354,7 +354,11 @@ def _studio_rows(clip: str, repeats: int) -> list[dict]:
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     runs = [module.measure(clip, 10, 0) for _ in range(repeats)]
-    return [{"stage": k, "s": statistics.median(r[k] for r in runs)} for k in runs[0]]
+    stages = ("render", "sensor", "encode")
+    return [
+        {"stage": k, "ms_per_view_frame": 1e3 * statistics.median(r[k] for r in runs)}
+        for k in stages
+    ]
 
 
 def main() -> int:
@@ -376,29 +380,39 @@ def main() -> int:
         f"{frames - 1} timed frames per tracker run, median of {repeats}"
     )
     clip = Clip(args.clip, frames)
-    sections = {
-        "likelihood": likelihood_rows(clip, max(5, 3 * repeats)),
-        "kinematics": kinematics_rows(clip, max(5, 3 * repeats)),
-        "tracker": tracker_rows(clip, repeats, args.quick),
-        "scaling": scaling_rows(
-            clip,
-            repeats,
-            (50, 200, 1000) if args.quick else (50, 100, 200, 500, 1000),
-            (1, 4, 8) if args.quick else (1, 2, 4, 8),
+    quick = args.quick
+    sections: dict[str, tuple[str, Callable[[], list[dict]]]] = {
+        "likelihood": (
+            "1. likelihood counts of 200 posed particles in one view (camera C1)",
+            lambda: likelihood_rows(clip, max(5, 3 * repeats)),
+        ),
+        "kinematics": (
+            "1b. forward kinematics of 200 particles (once per layer for all views)",
+            lambda: kinematics_rows(clip, max(5, 3 * repeats)),
+        ),
+        "tracker": (
+            "2. tracker, 5 layers x 200 particles x 4 views; time per frame",
+            lambda: tracker_rows(clip, repeats, quick),
+        ),
+        "scaling": (
+            "3. time per frame at 1/4 against particles and views (kinematics 1 thread)",
+            lambda: scaling_rows(
+                clip,
+                repeats,
+                (50, 200, 1000) if quick else (50, 100, 200, 500, 1000),
+                (1, 4, 8) if quick else (1, 2, 4, 8),
+            ),
         ),
     }
     if args.studio:
-        sections["studio"] = _studio_rows(args.clip, repeats)
-    titles = {
-        "likelihood": "1. likelihood counts of 200 posed particles in one view (camera C1)",
-        "kinematics": "1b. forward kinematics of 200 particles (once per layer for all views)",
-        "tracker": "2. tracker, 5 layers x 200 particles x 4 views; time per frame",
-        "scaling": "3. time per frame at 1/4 against particles and views (kinematics 1 thread)",
-        "studio": "studio renderer, seconds per view-frame (pipelines/benchmark_studio.py)",
-    }
+        sections["studio"] = (
+            "studio renderer per view-frame (pipelines/benchmark_studio.py, 10 frames)",
+            lambda: _studio_rows(args.clip, repeats),
+        )
     ms = ("s_per_frame", "kinematics", "projection_counting", "filter_rest")
-    for name, rows in sections.items():
-        print_table(titles[name], rows, ms)
+    for name, (title, run) in sections.items():
+        rows = run()
+        print_table(title, rows, ms)
         write_csv(args.out / f"{name}.csv", rows)
     print(f"\nCSV in {args.out.resolve()}")
     return 0

@@ -277,15 +277,27 @@ def pose_overlap_counts(
             f"prefix: expected a {(small[0], small[1] + 1)} int32 array, "
             f"got {prefix.dtype} {prefix.shape}"
         )
-    ends, axes, radii = _cone_arrays(shape)
+    return _count_posed(rot, org, _cone_arrays(shape), camera, scale, np.ascontiguousarray(prefix))
+
+
+def _count_posed(
+    rot: np.ndarray,
+    org: np.ndarray,
+    cones: tuple[np.ndarray, np.ndarray, np.ndarray],
+    camera: Camera,
+    scale: int,
+    prefix: np.ndarray,
+) -> np.ndarray:
+    """The kernel call of :func:`pose_overlap_counts` on checked, contiguous inputs; ``cones``
+    is ``(ends, axes, radii)`` of the shape (computing them takes longer than counting a few
+    particles, so :func:`view_costs` does it once for all views)."""
     out = np.zeros((rot.shape[0], 2), dtype=np.int64)
-    args = (rot, org, ends, axes, radii, camera_parameters(camera), float(scale), ring_samples())
-    prefix = np.ascontiguousarray(prefix)
+    args = (rot, org, *cones, camera_parameters(camera), float(scale), ring_samples(), prefix)
     if rot.shape[0] >= PARALLEL_MIN:
         chunks = min(rot.shape[0], 4 * nb.get_num_threads())
-        _scanline._scanline_counts(*args, prefix, chunks, out)
+        _scanline._scanline_counts(*args, chunks, out)
     else:
-        _scanline._scanline_counts_serial(*args, prefix, out)
+        _scanline._scanline_counts_serial(*args, out)
     return out
 
 
@@ -356,6 +368,7 @@ def view_costs(
             )
     out = np.empty((states.shape[0], len(cameras)), dtype=np.float64)
     poses = forward_kinematics(states, shape)  # once for every view
+    cones = _cone_arrays(shape)
     for k, (camera, mask) in enumerate(zip(cameras, masks, strict=True)):
         if method == "masks":
             small = _scaled_silhouette(camera, mask, scale)
@@ -363,7 +376,7 @@ def view_costs(
             out[:, k] = silhouette_costs(model, small, weights)
         else:
             small, prefix, s_area = _prepared_silhouette(camera, mask, scale)
-            counts = pose_overlap_counts(poses, shape, camera, small, scale, prefix)
+            counts = _count_posed(poses.rotations, poses.origins, cones, camera, scale, prefix)
             out[:, k] = _costs_from_counts(counts, s_area, w_m2i, w_i2m)
     return out
 
