@@ -10,4 +10,11 @@ Conventions, stated once: the world is in millimetres with z up; camera frames f
 coordinates.
 """
 
+import os
+
+# Idle OpenMP threads of Numba's parallel kernels sleep instead of spinning: on a machine whose
+# cores are shared (2 cores here, other jobs running), spinning threads made the level set about
+# 20 times slower. Set before Numba starts its threads; a value the user set is kept.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 __version__ = "0.1.0"

@@ -24,7 +24,7 @@ from humantrack.fileio import atomic_write_bytes
 
 __all__ = ["Checkpoint", "save_checkpoint", "load_checkpoint", "fingerprint"]
 
-_ARRAYS = ("particles", "log_weights", "theta", "velocity", "last_estimate")
+_ARRAYS = ("particles", "log_weights", "theta", "velocity", "last_estimate", "radii")
 
 
 @dataclass(frozen=True)

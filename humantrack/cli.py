@@ -3,14 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
-
-# Numba's OpenMP threads spin while they wait; on a machine shared with other busy processes
-# that made the level set 20x slower (1.2 s instead of 36 ms per view-frame, 2 cores, load 4).
-# Passive waiting must be chosen before the first parallel kernel runs.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from humantrack import __version__
 from humantrack.errors import HumantrackError

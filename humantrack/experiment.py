@@ -9,6 +9,14 @@ first frame's ground-truth state):
 
 Silhouettes are extracted once per clip (they do not depend on the seed) and compared at the
 tracker's resolution. The 3-D error is the HumanEva mean marker distance (mm) per frame.
+
+Two settings go beyond the paper's text and are the same for all three methods:
+
+* Sigma (the diffusion of eq. 2) is estimated from motion capture of the same subject
+  (:func:`~humantrack.tracking.body_model.sigma_from_states`), leaving the tracked clip out:
+  the jog is tracked with Sigma from the walk and the balance, and so on (:func:`subject_sigma`).
+* The body's radii are fitted to each method's own first-frame silhouettes at the starting
+  pose (``TrackerConfig.fit_shape``, :mod:`humantrack.tracking.shape_fit`).
 Outputs: ``errors.csv`` (every frame of every run), ``summary.csv`` (mean and standard deviation
 over seeds of each run's mean error), one error-curve PNG per clip like the paper's Fig. 3, and
 an ``.rrd`` with the estimated skeletons and error curves of the first seed.
@@ -25,8 +33,10 @@ import numpy as np
 import pandas as pd
 
 from humantrack.body.kinematics import markers
-from humantrack.datasets import CMU_CLIPS
+from humantrack.datasets import CMU_CLIPS, cmu_clip_paths
 from humantrack.fileio import atomic_write_bytes, atomic_write_text
+from humantrack.io.acclaim import load_cmu_clip
+from humantrack.io.retarget import retarget
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.jobs import synthesize_default
 from humantrack.metrics import pose_error_3d
@@ -37,10 +47,12 @@ from humantrack.silhouette.chain import baseline_silhouette, improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.stages import sequence_backgrounds
 from humantrack.tracking.apf import APFConfig
+from humantrack.tracking.body_model import sigma_from_states
 from humantrack.tracking.tracker import BodyTracker, TrackerConfig
 
 __all__ = [
     "METHODS",
+    "subject_sigma",
     "ExperimentResult",
     "clip_silhouettes",
     "error_figure",
@@ -69,13 +81,18 @@ class ExperimentResult:
 def clip_silhouettes(
     seq: SequenceFolder, config: SilhouetteConfig, scale: int, stop: int | None = None
 ) -> dict[str, list[list[np.ndarray]]]:
-    """Baseline and improved silhouettes of every frame and view at 1/``scale``."""
+    """Baseline and improved silhouettes of every frame and view at 1/``scale``.
+
+    Keys ``"baseline"`` and ``"improved"`` hold (T, K) masks at 1/``scale``;
+    ``"baseline_first"`` and ``"improved_first"`` hold frame 0 at full size (one frame), for
+    the radius fit.
+    """
     from humantrack.evaluate_silhouettes import calibrate_baseline_delta
 
     backgrounds = sequence_backgrounds(seq, config)
     deltas = calibrate_baseline_delta(seq, backgrounds)
     out: dict[str, list[list[np.ndarray]]] = {"baseline": [], "improved": []}
-    for frame in seq.frames(0, stop):
+    for t, frame in enumerate(seq.frames(0, stop)):
         base, imp = [], []
         for k, cam in enumerate(seq.camera_names):
             image, bg = frame.images[cam], backgrounds[cam]
@@ -83,9 +100,25 @@ def clip_silhouettes(
             i = improved_silhouette(image, bg, config).silhouette
             base.append(block_downsample(b, scale))
             imp.append(block_downsample(i, scale))
+            if t == 0:
+                out.setdefault("baseline_first", [[]])[0].append(b)
+                out.setdefault("improved_first", [[]])[0].append(i)
         out["baseline"].append(base)
         out["improved"].append(imp)
     return out
+
+
+def subject_sigma(clip: str, gain: float = 2.0) -> np.ndarray:
+    """Sigma (D,) from the retargeted motion capture of the bundled clips other than ``clip``.
+
+    Leave-one-clip-out, so a clip is never tracked with statistics of its own motion; see
+    :func:`~humantrack.tracking.body_model.sigma_from_states` for the estimate.
+    """
+    if clip not in CMU_CLIPS:
+        raise ValueError(f"clip: unknown {clip!r}; expected one of {list(CMU_CLIPS)}")
+    others = [c for c in CMU_CLIPS if c != clip]
+    states = [retarget(load_cmu_clip(*cmu_clip_paths(c))).states for c in others]
+    return sigma_from_states(states, gain=gain)
 
 
 def track_clip(
@@ -95,17 +128,34 @@ def track_clip(
     seed: int,
     apf: APFConfig,
     scale: int,
+    sigma: np.ndarray | None = None,
+    first_silhouettes: list[np.ndarray] | None = None,
+    fit_shape: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Track a clip from its first ground-truth state; returns states (T, D) and 3-D errors (T,)."""
+    """Track a clip from its first ground-truth state; returns states (T, D) and 3-D errors (T,).
+
+    ``first_silhouettes`` (K full-size masks of frame 0), when given, are what the radius fit
+    uses instead of ``silhouettes[0]`` (finer than the tracker's resolution).
+    """
     shape = seq.ground_truth_shape()
     truth_states = seq.ground_truth_states()
     truth_joints = seq.ground_truth_joints()
     if shape is None or truth_states is None or truth_joints is None:
         raise ValueError(f"{seq.root}: the experiment needs ground-truth shape, states and joints")
-    config = TrackerConfig(apf=apf, scale=scale, fusion=fusion)
+    config = TrackerConfig(
+        apf=apf,
+        scale=scale,
+        fusion=fusion,
+        sigma=None if sigma is None else tuple(float(v) for v in sigma),
+        fit_shape=fit_shape,
+    )
     tracker = BodyTracker(shape, seq.cameras, config, np.random.default_rng(seed))
     tracker.initialise(truth_states[1][0])
-    states = np.stack([tracker.step(s).state for s in silhouettes])
+    states = []
+    for t, frame in enumerate(silhouettes):
+        use = first_silhouettes if t == 0 and first_silhouettes is not None else frame
+        states.append(tracker.step(use).state)
+    states = np.stack(states)
     errors = pose_error_3d(markers(states, shape), truth_joints[1][: len(states)])
     return states, errors
 
@@ -149,8 +199,17 @@ def paper_experiment(
     studio_seed: int = 0,
     cache_root: str | Path | None = None,
     log: Callable[[str], None] = print,
+    sigma: str = "subject",
+    fit_shape: bool = True,
 ) -> ExperimentResult:
-    """Run the three methods on the clips for every seed; write the outputs (module notes)."""
+    """Run the three methods on the clips for every seed; write the outputs (module notes).
+
+    ``sigma="subject"`` estimates Sigma leaving the clip out (:func:`subject_sigma`);
+    ``"default"`` uses :func:`~humantrack.tracking.body_model.default_sigma`. ``fit_shape``
+    turns the first-frame radius fit on or off (for ablations).
+    """
+    if sigma not in ("subject", "default"):
+        raise ValueError(f"sigma: expected 'subject' or 'default', got {sigma!r}")
     out_dir = Path(out_dir)
     apf = APFConfig() if apf is None else apf
     unknown = [c for c in clips if c not in CMU_CLIPS]
@@ -165,10 +224,14 @@ def paper_experiment(
     for clip, folder in zip(clips, folders, strict=True):
         seq = SequenceFolder(folder)
         sils = clip_silhouettes(seq, config, scale)
+        clip_sigma = subject_sigma(clip) if sigma == "subject" else None
         log(f"{clip}: silhouettes of {len(sils['improved'])} frames extracted")
         for method, (kind, fusion) in METHODS.items():
             for seed in seeds:
-                states, errors = track_clip(seq, sils[kind], fusion, seed, apf, scale)
+                states, errors = track_clip(
+                    seq, sils[kind], fusion, seed, apf, scale, clip_sigma,
+                    sils[f"{kind}_first"][0], fit_shape,
+                )  # fmt: skip
                 rows += [
                     {"clip": clip, "method": method, "seed": seed, "frame": t, "error_mm": e}
                     for t, e in enumerate(errors)

@@ -43,6 +43,7 @@ from humantrack.errors import InputError, SequenceError
 from humantrack.fileio import atomic_write_text
 from humantrack.io import toml_write
 from humantrack.io.sequence import Sequence as SequenceFolder
+from humantrack.io.sequence import write_shape_toml
 from humantrack.io.tables import joint_columns, read_joints_csv
 from humantrack.outputs import JOINT_DECIMALS, RunTables, format_row, metrics_columns, write_trc
 from humantrack.progress import LOGGER_NAME, run_logging
@@ -252,14 +253,19 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
     tracker = BodyTracker(
         inputs.shape, seq.cameras, config.tracker, np.random.default_rng(config.run.seed)
     )
+    silhouettes = SilhouetteStage(
+        backgrounds, config.silhouette, names, deltas, (config.run.silhouettes,)
+    )
     if checkpoint is None:
         tracker.initialise(inputs.initial_state)
+        if config.tracker.fit_shape:
+            _fit_body(tracker, seq, silhouettes, config.run.silhouettes, out)
     else:
         tracker.load_state_dict(checkpoint.tracker)
         log.info("resuming from the checkpoint after frame %d", start - 1)
     record = recorder is not None or out_cfg.record
     stages = [
-        SilhouetteStage(backgrounds, config.silhouette, names, deltas, (config.run.silhouettes,)),
+        silhouettes,
         TrackerStage(tracker, names, config.run.silhouettes, record and out_cfg.record_particles),
         PoseErrorStage(seq.cameras, decimals=JOINT_DECIMALS),
     ]
@@ -267,7 +273,7 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
     recording = None
     if record:
         outline = ModelRenderStage(
-            inputs.shape, seq.cameras, out_cfg.outline_scale, "est_state", "est_labels"
+            tracker.shape, seq.cameras, out_cfg.outline_scale, "est_state", "est_labels"
         )
         stages.append(outline)
         if recorder is None:
@@ -298,7 +304,7 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
             sizes=None if checkpoint is None else checkpoint.table_sizes,
         )
     )
-    radii = inputs.shape.cone_table().radii.mean(axis=(1, 2))
+    radii = tracker.shape.cone_table().radii.mean(axis=(1, 2))
     context = RunContext(
         seq.info.name, seq.cameras, seq.info.fps, n, info={"part_radii": radii, "config": config}
     )
@@ -313,6 +319,20 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
 
     Runner(context, sequence_packets(seq, start, n), stages, sinks).run(on_frame=step)
     return recording
+
+
+def _fit_body(tracker: BodyTracker, seq, stage: SilhouetteStage, kind: str, out: Path) -> None:
+    """Fit the body's radii on frame 0's full-size silhouettes; write ``shape.toml``."""
+    packet = next(iter(sequence_packets(seq, 0, 1)))
+    stage.process(packet)
+    masks = [packet.data["silhouettes"][c][kind] for c in seq.camera_names]
+    fit = tracker.fit_body(masks)
+    write_shape_toml(out / "shape.toml", fit.shape)
+    log.info(
+        "body radii fitted on frame 0: cost %.4f -> %.4f; factors %s",
+        fit.cost_before, fit.cost_after,
+        ", ".join(f"{k} {v:.2f}" for k, v in fit.factors.items()),
+    )  # fmt: skip
 
 
 def _finish(out: Path, seq, config, n: int, fp: str, with_truth: bool) -> float | None:

@@ -24,6 +24,15 @@ def main() -> int:
     parser.add_argument("--layers", type=int, default=5, help="APF layers (default: 5)")
     parser.add_argument("--particles", type=int, default=200, help="particles (default: 200)")
     parser.add_argument("--scale", type=int, choices=(1, 2, 4), default=4)
+    parser.add_argument(
+        "--sigma",
+        choices=("subject", "default"),
+        default="subject",
+        help="diffusion: from the subject's other clips (default) or the built-in defaults",
+    )
+    parser.add_argument(
+        "--no-fit-shape", action="store_true", help="keep the stature-ratio radii (no fit)"
+    )
     args = parser.parse_args()
     result = paper_experiment(
         args.out,
@@ -32,6 +41,8 @@ def main() -> int:
         max_frames=args.frames,
         apf=APFConfig(layers=args.layers, particles=args.particles),
         scale=args.scale,
+        sigma=args.sigma,
+        fit_shape=not args.no_fit_shape,
     )
     print(result.summary.to_string(index=False))
     print(f"outputs in {args.out.resolve()}")

@@ -8,14 +8,11 @@ python pipelines/track.py SEQUENCE_DIR --out out/track/walk --resume
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # see humantrack/cli.py
-
-from humantrack.config import load_config, parse_override  # noqa: E402
-from humantrack.progress import Progress  # noqa: E402
-from humantrack.track_job import run_track  # noqa: E402
+from humantrack.config import load_config, parse_override
+from humantrack.progress import Progress
+from humantrack.track_job import run_track
 
 
 def main() -> int:

@@ -24,8 +24,10 @@ from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
 from humantrack.errors import InputError
 from humantrack.likelihood.fusion import view_weights
+from humantrack.render.rasterize import scaled_size
 from humantrack.tracking.apf import AnnealedParticleFilter, APFConfig, LayerCallback
 from humantrack.tracking.body_model import BodyTrackingModel, default_sigma
+from humantrack.tracking.shape_fit import ShapeFit, fit_radii
 
 __all__ = ["TrackerConfig", "FrameEstimate", "BodyTracker"]
 
@@ -52,6 +54,12 @@ class TrackerConfig:
         ``velocity_gain * (x_{t-1} - x_{t-2})``, the last change of the estimate. 0 (the paper,
         pure diffusion) turns it off. Measured on the studio jog (87 frames, 2 seeds, scale 4):
         no better than 0, because the estimate's frame-to-frame change is noisy.
+    fit_shape : bool
+        Before the first frame is tracked, fit the body's radii to that frame's silhouettes at
+        the starting pose (:func:`~humantrack.tracking.shape_fit.fit_radii`); the lengths are
+        kept. Beyond the paper, which uses a fixed body; measured in the README.
+    fit_scale : int
+        Resolution divisor of that fit (1, 2 or 4) when full-size silhouettes are given.
     """
 
     apf: APFConfig = field(default_factory=APFConfig)
@@ -59,12 +67,16 @@ class TrackerConfig:
     fusion: str = "equal"
     sigma: tuple[float, ...] | None = None
     velocity_gain: float = 0.0
+    fit_shape: bool = True
+    fit_scale: int = 2
 
     def __post_init__(self) -> None:
         if self.fusion not in FUSIONS:
             raise InputError(f"expected one of {FUSIONS}, found {self.fusion!r}", field="fusion")
         if self.scale not in (1, 2, 4):
             raise InputError(f"expected 1, 2 or 4, found {self.scale!r}", field="scale")
+        if self.fit_scale not in (1, 2, 4):
+            raise InputError(f"expected 1, 2 or 4, found {self.fit_scale!r}", field="fit_scale")
         if not 0.0 <= self.velocity_gain <= 1.5:
             raise InputError(
                 f"expected 0 <= velocity_gain <= 1.5, found {self.velocity_gain}",
@@ -74,8 +86,7 @@ class TrackerConfig:
             sigma = np.asarray(self.sigma, dtype=np.float64)
             if sigma.shape != (N_DOF,) or not np.all(np.isfinite(sigma) & (sigma >= 0)):
                 raise InputError(
-                    f"expected {N_DOF} finite standard deviations >= 0, found shape "
-                    f"{sigma.shape}",
+                    f"expected {N_DOF} finite standard deviations >= 0, found shape {sigma.shape}",
                     field="sigma",
                 )
 
@@ -108,10 +119,18 @@ class BodyTracker:
     Parameters
     ----------
     shape : BodyShape
+        The body; with ``config.fit_shape`` its radii are refitted on the first frame.
     cameras : sequence of Camera
     config : TrackerConfig
     rng : numpy.random.Generator
         The only source of randomness.
+
+    Attributes
+    ----------
+    shape : BodyShape
+        The body in use (after the fit, once the first frame is tracked).
+    shape_fit : ShapeFit or None
+        The radius fit, when it ran in this process.
     """
 
     def __init__(
@@ -122,6 +141,9 @@ class BodyTracker:
         rng: np.random.Generator,
     ) -> None:
         self.config = config
+        self.shape = shape
+        self.shape_fit: ShapeFit | None = None
+        self._fit_pending = False
         self.model = BodyTrackingModel(shape, cameras, scale=config.scale)
         self.filter = AnnealedParticleFilter(config.apf)
         self.sigma = default_sigma() if config.sigma is None else np.asarray(config.sigma)
@@ -141,17 +163,45 @@ class BodyTracker:
         self.theta = np.full(k, 1.0 / k)
         self.last_estimate = self.particles[0].copy()
         self.velocity = np.zeros_like(self.last_estimate)
+        self._fit_pending = self.config.fit_shape
+
+    def _set_shape(self, shape: BodyShape) -> None:
+        self.shape = shape
+        self.model = BodyTrackingModel(shape, self.model.cameras, scale=self.config.scale)
+
+    def fit_body(self, silhouettes: Sequence[np.ndarray]) -> ShapeFit:
+        """Fit the radii to one silhouette per camera at the starting pose, now.
+
+        Call after :meth:`initialise` and before the first :meth:`step` to fit on full-size
+        masks of the first frame (with ``config.fit_shape`` the first step does it otherwise,
+        on whatever masks it gets). Returns the fit; :attr:`shape` is updated.
+        """
+        if self.last_estimate is None:
+            raise RuntimeError("BodyTracker: call initialise before fit_body")
+        small = scaled_size(self.model.cameras[0], self.config.scale)
+        scale = self.config.scale if np.shape(silhouettes[0]) == small else self.config.fit_scale
+        self.shape_fit = fit_radii(
+            self.last_estimate, self.shape, self.model.cameras, [list(silhouettes)], scale=scale
+        )
+        self._set_shape(self.shape_fit.shape)
+        self._fit_pending = False
+        return self.shape_fit
 
     def step(
         self, silhouettes: Sequence[np.ndarray], callback: LayerCallback | None = None
     ) -> FrameEstimate:
         """Track one frame given one boolean silhouette per camera (full or 1/scale size).
 
+        With ``config.fit_shape``, the first call after :meth:`initialise` first fits the radii
+        to these silhouettes at the starting pose (full-size masks give a finer fit).
+
         ``callback(layer, particles, log_weights, beta)`` is passed to the filter and sees
         every annealing layer (for recording).
         """
         if self.particles is None:
             raise RuntimeError("BodyTracker: call initialise before step")
+        if self._fit_pending:
+            self.fit_body(silhouettes)
         adaptive = self.config.fusion == "adaptive"
         theta = self.theta.copy()
         self.model.set_frame(silhouettes, theta if adaptive else None)
@@ -178,8 +228,9 @@ class BodyTracker:
         """Everything needed to continue tracking bit-identically (for checkpoints).
 
         Returns arrays (``particles`` (P, D), ``log_weights`` (P,) or None, ``theta`` (K,),
-        ``velocity`` (D,), ``last_estimate`` (D,)) and ``rng``, the generator's
-        ``bit_generator.state`` dict. Restore with :meth:`load_state_dict`.
+        ``velocity`` (D,), ``last_estimate`` (D,), ``radii`` (15, 2) of the body in use, None
+        while a shape fit is pending) and ``rng``, the generator's ``bit_generator.state``
+        dict. Restore with :meth:`load_state_dict`.
         """
         if self.particles is None:
             raise RuntimeError("BodyTracker: nothing to save before initialise")
@@ -189,6 +240,7 @@ class BodyTracker:
             "theta": self.theta.copy(),
             "velocity": None if self.velocity is None else self.velocity.copy(),
             "last_estimate": None if self.last_estimate is None else self.last_estimate.copy(),
+            "radii": None if self._fit_pending else self.shape.radii.copy(),
             "rng": self.rng.bit_generator.state,
         }
 
@@ -212,4 +264,10 @@ class BodyTracker:
         self.theta = theta
         self.velocity = arr("velocity")
         self.last_estimate = arr("last_estimate")
+        radii = arr("radii") if "radii" in state else None
+        if radii is None:
+            self._fit_pending = self.config.fit_shape
+        else:
+            self._set_shape(self.shape.replace(radii=radii))
+            self._fit_pending = False
         self.rng.bit_generator.state = state["rng"]
