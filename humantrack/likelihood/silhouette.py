@@ -47,6 +47,7 @@ References
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 
@@ -403,6 +404,7 @@ def _scaled_silhouette(camera: Camera, mask: np.ndarray, scale: int) -> np.ndarr
 #: (id, scale, camera size) -> (copy of the mask as given, scaled mask, prefix sums, |S|).
 _PREPARED: OrderedDict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, int]] = OrderedDict()
 _PREPARED_MAX = 16
+_PREPARED_LOCK = threading.Lock()
 
 
 def _prepared_silhouette(
@@ -418,12 +420,15 @@ def _prepared_silhouette(
         and hit[0].shape == mask_arr.shape
         and np.array_equal(hit[0], mask_arr)
     ):
-        _PREPARED.move_to_end(key)
+        with _PREPARED_LOCK:
+            if key in _PREPARED:
+                _PREPARED.move_to_end(key)
         return hit[1], hit[2], hit[3]
     small = _scaled_silhouette(camera, mask, scale)
     prefix = row_prefix_sums(small)
     entry = (np.array(mask, copy=True), small, prefix, int(prefix[:, -1].sum()))
-    _PREPARED[key] = entry
-    if len(_PREPARED) > _PREPARED_MAX:
-        _PREPARED.popitem(last=False)
+    with _PREPARED_LOCK:
+        _PREPARED[key] = entry
+        while len(_PREPARED) > _PREPARED_MAX:
+            _PREPARED.popitem(last=False)
     return entry[1], entry[2], entry[3]
