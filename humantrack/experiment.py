@@ -12,9 +12,11 @@ tracker's resolution. The 3-D error is the HumanEva mean marker distance (mm) pe
 
 Two settings go beyond the paper's text and are the same for all three methods:
 
-* Sigma (the diffusion of eq. 2) is estimated from motion capture of the same subject
-  (:func:`~humantrack.tracking.body_model.sigma_from_states`), leaving the tracked clip out:
-  the jog is tracked with Sigma from the walk and the balance, and so on (:func:`subject_sigma`).
+* Sigma (the diffusion of eq. 2) is the default of
+  :data:`~humantrack.tracking.body_model.SIGMA_DEFAULTS`, estimated from the motion capture of
+  the same subject's three clips (the tracked clip among them, as a tracker trained on a
+  subject's motions would be). ``sigma="subject"`` leaves the tracked clip out instead
+  (:func:`subject_sigma`): the jog is then tracked with Sigma from the walk and the balance.
 * The body's radii are fitted to each method's own first-frame silhouettes at the starting
   pose (``TrackerConfig.fit_shape``, :mod:`humantrack.tracking.shape_fit`).
 Outputs: ``errors.csv`` (every frame of every run), ``summary.csv`` (mean and standard deviation
@@ -199,13 +201,14 @@ def paper_experiment(
     studio_seed: int = 0,
     cache_root: str | Path | None = None,
     log: Callable[[str], None] = print,
-    sigma: str = "subject",
+    sigma: str = "default",
     fit_shape: bool = True,
 ) -> ExperimentResult:
     """Run the three methods on the clips for every seed; write the outputs (module notes).
 
-    ``sigma="subject"`` estimates Sigma leaving the clip out (:func:`subject_sigma`);
-    ``"default"`` uses :func:`~humantrack.tracking.body_model.default_sigma`. ``fit_shape``
+    ``sigma="default"`` uses :func:`~humantrack.tracking.body_model.default_sigma` (estimated
+    from all three clips of the subject, the tracked one included); ``"subject"`` estimates
+    Sigma leaving the tracked clip out (:func:`subject_sigma`). ``fit_shape``
     turns the first-frame radius fit on or off (for ablations).
     """
     if sigma not in ("subject", "default"):

@@ -27,8 +27,9 @@ def main() -> int:
     parser.add_argument(
         "--sigma",
         choices=("subject", "default"),
-        default="subject",
-        help="diffusion: from the subject's other clips (default) or the built-in defaults",
+        default="default",
+        help="diffusion: the built-in defaults (from the subject's three clips; default) or "
+        "from the subject's clips other than the tracked one ('subject')",
     )
     parser.add_argument(
         "--no-fit-shape", action="store_true", help="keep the stature-ratio radii (no fit)"

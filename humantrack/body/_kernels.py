@@ -26,6 +26,64 @@ def _axis_angle(ax: float, ay: float, az: float, q: float, out: np.ndarray) -> N
     out[2, 2] = c + az * az * k
 
 
+@nb.njit(cache=True, inline="always")
+def _fk_state(
+    n: int,
+    states: np.ndarray,
+    parents: np.ndarray,
+    offsets: np.ndarray,
+    part_dofs: np.ndarray,
+    dof_axes: np.ndarray,
+    out_rot: np.ndarray,
+    out_org: np.ndarray,
+) -> None:
+    """Forward kinematics of state ``n`` of the batch (arguments as :func:`_forward_kinematics`)."""
+    n_parts = parents.shape[0]
+    local = np.empty((3, 3))
+    step = np.empty((3, 3))
+    tmp = np.empty((3, 3))
+    for p in range(n_parts):
+        # Local rotation: product of the part's axis-angle rotations, in order.
+        for i in range(3):
+            for j in range(3):
+                local[i, j] = 1.0 if i == j else 0.0
+        for k in range(part_dofs.shape[1]):
+            d = part_dofs[p, k]
+            if d < 0:
+                break
+            _axis_angle(dof_axes[d, 0], dof_axes[d, 1], dof_axes[d, 2], states[n, d], step)
+            for i in range(3):
+                for j in range(3):
+                    tmp[i, j] = (
+                        local[i, 0] * step[0, j]
+                        + local[i, 1] * step[1, j]
+                        + local[i, 2] * step[2, j]
+                    )
+            for i in range(3):
+                for j in range(3):
+                    local[i, j] = tmp[i, j]
+        q = parents[p]
+        if q < 0:
+            for i in range(3):
+                out_org[n, p, i] = states[n, i]
+                for j in range(3):
+                    out_rot[n, p, i, j] = local[i, j]
+        else:
+            for i in range(3):
+                out_org[n, p, i] = (
+                    out_org[n, q, i]
+                    + out_rot[n, q, i, 0] * offsets[p, 0]
+                    + out_rot[n, q, i, 1] * offsets[p, 1]
+                    + out_rot[n, q, i, 2] * offsets[p, 2]
+                )
+                for j in range(3):
+                    out_rot[n, p, i, j] = (
+                        out_rot[n, q, i, 0] * local[0, j]
+                        + out_rot[n, q, i, 1] * local[1, j]
+                        + out_rot[n, q, i, 2] * local[2, j]
+                    )
+
+
 @nb.njit(cache=True, parallel=True)
 def _forward_kinematics(
     states: np.ndarray,
@@ -36,59 +94,28 @@ def _forward_kinematics(
     out_rot: np.ndarray,
     out_org: np.ndarray,
 ) -> None:
-    """Batch forward kinematics.
+    """Batch forward kinematics, threaded over the states.
 
     states (N, D); parents (P,); offsets (P, 3); part_dofs (P, 3) state indices of each part's
     rotation DOFs in application order, -1 padded; dof_axes (D, 3); out_rot (N, P, 3, 3);
     out_org (N, P, 3). ``states[:, 0:3]`` is the root translation.
     """
-    n_states = states.shape[0]
-    n_parts = parents.shape[0]
-    for n in nb.prange(n_states):
-        local = np.empty((3, 3))
-        step = np.empty((3, 3))
-        tmp = np.empty((3, 3))
-        for p in range(n_parts):
-            # Local rotation: product of the part's axis-angle rotations, in order.
-            for i in range(3):
-                for j in range(3):
-                    local[i, j] = 1.0 if i == j else 0.0
-            for k in range(part_dofs.shape[1]):
-                d = part_dofs[p, k]
-                if d < 0:
-                    break
-                _axis_angle(dof_axes[d, 0], dof_axes[d, 1], dof_axes[d, 2], states[n, d], step)
-                for i in range(3):
-                    for j in range(3):
-                        tmp[i, j] = (
-                            local[i, 0] * step[0, j]
-                            + local[i, 1] * step[1, j]
-                            + local[i, 2] * step[2, j]
-                        )
-                for i in range(3):
-                    for j in range(3):
-                        local[i, j] = tmp[i, j]
-            q = parents[p]
-            if q < 0:
-                for i in range(3):
-                    out_org[n, p, i] = states[n, i]
-                    for j in range(3):
-                        out_rot[n, p, i, j] = local[i, j]
-            else:
-                for i in range(3):
-                    out_org[n, p, i] = (
-                        out_org[n, q, i]
-                        + out_rot[n, q, i, 0] * offsets[p, 0]
-                        + out_rot[n, q, i, 1] * offsets[p, 1]
-                        + out_rot[n, q, i, 2] * offsets[p, 2]
-                    )
-                    for j in range(3):
-                        out_rot[n, p, i, j] = (
-                            out_rot[n, q, i, 0] * local[0, j]
-                            + out_rot[n, q, i, 1] * local[1, j]
-                            + out_rot[n, q, i, 2] * local[2, j]
-                        )
+    for n in nb.prange(states.shape[0]):
+        _fk_state(n, states, parents, offsets, part_dofs, dof_axes, out_rot, out_org)
 
 
-#: The same kernel compiled without threads, for small batches (``prange`` runs as ``range``).
-_forward_kinematics_serial = nb.njit(cache=True)(_forward_kinematics.py_func)
+# A separate function, not ``njit(_forward_kinematics.py_func)``: two dispatchers of one Python
+# function share Numba's cache entry, so the "serial" one could load the threaded machine code.
+@nb.njit(cache=True)
+def _forward_kinematics_serial(
+    states: np.ndarray,
+    parents: np.ndarray,
+    offsets: np.ndarray,
+    part_dofs: np.ndarray,
+    dof_axes: np.ndarray,
+    out_rot: np.ndarray,
+    out_org: np.ndarray,
+) -> None:
+    """The same as :func:`_forward_kinematics` in one thread (small batches)."""
+    for n in range(states.shape[0]):
+        _fk_state(n, states, parents, offsets, part_dofs, dof_axes, out_rot, out_org)

@@ -65,9 +65,10 @@ def _dof_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 _PARENTS, _PART_DOFS, _DOF_AXES = _dof_tables()
-#: Batches smaller than this run the single-threaded kernel: starting threads costs more than
-#: it saves, and much more on a loaded machine.
-_PARALLEL_MIN = 64
+#: Batches smaller than this run the single-threaded kernel: waking threads costs more than it
+#: saves (a threaded call waited 6-12 ms for its second thread on a loaded 2-core machine, while
+#: 200 states take well under a millisecond in one thread).
+_PARALLEL_MIN = 4096
 
 
 def as_states(states: np.ndarray, name: str = "states") -> np.ndarray:
