@@ -76,3 +76,30 @@ def test_step_before_initialise_is_refused(walk):
         tracker.step(sils[0])
     with pytest.raises(ValueError, match="fusion"):
         TrackerConfig(fusion="best")
+
+
+def test_state_dict_continues_bit_identically_with_the_fitted_body(walk):
+    clip, cams, sils = walk
+    config = TrackerConfig(apf=APFConfig(layers=2, particles=40))
+    a = BodyTracker(clip.shape, cams, config, np.random.default_rng(5))
+    a.initialise(clip.states[0])
+    for s in sils[:3]:
+        a.step(s)
+    assert a.shape_fit is not None  # the first step fitted the radii
+    saved = a.state_dict()
+    b = BodyTracker(clip.shape, cams, config, np.random.default_rng(99))
+    b.load_state_dict(saved)
+    np.testing.assert_array_equal(b.shape.radii, a.shape.radii)
+    for s in sils[3:6]:
+        np.testing.assert_array_equal(a.step(s).state, b.step(s).state)
+
+
+def test_velocity_prediction_moves_the_start_by_the_last_change(walk):
+    clip, cams, sils = walk
+    config = TrackerConfig(apf=APFConfig(layers=1, particles=30), velocity_gain=1.0)
+    tracker = BodyTracker(clip.shape, cams, config, np.random.default_rng(0))
+    tracker.initialise(clip.states[0])
+    first = tracker.step(sils[0]).state
+    np.testing.assert_allclose(tracker.velocity, first - clip.states[0])
+    with pytest.raises(ValueError, match="velocity_gain"):
+        TrackerConfig(velocity_gain=-1.0)
