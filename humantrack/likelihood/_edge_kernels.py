@@ -1,0 +1,182 @@
+"""Numba kernels of the edge term (private: inputs are trusted, see
+:func:`humantrack.likelihood.edge.edge_costs` for the checked public wrapper).
+
+For every state and part, the two side lines of the part's projected outline are built from the
+projected end centres and end rings (the approximation of :mod:`humantrack.likelihood.edge`),
+``S`` points are sampled along each, the edge map is read at each point by bilinear
+interpolation, and the cost is the mean of ``(1 - e)^2`` over the points.
+
+Projection is the rasteriser's (:func:`humantrack.render._kernels._project_local`, the full lens
+model, coordinates of the image scaled by 1/f with pixel centres at integers).
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from humantrack.render._kernels import NEAR_MM, _project_local, _ring_point
+
+#: Parts whose projected axis is shorter than this (pixels at the edge map's scale) give no
+#: sample points: seen end-on, their outline is the end ring, not two side lines.
+MIN_AXIS_PX = 1.0
+
+
+@nb.njit(cache=True, inline="always")
+def _bilinear(edge: np.ndarray, u: float, v: float) -> float:
+    """Edge map at (u, v) (column, row; pixel centres at integers), bilinear; 0 outside
+    ``[0, w - 1] x [0, h - 1]`` (no edge off the image)."""
+    h, w = edge.shape
+    if not (0.0 <= u <= w - 1.0 and 0.0 <= v <= h - 1.0):
+        return 0.0
+    c0 = min(int(u), w - 2)
+    r0 = min(int(v), h - 2)
+    a = u - c0
+    b = v - r0
+    top = (1.0 - a) * edge[r0, c0] + a * edge[r0, c0 + 1]
+    bottom = (1.0 - a) * edge[r0 + 1, c0] + a * edge[r0 + 1, c0 + 1]
+    return (1.0 - b) * top + b * bottom
+
+
+@nb.njit(cache=True)
+def _part_sides(
+    rot: np.ndarray,
+    org: np.ndarray,
+    ends: np.ndarray,
+    axes: np.ndarray,
+    radii: np.ndarray,
+    cam: np.ndarray,
+    f: float,
+    ring: np.ndarray,
+    sides: np.ndarray,
+) -> int:
+    """The two side lines of one posed part in the image.
+
+    rot (3, 3), org (3,): the part's frame; ends (2, 3), axes (2, 3), radii (2, 2): its cone;
+    ring (K, 2) unit-circle samples; sides (2, 2, 2) output: ``sides[s, e]`` is the (u, v) of
+    side s (0: +n, 1: -n) at end e. Returns 1 when the lines were built, 0 when the part is
+    seen end-on (projected axis shorter than ``MIN_AXIS_PX``: no samples), -1 when a point is
+    nearer than ``NEAR_MM`` to the camera plane (every sample counts as off the image).
+    """
+    cu = np.empty(2)
+    cv = np.empty(2)
+    for e in range(2):
+        u, v, depth = _project_local(rot, org, cam, ends[e, 0], ends[e, 1], ends[e, 2], f)
+        if depth < NEAR_MM:
+            return -1
+        cu[e] = u
+        cv[e] = v
+    du = cu[1] - cu[0]
+    dv = cv[1] - cv[0]
+    length = np.sqrt(du * du + dv * dv)
+    if length < MIN_AXIS_PX:
+        return 0
+    nu = -dv / length
+    nv = du / length
+    for e in range(2):
+        plus = 0.0
+        minus = 0.0
+        for k in range(ring.shape[0]):
+            lx, ly, lz = _ring_point(ends, axes, radii, ring, e, k)
+            u, v, depth = _project_local(rot, org, cam, lx, ly, lz, f)
+            if depth < NEAR_MM:
+                return -1
+            s = (u - cu[e]) * nu + (v - cv[e]) * nv
+            plus = max(plus, s)
+            minus = max(minus, -s)
+        sides[0, e, 0] = cu[e] + plus * nu
+        sides[0, e, 1] = cv[e] + plus * nv
+        sides[1, e, 0] = cu[e] - minus * nu
+        sides[1, e, 1] = cv[e] - minus * nv
+    return 1
+
+
+@nb.njit(cache=True, nogil=True)
+def _edge_range(
+    rot: np.ndarray,
+    org: np.ndarray,
+    ends: np.ndarray,
+    axes: np.ndarray,
+    radii: np.ndarray,
+    cam: np.ndarray,
+    f: float,
+    ring: np.ndarray,
+    edge: np.ndarray,
+    n_samples: int,
+    start: int,
+    stop: int,
+    out: np.ndarray,
+) -> None:
+    """Edge costs of states ``start..stop - 1`` into ``out`` (see :func:`_edge_costs_serial`)."""
+    n_parts = ends.shape[0]
+    sides = np.empty((2, 2, 2))
+    for i in range(start, stop):
+        total = 0.0
+        count = 0
+        for p in range(n_parts):
+            status = _part_sides(
+                rot[i, p], org[i, p], ends[p], axes[p], radii[p], cam, f, ring, sides
+            )
+            if status == 0:
+                continue
+            if status < 0:
+                total += 2.0 * n_samples
+                count += 2 * n_samples
+                continue
+            for s in range(2):
+                au, av = sides[s, 0, 0], sides[s, 0, 1]
+                bu, bv = sides[s, 1, 0], sides[s, 1, 1]
+                for j in range(n_samples):
+                    t = (j + 0.5) / n_samples
+                    e = _bilinear(edge, au + t * (bu - au), av + t * (bv - av))
+                    total += (1.0 - e) * (1.0 - e)
+                count += n_samples
+        out[i] = total / count if count > 0 else 1.0
+
+
+@nb.njit(cache=True, nogil=True)
+def _edge_costs_serial(
+    rot: np.ndarray,
+    org: np.ndarray,
+    ends: np.ndarray,
+    axes: np.ndarray,
+    radii: np.ndarray,
+    cam: np.ndarray,
+    f: float,
+    ring: np.ndarray,
+    edge: np.ndarray,
+    n_samples: int,
+    out: np.ndarray,
+) -> None:
+    """Mean ``(1 - e)^2`` over the outline samples of every state, in the calling thread.
+
+    rot (N, P, 3, 3), org (N, P, 3): part frames; ends (P, 2, 3), axes (P, 2, 3), radii
+    (P, 2, 2): the cones; cam (22,) packed camera; f the scale; ring (K, 2) unit circle; edge
+    (h, w) float32 edge map at 1/f; n_samples >= 1 points per side line; out (N,) float64.
+    A state with no sample point at all costs 1.
+    """
+    _edge_range(rot, org, ends, axes, radii, cam, f, ring, edge, n_samples, 0, rot.shape[0], out)
+
+
+@nb.njit(cache=True, parallel=True, nogil=True)
+def _edge_costs_parallel(
+    rot: np.ndarray,
+    org: np.ndarray,
+    ends: np.ndarray,
+    axes: np.ndarray,
+    radii: np.ndarray,
+    cam: np.ndarray,
+    f: float,
+    ring: np.ndarray,
+    edge: np.ndarray,
+    n_samples: int,
+    n_chunks: int,
+    out: np.ndarray,
+) -> None:
+    """:func:`_edge_costs_serial` with the states split into ``n_chunks`` chunks run on all
+    threads (a separate function: Numba's cache does not tell parallel from serial compiles)."""
+    n_states = rot.shape[0]
+    for chunk in nb.prange(n_chunks):
+        first = chunk * n_states // n_chunks
+        last = (chunk + 1) * n_states // n_chunks
+        _edge_range(rot, org, ends, axes, radii, cam, f, ring, edge, n_samples, first, last, out)
