@@ -251,7 +251,8 @@ class TrackerStage:
     """Track one frame with a :class:`~humantrack.tracking.tracker.BodyTracker`.
 
     Reads ``silhouettes[cam][kind]`` (full-resolution bool masks, from
-    :class:`SilhouetteStage`); adds ``estimate`` (the
+    :class:`SilhouetteStage`) and, when the tracker's ``config.edge_weight > 0``, the frame's
+    images ``packet.images[cam]`` (for the edge term); adds ``estimate`` (the
     :class:`~humantrack.tracking.tracker.FrameEstimate`), ``est_state`` (D,), ``est_markers``
     (15, 3) mm, ``est_parts`` (15, 2, 3) mm (proximal and distal end of every part),
     ``scalars["theta/<cam>"]`` and ``scalars["view_cost/<cam>"]``, and with ``record_layers``
@@ -291,7 +292,16 @@ class TrackerStage:
             w = np.exp(log_weights - np.max(log_weights))
             layers.append(LayerSnapshot(m, particles[:, :3].copy(), w / w.sum(), beta))
 
-        est = self.tracker.step(sils, on_layer if self.record_layers else None)
+        images = None
+        if self.tracker.config.edge_weight > 0.0:
+            missing = [c for c in self.cameras if c not in packet.images]
+            if missing:
+                raise ValueError(
+                    f"frame {packet.index}: tracker.edge_weight > 0 needs every camera's image; "
+                    f"none for camera(s) {missing}"
+                )
+            images = [packet.images[c] for c in self.cameras]
+        est = self.tracker.step(sils, on_layer if self.record_layers else None, images)
         shape = self.tracker.model.shape
         packet.data["estimate"] = est
         packet.data["est_state"] = est.state

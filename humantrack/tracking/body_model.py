@@ -6,6 +6,10 @@ gives it, for the current frame, the log-likelihood of a batch of body states (t
 bi-directional silhouette cost of every view, negated), the joint limits, and a default
 diffusion covariance.
 
+With ``edge_weight > 0`` each view's cost is ``silhouette + edge_weight * edge`` before the
+views are fused (the optional edge term of :mod:`humantrack.likelihood.edge`); with the default
+0 the edge term is not computed at all and the costs are the silhouette costs, bit for bit.
+
 Diffusion defaults
 ------------------
 Sigma (per-frame standard deviations at 60 Hz) is either the documented defaults of
@@ -22,6 +26,7 @@ import numpy as np
 from humantrack.body.layout import DOFS, N_DOF, lower_limits, upper_limits
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
+from humantrack.likelihood.edge import edge_costs
 from humantrack.likelihood.fusion import fuse_equal, fuse_weighted
 from humantrack.likelihood.silhouette import view_costs
 
@@ -111,7 +116,10 @@ class BodyTrackingModel:
     shape : BodyShape
     cameras : sequence of Camera
     scale : {1, 2, 4}
-        Resolution divisor at which silhouettes and model masks are compared.
+        Resolution divisor at which silhouettes and model masks (and edge maps) are compared.
+    edge_weight : float
+        Weight of the edge term added to each view's silhouette cost, >= 0; 0 (default, the
+        paper) leaves it out. Then :meth:`set_frame` needs edge maps.
 
     Attributes
     ----------
@@ -119,31 +127,73 @@ class BodyTrackingModel:
         Joint limits (states outside are redrawn by the filter).
     """
 
-    def __init__(self, shape: BodyShape, cameras: Sequence[Camera], scale: int = 4) -> None:
+    def __init__(
+        self,
+        shape: BodyShape,
+        cameras: Sequence[Camera],
+        scale: int = 4,
+        edge_weight: float = 0.0,
+    ) -> None:
+        if not (np.isfinite(edge_weight) and edge_weight >= 0.0):
+            raise ValueError(f"edge_weight: expected a finite number >= 0, got {edge_weight!r}")
         self.shape = shape
         self.cameras = list(cameras)
         self.scale = scale
+        self.edge_weight = float(edge_weight)
         self.lower = lower_limits()
         self.upper = upper_limits()
         self.silhouettes: list[np.ndarray] | None = None
+        self.edge_maps: list[np.ndarray] | None = None
         self.theta: np.ndarray | None = None
 
-    def set_frame(self, silhouettes: Sequence[np.ndarray], theta: np.ndarray | None = None) -> None:
-        """The observation of the frame: one (h, w) bool silhouette per camera at ``scale``,
-        and the view weights (None for equal fusion, eq. 7; else eq. 9)."""
+    def set_frame(
+        self,
+        silhouettes: Sequence[np.ndarray],
+        theta: np.ndarray | None = None,
+        edge_maps: Sequence[np.ndarray] | None = None,
+    ) -> None:
+        """The observation of the frame.
+
+        Parameters
+        ----------
+        silhouettes : sequence of K (h, w) bool ndarray
+            One silhouette per camera, at ``scale`` (or full size).
+        theta : (K,) ndarray, optional
+            View weights; None for equal fusion (eq. 7), else eq. 9.
+        edge_maps : sequence of K (h, w) float ndarray, optional
+            :func:`~humantrack.likelihood.edge.edge_map` of each view at ``scale``; needed
+            when ``edge_weight > 0``, ignored otherwise.
+        """
         if len(silhouettes) != len(self.cameras):
             raise ValueError(
                 f"silhouettes: expected one per camera ({len(self.cameras)}), "
                 f"got {len(silhouettes)}"
             )
+        if edge_maps is not None and len(edge_maps) != len(self.cameras):
+            raise ValueError(
+                f"edge_maps: expected one per camera ({len(self.cameras)}), got {len(edge_maps)}"
+            )
+        if self.edge_weight > 0.0 and edge_maps is None:
+            raise ValueError(
+                f"edge_maps: edge_weight is {self.edge_weight} > 0, so every frame needs one edge "
+                "map per camera (humantrack.likelihood.edge_map of its image)"
+            )
         self.silhouettes = list(silhouettes)
+        self.edge_maps = None if edge_maps is None else list(edge_maps)
         self.theta = None if theta is None else np.asarray(theta, dtype=np.float64)
 
     def view_costs(self, states: np.ndarray) -> np.ndarray:
-        """Per-view negative log-likelihoods of a batch, (N, K)."""
+        """Per-view negative log-likelihoods of a batch, (N, K): the silhouette cost, plus
+        ``edge_weight`` times the edge cost when ``edge_weight > 0``."""
         if self.silhouettes is None:
             raise RuntimeError("BodyTrackingModel: call set_frame before scoring states")
-        return view_costs(states, self.shape, self.cameras, self.silhouettes, self.scale)
+        costs = view_costs(states, self.shape, self.cameras, self.silhouettes, self.scale)
+        if self.edge_weight > 0.0:
+            if self.edge_maps is None:
+                raise RuntimeError("BodyTrackingModel: edge_weight > 0 but no edge maps were set")
+            edges = edge_costs(states, self.shape, self.cameras, self.edge_maps, self.scale)
+            costs += self.edge_weight * edges
+        return costs
 
     def log_likelihood(self, states: np.ndarray) -> np.ndarray:
         """Fused log-likelihood of a batch of states (N, D) -> (N,) (eq. 7 or eq. 9)."""

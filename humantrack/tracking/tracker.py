@@ -23,6 +23,7 @@ from humantrack.body.layout import N_DOF
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
 from humantrack.errors import InputError
+from humantrack.likelihood.edge import edge_map
 from humantrack.likelihood.fusion import view_weights
 from humantrack.render.rasterize import scaled_size
 from humantrack.tracking.apf import AnnealedParticleFilter, APFConfig, LayerCallback
@@ -60,6 +61,12 @@ class TrackerConfig:
         kept. Beyond the paper, which uses a fixed body; measured in the README.
     fit_scale : int
         Resolution divisor of that fit (1, 2 or 4) when full-size silhouettes are given.
+    edge_weight : float
+        Weight of the optional edge term (Deutscher and Reid; HumanEva section 5.2): each
+        view's cost becomes ``silhouette + edge_weight * edge``, the edge cost being the mean
+        ``(1 - e)^2`` of a smoothed gradient edge map of the frame's image along the parts'
+        outlines (:mod:`humantrack.likelihood.edge`), in [0, 1]. 0 (the paper's experiment)
+        turns it off; > 0 needs the frames' images. At most 10.
     """
 
     apf: APFConfig = field(default_factory=APFConfig)
@@ -69,6 +76,7 @@ class TrackerConfig:
     velocity_gain: float = 0.0
     fit_shape: bool = True
     fit_scale: int = 2
+    edge_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if self.fusion not in FUSIONS:
@@ -81,6 +89,11 @@ class TrackerConfig:
             raise InputError(
                 f"expected 0 <= velocity_gain <= 1.5, found {self.velocity_gain}",
                 field="velocity_gain",
+            )
+        weight = self.edge_weight
+        if isinstance(weight, bool) or not (isinstance(weight, int | float) and 0 <= weight <= 10):
+            raise InputError(
+                f"expected 0 <= edge_weight <= 10, found {self.edge_weight!r}", field="edge_weight"
             )
         if self.sigma is not None:
             sigma = np.asarray(self.sigma, dtype=np.float64)
@@ -144,7 +157,9 @@ class BodyTracker:
         self.shape = shape
         self.shape_fit: ShapeFit | None = None
         self._fit_pending = False
-        self.model = BodyTrackingModel(shape, cameras, scale=config.scale)
+        self.model = BodyTrackingModel(
+            shape, cameras, scale=config.scale, edge_weight=config.edge_weight
+        )
         self.filter = AnnealedParticleFilter(config.apf)
         self.sigma = default_sigma() if config.sigma is None else np.asarray(config.sigma)
         self.rng = rng
@@ -167,7 +182,9 @@ class BodyTracker:
 
     def _set_shape(self, shape: BodyShape) -> None:
         self.shape = shape
-        self.model = BodyTrackingModel(shape, self.model.cameras, scale=self.config.scale)
+        self.model = BodyTrackingModel(
+            shape, self.model.cameras, scale=self.config.scale, edge_weight=self.config.edge_weight
+        )
 
     def fit_body(self, silhouettes: Sequence[np.ndarray]) -> ShapeFit:
         """Fit the radii to one silhouette per camera at the starting pose, now.
@@ -188,7 +205,10 @@ class BodyTracker:
         return self.shape_fit
 
     def step(
-        self, silhouettes: Sequence[np.ndarray], callback: LayerCallback | None = None
+        self,
+        silhouettes: Sequence[np.ndarray],
+        callback: LayerCallback | None = None,
+        images: Sequence[np.ndarray] | None = None,
     ) -> FrameEstimate:
         """Track one frame given one boolean silhouette per camera (full or 1/scale size).
 
@@ -197,14 +217,20 @@ class BodyTracker:
 
         ``callback(layer, particles, log_weights, beta)`` is passed to the filter and sees
         every annealing layer (for recording).
+
+        ``images`` (one full-size (H, W, 3) uint8 RGB or (H, W) grey image per camera, in
+        camera order) are needed when ``config.edge_weight > 0``: their
+        :func:`~humantrack.likelihood.edge.edge_map` at ``config.scale`` feeds the edge term.
+        They are not used otherwise.
         """
         if self.particles is None:
             raise RuntimeError("BodyTracker: call initialise before step")
+        edge_maps = self._edge_maps(images) if self.config.edge_weight > 0.0 else None
         if self._fit_pending:
             self.fit_body(silhouettes)
         adaptive = self.config.fusion == "adaptive"
         theta = self.theta.copy()
-        self.model.set_frame(silhouettes, theta if adaptive else None)
+        self.model.set_frame(silhouettes, theta if adaptive else None, edge_maps)
         start = self.particles
         if self.config.velocity_gain > 0.0 and self.velocity is not None:
             start = np.clip(
@@ -223,6 +249,32 @@ class BodyTracker:
         if adaptive:
             self.theta = view_weights(costs)
         return FrameEstimate(result.estimate, costs, theta, result.betas)
+
+    def _edge_maps(self, images: Sequence[np.ndarray] | None) -> list[np.ndarray]:
+        """Edge maps of one full-size image per camera at ``config.scale``."""
+        cameras = self.model.cameras
+        if images is None:
+            raise InputError(
+                f"edge_weight is {self.config.edge_weight} > 0: pass the frame's images "
+                "(one per camera) to BodyTracker.step",
+                field="images",
+            )
+        if len(images) != len(cameras):
+            raise InputError(
+                f"expected one image per camera ({len(cameras)}), found {len(images)}",
+                field="images",
+            )
+        maps = []
+        for camera, image in zip(cameras, images, strict=True):
+            width, height = camera.size
+            if np.shape(image)[:2] != (height, width):
+                raise InputError(
+                    f"expected a full-size image {(height, width)}, found shape {np.shape(image)}",
+                    camera=camera.name,
+                    field="images",
+                )
+            maps.append(edge_map(image, scale=self.config.scale))
+        return maps
 
     def state_dict(self) -> dict[str, object]:
         """Everything needed to continue tracking bit-identically (for checkpoints).
