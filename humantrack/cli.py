@@ -165,6 +165,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_track(sub)
     _add_evaluate(sub)
+    _add_convert(sub)
+    _add_check(sub)
     config = sub.add_parser(
         "config",
         help="print every setting of `track` with its default and description",
@@ -245,6 +247,164 @@ def _add_evaluate(sub) -> None:
     )
     ev.add_argument("run", type=Path, metavar="RUN_DIR", help="a folder written by `track`")
     ev.add_argument("--no-write", action="store_true", help="print only; keep metrics.csv")
+
+
+def _frame_range(text: str) -> tuple[int, int | None]:
+    start, sep, stop = text.partition(":")
+    try:
+        lo = int(start) if start else 0
+        hi = int(stop) if stop else None
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected START:STOP, e.g. 0:100, got {text!r}") from None
+    if not sep or lo < 0 or (hi is not None and hi <= lo):
+        raise argparse.ArgumentTypeError(
+            f"expected START:STOP with 0 <= START < STOP, got {text!r}"
+        )
+    return lo, hi
+
+
+def _length_unit(text: str) -> float | str:
+    units = {"auto": "auto", "mm": 1.0, "cm": 10.0, "m": 1000.0}
+    if text not in units:
+        raise argparse.ArgumentTypeError(f"expected one of {', '.join(units)}, got {text!r}")
+    return units[text]
+
+
+def _add_convert(sub) -> None:
+    conv = sub.add_parser(
+        "convert",
+        help="write a HumanEva trial or a peer folder as a sequence folder",
+        description=(
+            "Read SRC in one of the layouts below and write it as a humantrack sequence folder "
+            "DST (docs/sequence-format.md): sequence.toml, calibration.toml, one video per "
+            "camera (copied when used whole, else re-encoded as MJPG; PNG frames with "
+            "--images), background plates and, for HumanEva, the 15 ground-truth markers per "
+            "frame from the mocap with the toolbox's synchronisation. Written to DST.partial, "
+            "renamed to DST when complete, then opened again to check it. Layouts: humaneva (a "
+            "subject folder such as HumanEva_II/S2, docs/humaneva-layout.md), anipose (videos "
+            "or image folders with an anipose/Pose2Sim/FreeMoCap calibration TOML), easymocap "
+            "(intri.yml and extri.yml), humantrack (a sequence folder; re-written). See "
+            "docs/other-layouts.md."
+        ),
+    )
+    conv.add_argument("src", type=Path, metavar="SRC", help="the folder to read")
+    conv.add_argument("dst", type=Path, metavar="DST", help="the sequence folder to write")
+    conv.add_argument(
+        "--format",
+        dest="fmt",
+        choices=["auto", "humaneva", "anipose", "easymocap", "humantrack"],
+        default="auto",
+        help="layout of SRC (default: auto, told from the files present)",
+    )
+    conv.add_argument(
+        "--trial", default=None, help="HumanEva: the trial, e.g. Combo_1 (needed if several)"
+    )
+    conv.add_argument(
+        "--cameras",
+        default=None,
+        help="HumanEva: comma-separated cameras to keep, e.g. C1,C2,C3 (default: every camera "
+        "with a video of the trial)",
+    )
+    conv.add_argument(
+        "--frames",
+        type=_frame_range,
+        default=None,
+        metavar="START:STOP",
+        help="HumanEva: frames of the synchronised trial to keep, e.g. 400:600 (default: all)",
+    )
+    conv.add_argument(
+        "--no-truth",
+        action="store_true",
+        help="HumanEva: do not read the mocap (no ground truth is written)",
+    )
+    conv.add_argument(
+        "--length-unit",
+        type=_length_unit,
+        default="auto",
+        metavar="{auto,mm,cm,m}",
+        help="peer layouts: unit of the calibration's translations (default: auto, metres when "
+        "every camera is within 100 units of the others, as Pose2Sim and EasyMocap write, "
+        "else millimetres)",
+    )
+    conv.add_argument(
+        "--images", action="store_true", help="write re-encoded frames as PNG folders (lossless)"
+    )
+    conv.add_argument("--force", action="store_true", help="replace DST if it exists")
+
+
+def _add_check(sub) -> None:
+    chk = sub.add_parser(
+        "check",
+        help="check a sequence folder's calibration against its frames",
+        description=(
+            "Report per camera the frames' size against the calibration, the frame count, where "
+            "the capture-volume centre (nearest point to every optical axis) and a floor grid "
+            "(z = 0, 500 mm squares) project, and, with background plates, whether the camera "
+            "sees a person (foreground share on a few frames); per pair of cameras their "
+            "distance and the angle between their axes; and the units (cameras millimetres or "
+            "kilometres apart fail). Exits with status 1 when a check fails."
+        ),
+    )
+    chk.add_argument("sequence", type=Path, metavar="SEQUENCE_DIR", help="sequence folder")
+    chk.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="write an overlay PNG per camera (<camera>_check.png: first frame, floor grid, "
+        "world axes, capture-volume centre) into this folder",
+    )
+    chk.add_argument(
+        "--rrd",
+        type=Path,
+        default=None,
+        help="write a Rerun recording with the camera frustums and first frames to this file",
+    )
+    chk.add_argument(
+        "--foreground-frames",
+        type=int,
+        default=5,
+        help="frames per camera for the person test when background plates exist (default: 5)",
+    )
+
+
+def _convert(args: argparse.Namespace) -> int:
+    from humantrack.io.convert import convert
+
+    options: dict = {"truth": not args.no_truth, "length_unit_mm": args.length_unit}
+    if args.trial is not None:
+        options["trial"] = args.trial
+    if args.cameras is not None:
+        options["cameras"] = [c.strip() for c in args.cameras.split(",") if c.strip()]
+    if args.frames is not None:
+        options["frames"] = args.frames
+    seq = convert(args.src, args.dst, args.fmt, images=args.images, force=args.force, **options)
+    truth = "with" if seq.ground_truth_joints() is not None else "without"
+    print(
+        f"{seq.info.name}: {seq.n_frames} frames x {len(seq.cameras)} cameras "
+        f"({', '.join(seq.camera_names)}), {truth} ground truth, in {args.dst}"
+    )
+    print(f"  check it with:  humantrack check {args.dst}")
+    return 0
+
+
+def _check(args: argparse.Namespace) -> int:
+    from humantrack.calibration_check import check_sequence, format_report, write_overlays
+
+    if args.foreground_frames < 1:
+        raise HumantrackError(
+            f"--foreground-frames: expected a positive number, got {args.foreground_frames}"
+        )
+    report = check_sequence(args.sequence, foreground_frames=args.foreground_frames)
+    print(format_report(report))
+    if args.out is not None:
+        for path in write_overlays(report, args.out):
+            print(f"  overlay: {path}")
+    if args.rrd is not None:
+        from humantrack.record.frustums import record_check
+
+        record_check(report, args.rrd)
+        print(f"  open the recording with:  rerun {args.rrd}")
+    return 0 if report.ok else 1
 
 
 def _track(args: argparse.Namespace) -> int:
@@ -426,6 +586,8 @@ def main(argv: list[str] | None = None) -> int:
             "track": _track,
             "evaluate": _evaluate,
             "config": _config,
+            "convert": _convert,
+            "check": _check,
         }
         return commands[args.command](args)
     except HumantrackError as exc:

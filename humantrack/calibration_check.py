@@ -1,0 +1,418 @@
+"""Check a sequence folder's calibration against its frames: ``humantrack check``.
+
+Per camera: the frames' size against the calibrated size, the frame count, where the
+capture-volume centre (the point nearest to every optical axis, least squares) and a floor grid
+(z = 0, 500 mm squares, 4 m x 4 m around the centre's foot point) project, and, when the
+sequence has background plates, whether the camera sees anyone. Per pair of cameras: distance
+between centres and angle between optical axes. Units: a rig whose cameras are on median less
+than 100 mm apart (metres read as millimetres) or more than 1 km apart fails; outside 1-20 m it
+is a warning (typical rigs are 2-10 m across).
+
+"Sees no person": on up to ``foreground_frames`` frames spread over the sequence, the share of
+pixels differing from the median background plate by more than 40 (of 255, any channel, after a
+5 x 5 blur). A camera whose largest share stays under 0.1 % sees no one: it fails. Over 60 %
+warns that the plates do not match the camera (moved camera, other lighting).
+
+The module is pure: it reads files and returns a :class:`CheckReport` (with overlay images);
+:func:`write_overlays` writes the PNGs and the command line prints :func:`format_report`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from itertools import combinations
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from humantrack.camera import Camera, read_calibration_toml
+from humantrack.fileio import atomic_write_bytes
+from humantrack.io.sequence import VIDEO_EXTENSIONS, FrameSource, SequenceInfo
+
+__all__ = [
+    "Finding",
+    "CameraCheck",
+    "CheckReport",
+    "capture_centre",
+    "floor_grid",
+    "check_sequence",
+    "format_report",
+    "write_overlays",
+    "MIN_SPREAD_MM",
+    "MAX_SPREAD_MM",
+]
+
+MIN_SPREAD_MM = 100.0
+MAX_SPREAD_MM = 1e6
+TYPICAL_SPREAD_MM = (1000.0, 20000.0)
+FOREGROUND_THRESHOLD = 40
+NO_PERSON_SHARE = 0.001
+PLATES_MISMATCH_SHARE = 0.6
+
+
+@dataclass
+class Finding:
+    """One check's outcome: ``level`` is "ok", "warn" or "fail"."""
+
+    level: str
+    message: str
+    camera: str | None = None
+
+    def __str__(self) -> str:
+        where = f"camera {self.camera}: " if self.camera else ""
+        return f"[{self.level}] {where}{self.message}"
+
+
+@dataclass
+class CameraCheck:
+    """What was measured for one camera."""
+
+    name: str
+    calibrated_size: tuple[int, int]
+    frame_size: tuple[int, int] | None = None
+    n_frames: int | None = None
+    source: Path | None = None
+    centre_px: tuple[float, float] | None = None
+    floor_px: tuple[float, float] | None = None
+    height_mm: float = 0.0
+    foreground_share: float | None = None
+    overlay: np.ndarray | None = field(default=None, repr=False)
+
+
+@dataclass
+class CheckReport:
+    """Everything :func:`check_sequence` found."""
+
+    root: Path
+    centre: np.ndarray
+    cameras: list[CameraCheck]
+    pairs: list[tuple[str, str, float, float]]
+    findings: list[Finding]
+    calibration: list[Camera] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """No check failed."""
+        return not any(f.level == "fail" for f in self.findings)
+
+
+def capture_centre(cameras: list[Camera]) -> np.ndarray:
+    """(3,) point nearest (least squares) to every camera's optical axis, mm.
+
+    With one camera (or parallel axes) the point 3 m along the first camera's axis.
+    """
+    A, b = np.zeros((3, 3)), np.zeros(3)
+    for cam in cameras:
+        d = cam.optical_axis
+        P = np.eye(3) - np.outer(d, d)
+        A += P
+        b += P @ cam.center
+    if len(cameras) < 2 or np.linalg.cond(A) > 1e8:
+        return cameras[0].center + 3000.0 * cameras[0].optical_axis
+    return np.linalg.solve(A, b)
+
+
+def floor_grid(centre: np.ndarray, half_mm: float = 2000.0, step_mm: float = 500.0) -> np.ndarray:
+    """(L, S, 3) polylines of a floor grid (z = 0) around ``centre``'s foot point, S samples
+    per line (so that lens distortion bends them as it should)."""
+    cx, cy = float(centre[0]), float(centre[1])
+    ticks = np.arange(-half_mm, half_mm + 1e-9, step_mm)
+    s = np.linspace(-half_mm, half_mm, 24)
+    lines = []
+    for t in ticks:
+        lines.append(np.stack([cx + np.full_like(s, t), cy + s, np.zeros_like(s)], axis=1))
+        lines.append(np.stack([cx + s, cy + np.full_like(s, t), np.zeros_like(s)], axis=1))
+    return np.array(lines)
+
+
+def _find_source(root: Path, name: str, video: str, images: str) -> Path | None:
+    for ext in VIDEO_EXTENSIONS:
+        if (root / video / f"{name}{ext}").is_file():
+            return root / video / f"{name}{ext}"
+    folder = root / images / name
+    return folder if folder.is_dir() else None
+
+
+def _sample(src: FrameSource, indices: list[int]) -> list[np.ndarray]:
+    out = []
+    for i in indices:
+        for _, img in src.frames(i, i + 1):
+            out.append(img)
+    return out
+
+
+def _spread(n: int, k: int) -> list[int]:
+    return sorted({int(round(x)) for x in np.linspace(0, n - 1, min(k, n))}) if n > 0 else []
+
+
+def _foreground_share(frames: list[np.ndarray], plates: list[np.ndarray]) -> float:
+    bg = np.median(np.stack(plates), axis=0).astype(np.float32)
+    bg = cv2.GaussianBlur(bg, (5, 5), 0)
+    shares = []
+    for img in frames:
+        diff = np.abs(cv2.GaussianBlur(img.astype(np.float32), (5, 5), 0) - bg).max(axis=2)
+        shares.append(float(np.mean(diff > FOREGROUND_THRESHOLD)))
+    return max(shares) if shares else 0.0
+
+
+def _draw(image: np.ndarray, cam: Camera, centre: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    canvas = np.ascontiguousarray(image[:, :, ::-1]).copy()
+    scale = max(1, round(max(cam.size) / 640))
+
+    def poly(points: np.ndarray, colour: tuple[int, int, int]) -> None:
+        uv, z = cam.project(points, return_depth=True)
+        good = (z > 1.0) & np.all(np.isfinite(uv), axis=1) & np.all(np.abs(uv) < 1e5, axis=1)
+        for a, b, ga, gb in zip(uv[:-1], uv[1:], good[:-1], good[1:], strict=True):
+            if ga and gb:
+                p, q = tuple(int(round(v)) for v in a), tuple(int(round(v)) for v in b)
+                cv2.line(canvas, p, q, colour, scale, cv2.LINE_AA)
+
+    for line in grid:
+        poly(line, (0, 200, 255))
+    for axis, colour in ((0, (0, 0, 255)), (1, (0, 255, 0)), (2, (255, 0, 0))):
+        end = np.zeros(3)
+        end[axis] = 500.0
+        poly(np.linspace(np.zeros(3), end, 8), colour)
+    uv, z = cam.project(centre[None], return_depth=True)
+    if z[0] > 0 and np.all(np.isfinite(uv)):
+        u, v = (int(round(x)) for x in uv[0])
+        cv2.drawMarker(canvas, (u, v), (0, 0, 255), cv2.MARKER_CROSS, 12 * scale, 2 * scale)
+    cv2.putText(
+        canvas,
+        cam.name,
+        (4, 14 * scale),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.45 * scale,
+        (255, 255, 255),
+        scale,
+        cv2.LINE_AA,
+    )
+    return canvas[:, :, ::-1].copy()
+
+
+def _projection(cam: Camera, point: np.ndarray) -> tuple[tuple[float, float] | None, bool]:
+    uv, z = cam.project(point[None], return_depth=True)
+    if not (z[0] > 0 and np.all(np.isfinite(uv))):
+        return None, False
+    return (float(uv[0, 0]), float(uv[0, 1])), bool(cam.in_image(uv)[0])
+
+
+def check_sequence(
+    root: str | Path, *, foreground_frames: int = 5, overlays: bool = True
+) -> CheckReport:
+    """Run every check on the sequence folder ``root`` (see the module notes).
+
+    Raises
+    ------
+    InputError
+        ``sequence.toml`` or ``calibration.toml`` cannot be read at all (nothing to check).
+    """
+    root = Path(root)
+    info = SequenceInfo.read(root / "sequence.toml")
+    by_name = {c.name: c for c in read_calibration_toml(root / "calibration.toml")}
+    findings: list[Finding] = []
+    cams = []
+    for name in info.cameras:
+        if name in by_name:
+            cams.append(by_name[name])
+        else:
+            findings.append(
+                Finding("fail", f"no table in calibration.toml (it has {', '.join(by_name)})", name)
+            )
+    if not cams:
+        return CheckReport(root, np.zeros(3), [], [], findings)
+    centre = capture_centre(cams)
+    foot = np.array([centre[0], centre[1], 0.0])
+    grid = floor_grid(centre)
+    checks = []
+    for cam in cams:
+        chk = CameraCheck(cam.name, tuple(cam.size), height_mm=float(cam.center[2]))
+        checks.append(chk)
+        chk.centre_px, centre_in = _projection(cam, centre)
+        chk.floor_px, floor_in = _projection(cam, foot)
+        if chk.centre_px is None:
+            findings.append(
+                Finding("fail", "the capture-volume centre is behind the camera", cam.name)
+            )
+        elif not centre_in:
+            u, v = chk.centre_px
+            findings.append(
+                Finding(
+                    "fail",
+                    f"the capture-volume centre projects outside the image, at ({u:.0f}, "
+                    f"{v:.0f}) in {cam.width}x{cam.height}",
+                    cam.name,
+                )
+            )
+        if not floor_in:
+            findings.append(
+                Finding(
+                    "warn",
+                    "the floor below the capture-volume centre is not "
+                    "in view (is the world z axis up?)",
+                    cam.name,
+                )
+            )
+        if chk.height_mm < 0:
+            findings.append(
+                Finding(
+                    "warn",
+                    f"the camera is {-chk.height_mm:.0f} mm below the "
+                    "floor z = 0 (is the world z axis up?)",
+                    cam.name,
+                )
+            )
+        where = _find_source(root, cam.name, "video", "images")
+        if where is None:
+            findings.append(
+                Finding(
+                    "fail",
+                    f"no frames: expected video/{cam.name}.avi or images/{cam.name}/",
+                    cam.name,
+                )
+            )
+            continue
+        try:
+            src = FrameSource(where, cam.name)
+            chk.source, chk.n_frames, chk.frame_size = src.path, src.n_frames, src.size()
+            first = _sample(src, [0])
+        except Exception as exc:  # noqa: BLE001 - any unreadable source is a failed check
+            findings.append(Finding("fail", f"cannot read {where}: {exc}", cam.name))
+            continue
+        if chk.frame_size != tuple(cam.size):
+            fw, fh = chk.frame_size
+            findings.append(
+                Finding(
+                    "fail",
+                    f"frames are {fw}x{fh} but the calibration says {cam.width}x{cam.height}"
+                    f" ({where})",
+                    cam.name,
+                )
+            )
+        else:
+            findings.append(
+                Finding("ok", f"frames {cam.width}x{cam.height} as calibrated", cam.name)
+            )
+        if chk.n_frames != info.n_frames:
+            findings.append(
+                Finding(
+                    "fail",
+                    f"{chk.n_frames} frames, sequence.toml says n_frames = {info.n_frames}",
+                    cam.name,
+                )
+            )
+        if overlays and first:
+            chk.overlay = _draw(first[0], cam, centre, grid)
+        plates_at = _find_source(root, cam.name, "background", "background")
+        if plates_at is not None and chk.n_frames:
+            plates = FrameSource(plates_at, cam.name)
+            plate_images = _sample(plates, _spread(plates.n_frames, 10))
+            frames = _sample(src, _spread(chk.n_frames, foreground_frames))
+            if plate_images and frames and plate_images[0].shape == frames[0].shape:
+                chk.foreground_share = _foreground_share(frames, plate_images)
+                if chk.foreground_share < NO_PERSON_SHARE:
+                    findings.append(
+                        Finding(
+                            "fail",
+                            f"sees no person: at most {100 * chk.foreground_share:.2f} % of "
+                            f"the pixels differ from the background plates on {len(frames)} frames "
+                            f"(expected at least {100 * NO_PERSON_SHARE:.1f} %)",
+                            cam.name,
+                        )
+                    )
+                elif chk.foreground_share > PLATES_MISMATCH_SHARE:
+                    findings.append(
+                        Finding(
+                            "warn",
+                            f"{100 * chk.foreground_share:.0f} % of the pixels differ from "
+                            "the background plates: moved camera or other lighting?",
+                            cam.name,
+                        )
+                    )
+    pairs = []
+    for a, b in combinations(cams, 2):
+        dist = float(np.linalg.norm(a.center - b.center))
+        cosang = float(np.clip(a.optical_axis @ b.optical_axis, -1.0, 1.0))
+        pairs.append((a.name, b.name, dist, float(np.degrees(np.arccos(cosang)))))
+    if pairs:
+        median = float(np.median([p[2] for p in pairs]))
+        if median < MIN_SPREAD_MM:
+            findings.append(
+                Finding(
+                    "fail",
+                    f"cameras are {median:.3g} mm apart (median): millimetres apart, so the "
+                    "calibration's translations are probably in metres (convert with "
+                    "--length-unit m)",
+                )
+            )
+        elif median > MAX_SPREAD_MM:
+            findings.append(
+                Finding(
+                    "fail",
+                    f"cameras are {median / 1e6:.3g} km apart (median): translations in mm "
+                    "read as metres? (convert with --length-unit mm)",
+                )
+            )
+        elif not TYPICAL_SPREAD_MM[0] <= median <= TYPICAL_SPREAD_MM[1]:
+            findings.append(
+                Finding(
+                    "warn",
+                    f"cameras are {median / 1000:.3g} m apart (median); typical rigs are "
+                    "2-10 m across",
+                )
+            )
+        else:
+            findings.append(Finding("ok", f"cameras are {median / 1000:.3g} m apart (median)"))
+    return CheckReport(root, centre, checks, pairs, findings, cams)
+
+
+def format_report(report: CheckReport) -> str:
+    """The report as text: a camera table, a pair table and every finding."""
+    lines = [
+        f"calibration check of {report.root}",
+        f"capture-volume centre (nearest to every optical axis): "
+        f"({report.centre[0]:.0f}, {report.centre[1]:.0f}, {report.centre[2]:.0f}) mm",
+        "",
+        f"{'camera':<10} {'calibrated':>11} {'frames':>11} {'count':>6} {'height mm':>9} "
+        f"{'centre px':>14} {'floor px':>14} {'fg share':>8}",
+    ]
+
+    def px(p: tuple[float, float] | None) -> str:
+        return "behind" if p is None else f"({p[0]:.0f}, {p[1]:.0f})"
+
+    for c in report.cameras:
+        size = "-" if c.frame_size is None else f"{c.frame_size[0]}x{c.frame_size[1]}"
+        fg = "-" if c.foreground_share is None else f"{100 * c.foreground_share:.1f}%"
+        cal = f"{c.calibrated_size[0]}x{c.calibrated_size[1]}"
+        count = "-" if c.n_frames is None else str(c.n_frames)
+        lines.append(
+            f"{c.name:<10} {cal:>11} {size:>11} {count:>6} {c.height_mm:>9.0f} "
+            f"{px(c.centre_px):>14} {px(c.floor_px):>14} {fg:>8}"
+        )
+    if report.pairs:
+        lines += ["", f"{'pair':<16} {'distance mm':>12} {'axis angle deg':>15}"]
+        for a, b, d, ang in report.pairs:
+            lines.append(f"{a + ' - ' + b:<16} {d:>12.0f} {ang:>15.1f}")
+    lines += [
+        "",
+        *(str(f) for f in report.findings),
+        "",
+        "result: " + ("ok" if report.ok else "FAILED"),
+    ]
+    return "\n".join(lines)
+
+
+def write_overlays(report: CheckReport, out: str | Path) -> list[Path]:
+    """Write ``<camera>_check.png`` per camera with an overlay; returns the paths."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for c in report.cameras:
+        if c.overlay is not None:
+            path = out / f"{c.name}_check.png"
+            ok, data = cv2.imencode(".png", c.overlay[:, :, ::-1])
+            if ok:
+                atomic_write_bytes(path, data.tobytes())
+                paths.append(path)
+    return paths

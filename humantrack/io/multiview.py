@@ -1,0 +1,214 @@
+"""Sequences read from other layouts, with the interface of ``Sequence`` (io/sequence.py).
+
+The readers of HumanEva (:mod:`humantrack.io.humaneva`) and of peers' folders
+(:mod:`humantrack.io.peers`) build a :class:`ForeignSequence`: the same attributes and methods
+as a sequence folder (``info``, ``cameras``, ``sources``, ``frames``, ``background``,
+``init_joints``, ``ground_truth_*``), streaming frames one at a time. :func:`humantrack.io.convert`
+writes one out in our folder format.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+
+import numpy as np
+
+from humantrack.body.shape import BodyShape
+from humantrack.camera import Camera
+from humantrack.errors import SequenceError
+from humantrack.io.sequence import FrameSource, MultiViewFrame, SequenceInfo
+
+__all__ = ["ClippedSource", "ForeignSequence", "check_frame_counts", "check_sizes"]
+
+
+class ClippedSource:
+    """Frames ``offset`` to ``offset + count`` of a :class:`FrameSource`, renumbered from 0.
+
+    Parameters
+    ----------
+    source : FrameSource
+    offset : int
+        First frame of ``source`` used (frame 0 here).
+    count : int
+        Number of frames; ``offset + count`` must not exceed ``source.n_frames``.
+    """
+
+    def __init__(self, source: FrameSource, offset: int, count: int) -> None:
+        if offset < 0 or count < 0 or offset + count > source.n_frames:
+            raise SequenceError(
+                f"frames {offset} to {offset + count - 1} requested, the source has "
+                f"{source.n_frames}",
+                path=source.path,
+                camera=source.camera,
+            )
+        self.source = source
+        self.offset = int(offset)
+        self.n_frames = int(count)
+
+    @property
+    def path(self) -> Path:
+        return self.source.path
+
+    @property
+    def camera(self) -> str:
+        return self.source.camera
+
+    @property
+    def kind(self) -> str:
+        return self.source.kind
+
+    @property
+    def whole(self) -> bool:
+        """Whether every frame of the underlying source is used, from its first."""
+        return self.offset == 0 and self.n_frames == self.source.n_frames
+
+    def size(self) -> tuple[int, int]:
+        """(width, height) of the frames."""
+        return self.source.size()
+
+    def check_readable(self) -> None:
+        """See :meth:`FrameSource.check_readable` (checks the whole underlying source)."""
+        self.source.check_readable()
+
+    def frames(self, start: int = 0, stop: int | None = None) -> Iterator[tuple[int, np.ndarray]]:
+        """Yield ``(index, rgb)`` for frames ``start`` to ``stop`` (exclusive), renumbered."""
+        stop = self.n_frames if stop is None else min(stop, self.n_frames)
+        if start >= stop:
+            return
+        inner = self.source.frames(self.offset + start, self.offset + stop)
+        try:
+            for i, image in inner:
+                yield i - self.offset, image
+        finally:
+            inner.close()
+
+
+Source = FrameSource | ClippedSource
+
+
+def check_sizes(cameras: list[Camera], sources: Mapping[str, Source]) -> None:
+    """Check every camera's frames have its calibrated size.
+
+    Raises
+    ------
+    SequenceError
+        Naming the file and camera, with both sizes.
+    """
+    for cam in cameras:
+        src = sources[cam.name]
+        found = src.size()
+        if tuple(found) != tuple(cam.size):
+            raise SequenceError(
+                f"frames are {found[0]}x{found[1]} but the calibration says "
+                f"{cam.size[0]}x{cam.size[1]}",
+                path=src.path,
+                camera=cam.name,
+            )
+
+
+def check_frame_counts(counts: Mapping[str, int], paths: Mapping[str, Path]) -> int:
+    """Check every camera has the same number of frames; return it.
+
+    Raises
+    ------
+    SequenceError
+        Naming the camera (and its file) whose count differs from the most common one, and
+        listing every camera's count.
+    """
+    values = list(counts.values())
+    if not values:
+        raise SequenceError("no cameras")
+    common = max(set(values), key=values.count)
+    odd = [c for c, n in counts.items() if n != common]
+    if odd:
+        listing = ", ".join(f"{c}: {n}" for c, n in counts.items())
+        raise SequenceError(
+            f"the cameras' videos must have the same number of frames; found {listing} "
+            f"(expected {common}, as most cameras have)",
+            path=paths.get(odd[0]),
+            camera=odd[0],
+        )
+    return common
+
+
+class ForeignSequence:
+    """A multi-view sequence read from another layout, with the interface of ``Sequence``.
+
+    Parameters
+    ----------
+    root : Path
+        Where it was read from (for messages).
+    info : SequenceInfo
+    cameras : list of Camera
+        In the order of ``info.cameras``.
+    sources : dict of str to FrameSource or ClippedSource
+        ``info.n_frames`` frames per camera, synchronised.
+    backgrounds : dict of str to FrameSource or ClippedSource, optional
+        Background plates per camera.
+    truth : tuple of (T,) ndarray and (T, 15, 3) ndarray, optional
+        Frame numbers 0..T-1 and the 15 markers per frame, mm.
+    """
+
+    def __init__(
+        self,
+        root: Path,
+        info: SequenceInfo,
+        cameras: list[Camera],
+        sources: dict[str, Source],
+        backgrounds: dict[str, Source] | None = None,
+        truth: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        self.root = Path(root)
+        self.info = info
+        self.cameras = list(cameras)
+        self.sources = dict(sources)
+        self._backgrounds = dict(backgrounds or {})
+        self._truth = truth
+
+    @property
+    def n_frames(self) -> int:
+        return self.info.n_frames
+
+    @property
+    def camera_names(self) -> tuple[str, ...]:
+        return self.info.cameras
+
+    def frames(self, start: int = 0, stop: int | None = None) -> Iterator[MultiViewFrame]:
+        """Stream synchronised frames ``start`` to ``stop`` (exclusive)."""
+        iters = [self.sources[c].frames(start, stop) for c in self.camera_names]
+        try:
+            for items in zip(*iters, strict=True):
+                yield MultiViewFrame(
+                    items[0][0],
+                    {c: img for c, (_, img) in zip(self.camera_names, items, strict=True)},
+                )
+        finally:
+            for it in iters:
+                it.close()
+
+    def background(self, camera: str) -> Source | None:
+        """The background plates of ``camera``, or None."""
+        return self._backgrounds.get(camera)
+
+    def init_joints(self) -> np.ndarray | None:
+        """First-frame markers (15, 3) mm, or None without ground truth."""
+        return None if self._truth is None else self._truth[1][0]
+
+    def ground_truth_joints(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(frames (T,), joints (T, 15, 3)) or None."""
+        return self._truth
+
+    def ground_truth_states(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """None: other layouts carry no body-model states."""
+        return None
+
+    def ground_truth_shape(self) -> BodyShape | None:
+        """None: other layouts carry no body shape."""
+        return None
+
+    def ground_truth_mask(self, camera: str, frame: int, kind: str = "masks") -> np.ndarray | None:
+        """None: other layouts carry no masks."""
+        if kind not in ("masks", "shadows"):
+            raise ValueError(f"kind: expected 'masks' or 'shadows', got {kind!r}")
+        return None
