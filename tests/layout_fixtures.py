@@ -88,6 +88,8 @@ def mocap_positions(n: int) -> tuple[list[str], np.ndarray]:
     for seg in SEGMENTS:
         o = np.array(ORIGINS[seg + "O"])
         for suffix, axis in (("P", (0, 0, 100)), ("A", (100, 0, 0)), ("L", (0, 100, 0))):
+            if seg + suffix in labels:  # LFEP, RFEP: the femur's P point is the hip centre
+                continue
             labels.append(seg + suffix)
             rows.append(o + np.array(axis, dtype=float))
     base = np.array(rows)
