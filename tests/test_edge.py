@@ -11,7 +11,6 @@ from humantrack.body.layout import dof_index
 from humantrack.camera import humaneva_like_rig
 from humantrack.errors import InputError
 from humantrack.likelihood import _edge_kernels, edge_costs, edge_map, view_costs
-from humantrack.likelihood.edge import outline_ring
 from humantrack.render.rasterize import _cone_arrays, camera_parameters, render_labels
 from humantrack.runner import FramePacket
 from humantrack.stages import TrackerStage
@@ -28,19 +27,12 @@ def _reference_edge_costs(states, shape, camera, edge, scale, n_samples):
     """The documented outline and cost, in NumPy with Camera.project (no near-plane parts)."""
     poses = forward_kinematics(np.atleast_2d(states), shape)
     ends, axes, radii = _cone_arrays(shape)
-    ring = outline_ring()
     h, w = edge.shape
     half = 0.5 * (scale - 1.0)
     out = []
     for rot, org in zip(poses.rotations, poses.origins, strict=True):
         costs = []
         for p in range(len(ends)):
-            local = [
-                ends[p, e]
-                + radii[p, e, 0] * ring[:, :1] * axes[p, 0]
-                + radii[p, e, 1] * ring[:, 1:] * axes[p, 1]
-                for e in range(2)
-            ]
             world_c = org[p] + ends[p] @ rot[p].T
             c = (camera.project(world_c) - half) / scale
             d = c[1] - c[0]
@@ -49,10 +41,11 @@ def _reference_edge_costs(states, shape, camera, edge, scale, n_samples):
             n = np.array([-d[1], d[0]]) / np.hypot(*d)
             lines = [[], []]
             for e in range(2):
-                q = (camera.project(org[p] + local[e] @ rot[p].T) - half) / scale
-                s = (q - c[e]) @ n
-                lines[0].append(c[e] + max(s.max(), 0.0) * n)
-                lines[1].append(c[e] - max((-s).max(), 0.0) * n)
+                tips = ends[p, e] + radii[p, e][:, None] * axes[p]  # ends of the two semi-axes
+                q = (camera.project(org[p] + tips @ rot[p].T) - half) / scale
+                extent = np.sqrt(np.sum(((q - c[e]) @ n) ** 2))
+                lines[0].append(c[e] + extent * n)
+                lines[1].append(c[e] - extent * n)
             t = (np.arange(n_samples) + 0.5) / n_samples
             for a, b in lines:
                 for uv in a + t[:, None] * (b - a):
@@ -207,7 +200,6 @@ def _kernel_args(states, shape, camera, edge):
         radii,
         camera_parameters(camera),
         float(SCALE),
-        outline_ring(),
         np.ascontiguousarray(edge, dtype=np.float32),
     )
 
@@ -244,7 +236,7 @@ def test_kernel_matches_py_func_parallel_and_numpy(scene) -> None:
         sides_a, sides_b = np.empty((2, 2, 2)), np.empty((2, 2, 2))
         for p in range(15):
             part = (args[0][0, p], args[1][0, p], args[2][p], args[3][p], args[4][p])
-            rest = (args[5], args[6], args[7])
+            rest = (args[5], args[6])
             a = _edge_kernels._part_sides(*part, *rest, sides_a)
             b = _edge_kernels._part_sides.py_func(*part, *rest, sides_b)
             assert a == b == 1

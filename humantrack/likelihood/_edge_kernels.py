@@ -2,9 +2,9 @@
 :func:`humantrack.likelihood.edge.edge_costs` for the checked public wrapper).
 
 For every state and part, the two side lines of the part's projected outline are built from the
-projected end centres and end rings (the approximation of :mod:`humantrack.likelihood.edge`),
-``S`` points are sampled along each, the edge map is read at each point by bilinear
-interpolation, and the cost is the mean of ``(1 - e)^2`` over the points.
+projected end centres and semi-axis end points (the approximation of
+:mod:`humantrack.likelihood.edge`), ``S`` points are sampled along each, the edge map is read at
+each point by bilinear interpolation, and the cost is the mean of ``(1 - e)^2`` over the points.
 
 Projection is the rasteriser's (:func:`humantrack.render._kernels._project_local`, the full lens
 model, coordinates of the image scaled by 1/f with pixel centres at integers).
@@ -15,7 +15,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from humantrack.render._kernels import NEAR_MM, _project_local, _ring_point
+from humantrack.render._kernels import NEAR_MM, _project_local
 
 #: Parts whose projected axis is shorter than this (pixels at the edge map's scale) give no
 #: sample points: seen end-on, their outline is the end ring, not two side lines.
@@ -47,47 +47,54 @@ def _part_sides(
     radii: np.ndarray,
     cam: np.ndarray,
     f: float,
-    ring: np.ndarray,
     sides: np.ndarray,
 ) -> int:
     """The two side lines of one posed part in the image.
 
     rot (3, 3), org (3,): the part's frame; ends (2, 3), axes (2, 3), radii (2, 2): its cone;
-    ring (K, 2) unit-circle samples; sides (2, 2, 2) output: ``sides[s, e]`` is the (u, v) of
-    side s (0: +n, 1: -n) at end e. Returns 1 when the lines were built, 0 when the part is
-    seen end-on (projected axis shorter than ``MIN_AXIS_PX``: no samples), -1 when a point is
-    nearer than ``NEAR_MM`` to the camera plane (every sample counts as off the image).
+    sides (2, 2, 2) output: ``sides[s, e]`` is the (u, v) of side s (0: +n, 1: -n) at end e.
+    Each end ellipse is projected by its centre and the ends of its two semi-axes (the local
+    affine image of the ellipse, ``c + a cos(phi) + b sin(phi)``), whose extent along the unit
+    normal ``n`` of the projected axis is ``sqrt((n . a)^2 + (n . b)^2)``. Returns 1 when the
+    lines were built, 0 when the part is seen end-on (projected axis shorter than
+    ``MIN_AXIS_PX``: no samples), -1 when a point is nearer than ``NEAR_MM`` to the camera
+    plane (every sample counts as off the image).
     """
-    cu = np.empty(2)
-    cv = np.empty(2)
-    for e in range(2):
-        u, v, depth = _project_local(rot, org, cam, ends[e, 0], ends[e, 1], ends[e, 2], f)
-        if depth < NEAR_MM:
-            return -1
-        cu[e] = u
-        cv[e] = v
-    du = cu[1] - cu[0]
-    dv = cv[1] - cv[0]
+    cu0, cv0, depth0 = _project_local(rot, org, cam, ends[0, 0], ends[0, 1], ends[0, 2], f)
+    cu1, cv1, depth1 = _project_local(rot, org, cam, ends[1, 0], ends[1, 1], ends[1, 2], f)
+    if depth0 < NEAR_MM or depth1 < NEAR_MM:
+        return -1
+    du = cu1 - cu0
+    dv = cv1 - cv0
     length = np.sqrt(du * du + dv * dv)
     if length < MIN_AXIS_PX:
         return 0
     nu = -dv / length
     nv = du / length
     for e in range(2):
-        plus = 0.0
-        minus = 0.0
-        for k in range(ring.shape[0]):
-            lx, ly, lz = _ring_point(ends, axes, radii, ring, e, k)
-            u, v, depth = _project_local(rot, org, cam, lx, ly, lz, f)
+        cu = cu0 if e == 0 else cu1
+        cv = cv0 if e == 0 else cv1
+        extent2 = 0.0
+        for a in range(2):
+            r = radii[e, a]
+            u, v, depth = _project_local(
+                rot,
+                org,
+                cam,
+                ends[e, 0] + r * axes[a, 0],
+                ends[e, 1] + r * axes[a, 1],
+                ends[e, 2] + r * axes[a, 2],
+                f,
+            )
             if depth < NEAR_MM:
                 return -1
-            s = (u - cu[e]) * nu + (v - cv[e]) * nv
-            plus = max(plus, s)
-            minus = max(minus, -s)
-        sides[0, e, 0] = cu[e] + plus * nu
-        sides[0, e, 1] = cv[e] + plus * nv
-        sides[1, e, 0] = cu[e] - minus * nu
-        sides[1, e, 1] = cv[e] - minus * nv
+            s = (u - cu) * nu + (v - cv) * nv
+            extent2 += s * s
+        extent = np.sqrt(extent2)
+        sides[0, e, 0] = cu + extent * nu
+        sides[0, e, 1] = cv + extent * nv
+        sides[1, e, 0] = cu - extent * nu
+        sides[1, e, 1] = cv - extent * nv
     return 1
 
 
@@ -100,7 +107,6 @@ def _edge_range(
     radii: np.ndarray,
     cam: np.ndarray,
     f: float,
-    ring: np.ndarray,
     edge: np.ndarray,
     n_samples: int,
     start: int,
@@ -114,9 +120,7 @@ def _edge_range(
         total = 0.0
         count = 0
         for p in range(n_parts):
-            status = _part_sides(
-                rot[i, p], org[i, p], ends[p], axes[p], radii[p], cam, f, ring, sides
-            )
+            status = _part_sides(rot[i, p], org[i, p], ends[p], axes[p], radii[p], cam, f, sides)
             if status == 0:
                 continue
             if status < 0:
@@ -143,7 +147,6 @@ def _edge_costs_serial(
     radii: np.ndarray,
     cam: np.ndarray,
     f: float,
-    ring: np.ndarray,
     edge: np.ndarray,
     n_samples: int,
     out: np.ndarray,
@@ -151,11 +154,11 @@ def _edge_costs_serial(
     """Mean ``(1 - e)^2`` over the outline samples of every state, in the calling thread.
 
     rot (N, P, 3, 3), org (N, P, 3): part frames; ends (P, 2, 3), axes (P, 2, 3), radii
-    (P, 2, 2): the cones; cam (22,) packed camera; f the scale; ring (K, 2) unit circle; edge
-    (h, w) float32 edge map at 1/f; n_samples >= 1 points per side line; out (N,) float64.
+    (P, 2, 2): the cones; cam (22,) packed camera; f the scale; edge (h, w) float32 edge map
+    at 1/f; n_samples >= 1 points per side line; out (N,) float64.
     A state with no sample point at all costs 1.
     """
-    _edge_range(rot, org, ends, axes, radii, cam, f, ring, edge, n_samples, 0, rot.shape[0], out)
+    _edge_range(rot, org, ends, axes, radii, cam, f, edge, n_samples, 0, rot.shape[0], out)
 
 
 @nb.njit(cache=True, parallel=True, nogil=True)
@@ -167,7 +170,6 @@ def _edge_costs_parallel(
     radii: np.ndarray,
     cam: np.ndarray,
     f: float,
-    ring: np.ndarray,
     edge: np.ndarray,
     n_samples: int,
     n_chunks: int,
@@ -179,4 +181,4 @@ def _edge_costs_parallel(
     for chunk in nb.prange(n_chunks):
         first = chunk * n_states // n_chunks
         last = (chunk + 1) * n_states // n_chunks
-        _edge_range(rot, org, ends, axes, radii, cam, f, ring, edge, n_samples, first, last, out)
+        _edge_range(rot, org, ends, axes, radii, cam, f, edge, n_samples, first, last, out)

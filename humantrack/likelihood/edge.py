@@ -1,7 +1,7 @@
 """The edge term of the likelihood: a smoothed gradient edge map sampled along the model's outline.
 
-Beside the silhouette term, the annealed particle filter of Deutscher and Reid [1]_ (section
-4, the edge weighting function) and the HumanEva baseline [2]_ (section 5.2) score a pose by how
+Beside the silhouette term, the annealed particle filter of Deutscher and Reid [1]_ (its edge
+weighting function) and the HumanEva baseline [2]_ (section 5.2) score a pose by how
 well the occluding contours of its parts fall on image edges. The paper we implement (Liu et
 al. [3]_, section 2.3) names silhouettes and edges as the common features and uses silhouettes
 only; here the edge term is optional and off by default (``TrackerConfig.edge_weight = 0``), as
@@ -28,13 +28,17 @@ Outline of a part (the sample points)
 -------------------------------------
 The occluding contour of a truncated cone in an image is, away from its ends, the two lines
 tangent to its projected end ellipses. Approximation used: project the two end centres ``c_0,
-c_1`` and the end rings (16 points each on the true ellipse, through the full lens model); with
-``n`` the unit normal of the projected axis ``c_1 - c_0``, each end's ring extends ``r_e^+ =
-max_k n . (q_ek - c_e)`` on one side and ``r_e^- = max_k -n . (q_ek - c_e)`` on the other;
-the side lines run from ``c_0 + r_0^+ n`` to ``c_1 + r_1^+ n`` and from ``c_0 - r_0^- n`` to
-``c_1 - r_1^- n``. This is exact for a cylinder seen side-on and close for the parts' small
-taper. ``samples_per_side`` points are taken on each line at ``t = (j + 1/2) / S`` (not at the
-ends, which lie inside the body at the joints). Occlusion by other parts is not modelled, as in
+c_1`` and, at each end, the ends of the two semi-axes of the end ellipse (through the full lens
+model), giving image vectors ``a_e, b_e`` from ``c_e``: the local affine image of the ellipse
+is ``c_e + a_e cos(phi) + b_e sin(phi)``, and its extent along the unit normal ``n`` of the
+projected axis ``c_1 - c_0`` is ``r_e = sqrt((n . a_e)^2 + (n . b_e)^2)``. The side lines run
+from ``c_0 + r_0 n`` to ``c_1 + r_1 n`` and from ``c_0 - r_0 n`` to ``c_1 - r_1 n``. This is
+exact for a cylinder seen side-on under an affine camera; perspective and the parts' small
+taper move the true tangent points by a small fraction of the radius (the affine error is of
+order ``(r / Z)^2``: well under a pixel at the tracker's 1/4 resolution). ``samples_per_side``
+points are taken on each line at ``t = (j + 1/2) / S`` (not at the ends, which lie inside the
+body at the joints). Three projections per end (not a ring of 16 points) keep the term about
+as cheap as the silhouette counts. Occlusion by other parts is not modelled, as in
 [1]_. Conventions:
 
 * a part seen end-on (projected axis shorter than 1 pixel) gives no samples;
@@ -44,6 +48,14 @@ ends, which lie inside the body at the joints). Occlusion by other parts is not 
 * the edge map is read by bilinear interpolation (pixel centres at integer coordinates);
 * the cost is the mean of ``(1 - e(p))^2`` over the samples of all parts ([1]_; [2]_, section
   5.2), in [0, 1]; a state with no samples at all costs 1.
+
+Combining with the silhouette term
+----------------------------------
+The tracker adds ``edge_weight * edge`` to each view's silhouette cost before fusing the views.
+Eqs. 7 and 9 of [3]_ average |L| likelihood functions per view; with |L| = 2 that is this sum
+with ``edge_weight = 1`` divided by 2, a constant factor the annealing exponents (chosen from
+the survival rate) absorb. Keeping the silhouette cost as it is makes ``edge_weight = 0`` the
+silhouette-only tracker bit for bit.
 
 References
 ----------
@@ -73,10 +85,8 @@ __all__ = [
     "DEFAULT_EDGE_LOW",
     "DEFAULT_EDGE_HIGH",
     "DEFAULT_SAMPLES_PER_SIDE",
-    "OUTLINE_RING_POINTS",
     "edge_map",
     "edge_costs",
-    "outline_ring",
 ]
 
 #: Spread of the edge map (pixels at the map's own resolution, i.e. at 1/scale).
@@ -90,21 +100,12 @@ DEFAULT_EDGE_LOW = 0.02
 DEFAULT_EDGE_HIGH = 0.08
 #: Sample points on each of the two side lines of a part.
 DEFAULT_SAMPLES_PER_SIDE = 8
-#: Points on each end ring used to find the side lines.
-OUTLINE_RING_POINTS = 16
 #: Batches at least this large run on all threads (as the silhouette kernel: a threaded call
 #: waits several ms for its second thread on the shared 2-core machine, more than a
 #: 200-particle batch takes in one thread).
 PARALLEL_MIN = 4096
 
 _LUMA = np.array([0.299, 0.587, 0.114])
-
-
-def outline_ring(k: int = OUTLINE_RING_POINTS) -> np.ndarray:
-    """Points on the unit circle, (k, 2): the end-ring samples of the outline (no area gain,
-    unlike the rasteriser's :func:`~humantrack.render.rasterize.ring_samples`)."""
-    phi = 2.0 * np.pi * np.arange(k) / k
-    return np.ascontiguousarray(np.stack([np.cos(phi), np.sin(phi)], axis=1))
 
 
 def _grey(image: np.ndarray) -> np.ndarray:
@@ -287,12 +288,11 @@ def edge_costs(
     rot = np.ascontiguousarray(poses.rotations, dtype=np.float64)
     org = np.ascontiguousarray(poses.origins, dtype=np.float64)
     ends, axes, radii = _cone_arrays(shape)
-    ring = outline_ring()
     n = states.shape[0]
     out = np.empty((n, len(cameras)), dtype=np.float64)
     column = np.empty(n, dtype=np.float64)
     for k, (camera, edge) in enumerate(zip(cameras, maps, strict=True)):
-        args = (rot, org, ends, axes, radii, camera_parameters(camera), float(scale), ring, edge)
+        args = (rot, org, ends, axes, radii, camera_parameters(camera), float(scale), edge)
         if n >= PARALLEL_MIN:
             chunks = min(n, 4 * nb.get_num_threads())
             _edge_kernels._edge_costs_parallel(*args, int(samples_per_side), chunks, column)
