@@ -84,6 +84,8 @@ PART_COLORS: dict[str, tuple[int, int, int]] = {
     "shin_r": (235, 140, 50),
     "foot_r": (245, 175, 90),
 }
+#: Frames between flushes of the recording stream (keeps the SDK's buffers from growing).
+FLUSH_EVERY = 20
 _GT_COLOR = (40, 220, 90)
 _EST_COLOR = (250, 60, 60)
 _TRUTH_COLORS = {1: (40, 220, 90), 2: (220, 40, 200)}
@@ -208,6 +210,7 @@ class RerunSink:
         self.compact = compact
         self.keep_open = False
         self.rec: rr.RecordingStream | None = None
+        self._frames_written = 0
         self.cameras: list[Camera] = []
         self.part_radii = np.full(len(PART_NAMES), 40.0)
 
@@ -277,6 +280,11 @@ class RerunSink:
         if rec is None:
             raise RuntimeError("RerunSink.write before open")
         rec.set_time("frame", sequence=int(packet.index))
+        self._frames_written += 1
+        if self._frames_written % FLUSH_EVERY == 0:
+            # Without a periodic flush the SDK's buffers grew with the run (peak RSS of
+            # `humantrack track` +22% from 100 to 400 frames); with it memory stays flat.
+            rec.flush()
         for cam in self.cameras:
             image = packet.images.get(cam.name) if self.record_images else None
             if image is not None:

@@ -99,7 +99,8 @@ class TrackerConfig:
             sigma = np.asarray(self.sigma, dtype=np.float64)
             if sigma.shape != (N_DOF,) or not np.all(np.isfinite(sigma) & (sigma >= 0)):
                 raise InputError(
-                    f"expected {N_DOF} finite standard deviations >= 0, found shape {sigma.shape}",
+                    f"expected {N_DOF} values (finite standard deviations >= 0), found "
+                    f"shape {sigma.shape}",
                     field="sigma",
                 )
 
