@@ -96,13 +96,6 @@ class APFConfig:
         Bisection range for ``beta_m`` (PARSEC bodytrack: [0, 1000]).
     beta_tol : float
         Bisection stops when the bracket is narrower than this (PARSEC: 1e-5).
-    spread_gain : float
-        Adaptive diffusion (0 turns it off, the paper's fixed schedule). From the second layer
-        of a frame on, each dimension's standard deviation is the smaller of the schedule's
-        ``alpha^((M-m)/2) Sigma`` and ``spread_gain`` times the weighted standard deviation of
-        the particles of the layer above, so a search that has already narrowed a dimension
-        down keeps it narrow (after Deutscher and Reid [1]_, whose diffusion follows the
-        particle set's covariance).
     max_redraws : int
         Times the noise of a rejected particle is redrawn. After that it is clipped to the
         limits; if ``model.valid`` still rejects it, it gets log-weight ``-inf`` (never survives).
@@ -116,7 +109,6 @@ class APFConfig:
     beta_hi: float = 1000.0
     beta_tol: float = 1e-5
     max_redraws: int = 20
-    spread_gain: float = 0.0
 
     def __post_init__(self) -> None:
         if self.layers < 1:
@@ -137,10 +129,6 @@ class APFConfig:
             )
         if not self.beta_tol > 0.0:
             raise InputError(f"expected beta_tol > 0, found {self.beta_tol}", field="beta_tol")
-        if not 0.0 <= self.spread_gain < np.inf:
-            raise InputError(
-                f"expected 0 <= spread_gain < inf, found {self.spread_gain}", field="spread_gain"
-            )
         if self.max_redraws < 0:
             raise InputError(
                 f"expected max_redraws >= 0, found {self.max_redraws}", field="max_redraws"
@@ -368,10 +356,8 @@ class AnnealedParticleFilter:
         clipped = np.zeros(big_m, dtype=np.int64)
         particles, log_weights, loglik = x_prev, lw_prev, np.zeros(0)
         for k, m in enumerate(range(big_m, 0, -1)):
-            std = sigma * cfg.alpha ** (0.5 * (big_m - m))
-            if cfg.spread_gain > 0.0 and k > 0:
-                std = np.minimum(std, cfg.spread_gain * _weighted_std(particles, log_weights))
             parents = particles[systematic_resample(log_weights, rng, n)]
+            std = sigma * cfg.alpha ** (0.5 * (big_m - m))
             particles, ok, clipped[k] = _diffuse(
                 parents, std, lower, upper, valid, rng, cfg.max_redraws
             )
@@ -399,14 +385,6 @@ class AnnealedParticleFilter:
                 callback(m, _readonly(particles), _readonly(log_weights), float(beta))
         estimate = np.exp(log_weights) @ particles
         return APFResult(estimate, particles, log_weights, loglik, betas, survival, clipped)
-
-
-def _weighted_std(particles: np.ndarray, log_weights: np.ndarray) -> np.ndarray:
-    """Per-dimension standard deviation (D,) of particles (N, D) under normalised log-weights."""
-    w = np.exp(log_weights - np.max(log_weights))
-    w /= w.sum()
-    mean = w @ particles
-    return np.sqrt(np.maximum(w @ (particles - mean) ** 2, 0.0))
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
