@@ -76,12 +76,19 @@ class RunSettings:
         camera so that it removes 90% of the true shadow on the first 10 frames (as the paper's
         experiment does); otherwise, or when false, use
         ``silhouette.background.log10_delta_baseline``.
+    start : str
+        Where the tracker starts: ``"truth"`` (the first frame's state in
+        ``groundtruth/states.csv``) or ``"auto"`` (found from frame 0's silhouettes by
+        :func:`humantrack.tracking.auto_start.auto_start`: visual-hull position, then a search
+        over yaw and standard poses refined with the same likelihood). A sequence without
+        ``groundtruth/states.csv`` starts automatically either way.
     """
 
     seed: int = 0
     silhouettes: str = "improved"
     max_frames: int = 0
     calibrate_baseline_delta: bool = True
+    start: str = "truth"
 
 
 @dataclass(frozen=True)
@@ -156,6 +163,7 @@ _LIMITS: dict[str, tuple[float | None, float | None] | tuple[str, ...]] = {
     "run.seed": (0, None),
     "run.silhouettes": ("improved", "baseline"),
     "run.max_frames": (0, None),
+    "run.start": ("truth", "auto"),
     "output.jpeg_quality": (1, 100),
     "output.silhouette_stages": ("eq5", "shadow", "improved", "baseline", "contour"),
     "output.outline_scale": ("1", "2", "4"),

@@ -2,7 +2,9 @@
 
 The job streams the sequence (docs/sequence-format.md) frame by frame through the runner:
 reader, silhouette stage (improved chain by default, or the baseline), body tracker (started at
-the ground-truth state of the first frame), pose errors when ground truth exists, and sinks:
+the ground-truth state of the first frame, or, with ``run.start = "auto"`` and for sequences
+without ``groundtruth/states.csv``, at the state :mod:`humantrack.tracking.auto_start` finds in
+frame 0's silhouettes), pose errors when ground truth exists, and sinks:
 the Rerun recording and the run folder's tables and checkpoints. Nothing is kept per frame, so
 memory does not grow with the sequence length.
 
@@ -17,6 +19,10 @@ Run folder
     Results (see :mod:`humantrack.outputs`).
 ``checkpoint.npz``
     Filter state for ``--resume`` (:mod:`humantrack.checkpoint`).
+``start.toml``
+    With an automatic start: the state found, its cost, the hull's stature estimate and, when
+    the sequence has no ``groundtruth/shape.toml``, the body it started with (read back by
+    ``--resume``).
 ``track.log``
     Every log line of every (resumed) run.
 ``track.rrd``
@@ -37,13 +43,15 @@ import numpy as np
 import pandas as pd
 
 from humantrack import __version__
+from humantrack.body.layout import DOF_NAMES
+from humantrack.body.shape import BodyShape
 from humantrack.checkpoint import fingerprint, load_checkpoint
 from humantrack.config import TrackConfig, config_to_toml
 from humantrack.errors import InputError, SequenceError
 from humantrack.fileio import atomic_write_text
 from humantrack.io import toml_write
 from humantrack.io.sequence import Sequence as SequenceFolder
-from humantrack.io.sequence import write_shape_toml
+from humantrack.io.sequence import read_shape_toml, write_shape_toml
 from humantrack.io.tables import joint_columns, read_joints_csv
 from humantrack.outputs import JOINT_DECIMALS, RunTables, format_row, metrics_columns, write_trc
 from humantrack.progress import LOGGER_NAME, run_logging
@@ -59,22 +67,41 @@ from humantrack.stages import (
     sequence_backgrounds,
     sequence_packets,
 )
+from humantrack.tracking.auto_start import auto_start
 from humantrack.tracking.tracker import BodyTracker
 
 __all__ = ["TrackInputs", "TrackResult", "open_track_inputs", "run_track", "evaluate_run"]
 
 log = logging.getLogger(LOGGER_NAME)
 
+#: The body an automatic start without ``groundtruth/shape.toml`` began with (for ``--resume``).
+START_SHAPE = "start_shape.toml"
+
 
 @dataclass
 class TrackInputs:
-    """A sequence checked for tracking: the folder, the body shape and the starting state."""
+    """A sequence checked for tracking: the folder, the body shape and the starting state.
+
+    Attributes
+    ----------
+    sequence : SequenceFolder
+    shape : BodyShape or None
+        ``groundtruth/shape.toml``; None when the sequence has none (automatic start only).
+    initial_state : (D,) ndarray or None
+        Frame 0's ground-truth state; None when the start is automatic.
+    has_truth_joints : bool
+    n_frames : int
+        Frames to track.
+    start : str
+        ``"truth"`` or ``"auto"``.
+    """
 
     sequence: SequenceFolder
-    shape: object
-    initial_state: np.ndarray
+    shape: BodyShape | None
+    initial_state: np.ndarray | None
     has_truth_joints: bool
     n_frames: int
+    start: str = "truth"
 
 
 @dataclass(frozen=True)
@@ -106,26 +133,32 @@ class TrackResult:
 def open_track_inputs(sequence_dir: str | Path, config: TrackConfig) -> TrackInputs:
     """Open and check a sequence for tracking, before any long work.
 
+    Without a first-frame state in ``groundtruth/states.csv`` (or with ``run.start =
+    "auto"``) the inputs ask for an automatic start, which runs on frame 0's silhouettes
+    when tracking begins (:func:`run_track`).
+
     Raises
     ------
     SequenceError
-        The folder does not follow the sequence format, or has no starting state.
+        The folder does not follow the sequence format, or has a starting state but no body
+        shape.
     """
     seq = SequenceFolder(sequence_dir)
     states = seq.ground_truth_states()
     shape = seq.ground_truth_shape()
-    if states is None or shape is None or len(states[0]) == 0 or states[0][0] != 0:
-        missing = "groundtruth/states.csv" if states is None else "groundtruth/shape.toml"
-        if states is not None and shape is not None:
-            missing = "groundtruth/states.csv (a row for frame 0)"
-        raise SequenceError(
-            f"cannot start tracking: the tracker starts at the body state of the first frame, "
-            f"expected in {missing} (with the body shape in groundtruth/shape.toml); starting "
-            "from init_joints.csv alone is not implemented yet",
-            path=seq.root / missing.split(" ")[0],
-        )
     n = seq.n_frames if config.run.max_frames == 0 else min(config.run.max_frames, seq.n_frames)
-    return TrackInputs(seq, shape, states[1][0], seq.ground_truth_joints() is not None, n)
+    truth_joints = seq.ground_truth_joints() is not None
+    has_start = states is not None and len(states[0]) > 0 and states[0][0] == 0
+    if config.run.start == "auto" or not has_start:
+        return TrackInputs(seq, shape, None, truth_joints, n, "auto")
+    if shape is None:
+        raise SequenceError(
+            "cannot start tracking at the first frame's state of groundtruth/states.csv: the "
+            "body shape is missing (expected groundtruth/shape.toml); remove the states or set "
+            'run.start = "auto" to start from the silhouettes with a default body',
+            path=seq.root / "groundtruth" / "shape.toml",
+        )
+    return TrackInputs(seq, shape, states[1][0], truth_joints, n)
 
 
 def _fingerprint(seq: SequenceFolder, config: TrackConfig) -> str:
@@ -250,16 +283,23 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
     names = list(seq.camera_names)
     backgrounds = sequence_backgrounds(seq, config.silhouette, log=log.info)
     deltas = _baseline_deltas(seq, config, backgrounds)
-    tracker = BodyTracker(
-        inputs.shape, seq.cameras, config.tracker, np.random.default_rng(config.run.seed)
-    )
     silhouettes = SilhouetteStage(
         backgrounds, config.silhouette, names, deltas, (config.run.silhouettes,)
     )
+    shape, state, first = inputs.shape, inputs.initial_state, None
     if checkpoint is None:
-        tracker.initialise(inputs.initial_state)
+        if inputs.start == "auto" or config.tracker.fit_shape:
+            first = _first_masks(seq, silhouettes, config.run.silhouettes)
+        if inputs.start == "auto":
+            state, shape = _auto_start(inputs, first, config, out)
+    elif shape is None:
+        shape = read_shape_toml(out / START_SHAPE)
+    rng = np.random.default_rng(config.run.seed)
+    tracker = BodyTracker(shape, seq.cameras, config.tracker, rng)
+    if checkpoint is None:
+        tracker.initialise(state)
         if config.tracker.fit_shape:
-            _fit_body(tracker, seq, silhouettes, config.run.silhouettes, out)
+            _fit_body(tracker, first, out)
     else:
         tracker.load_state_dict(checkpoint.tracker)
         log.info("resuming from the checkpoint after frame %d", start - 1)
@@ -321,11 +361,65 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
     return recording
 
 
-def _fit_body(tracker: BodyTracker, seq, stage: SilhouetteStage, kind: str, out: Path) -> None:
-    """Fit the body's radii on frame 0's full-size silhouettes; write ``shape.toml``."""
+def _first_masks(seq, stage: SilhouetteStage, kind: str) -> list[np.ndarray]:
+    """Frame 0's full-size silhouettes, in camera order."""
     packet = next(iter(sequence_packets(seq, 0, 1)))
     stage.process(packet)
-    masks = [packet.data["silhouettes"][c][kind] for c in seq.camera_names]
+    return [packet.data["silhouettes"][c][kind] for c in seq.camera_names]
+
+
+def _auto_start(inputs: TrackInputs, masks, config: TrackConfig, out: Path):
+    """Find the starting state in frame 0's silhouettes; returns (state, shape), writes
+    ``start.toml`` (and ``START_SHAPE`` when the body is the default one)."""
+    seq = inputs.sequence
+    if inputs.initial_state is None:
+        log.info(
+            "no first-frame state in groundtruth/states.csv: starting automatically from frame "
+            "0's silhouettes"
+        )
+    else:
+        log.info("run.start = auto: starting from frame 0's silhouettes, not the ground truth")
+    rng = np.random.default_rng([config.run.seed, 1])  # apart from the tracker's generator
+    try:
+        found = auto_start(inputs.shape, seq.cameras, masks, scale=config.tracker.scale, rng=rng)
+    except ValueError as exc:
+        where = "has no first-frame state" if inputs.initial_state is None else "is not used"
+        raise SequenceError(
+            f"cannot start tracking: groundtruth/states.csv {where}, and the automatic start "
+            f"found no person in frame 0 ({exc})",
+            path=seq.root,
+        ) from exc
+    state = found.state
+    names = dict(zip(DOF_NAMES, state.tolist(), strict=True))
+    log.info(
+        "automatic start: pelvis at (%.0f, %.0f, %.0f) mm, yaw %.0f deg, from the %s pose; "
+        "cost %.4f; hull %d voxels, %.0f mm tall%s",
+        *state[:3], np.rad2deg(state[3]), found.search_best, found.cost, len(found.hull.voxels),
+        found.stature, "" if inputs.shape is not None else " (default body scaled to it)",
+    )  # fmt: skip
+    if inputs.initial_state is not None:
+        truth = inputs.initial_state
+        log.info(
+            "automatic start against groundtruth/states.csv: pelvis %.0f mm away, yaw %.0f deg",
+            np.linalg.norm(state[:3] - truth[:3]),
+            np.rad2deg(abs((state[3] - truth[3] + np.pi) % (2 * np.pi) - np.pi)),
+        )
+    info = {
+        "cost": found.cost,
+        "stature_mm": found.stature,
+        "search_pose": found.search_best,
+        "default_body": inputs.shape is None,
+        "state": names,
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "start.toml", toml_write.dumps(info))
+    if inputs.shape is None:
+        write_shape_toml(out / START_SHAPE, found.shape)
+    return state, found.shape
+
+
+def _fit_body(tracker: BodyTracker, masks: list[np.ndarray], out: Path) -> None:
+    """Fit the body's radii on frame 0's full-size silhouettes; write ``shape.toml``."""
     fit = tracker.fit_body(masks)
     write_shape_toml(out / "shape.toml", fit.shape)
     log.info(

@@ -108,3 +108,30 @@ def test_unknown_config_key(seq, tmp_path, capsys):
 def test_value_out_of_range_or_of_the_wrong_type(seq, tmp_path, capsys, setting, expected):
     err = _track(seq, tmp_path, capsys, "--set", setting)
     assert expected in err
+
+
+def test_no_start_state_and_no_person_to_start_from(seq, tmp_path, capsys):
+    """Without groundtruth/states.csv the start is automatic; frames that show no one (the
+    empty room) leave nothing to start from, and the message says both."""
+    (seq / "groundtruth" / "states.csv").unlink()
+    for cam in ("C1", "C2", "C3", "C4"):
+        cap = cv2.VideoCapture(str(seq / "background" / f"{cam}.avi"))
+        ok, room = cap.read()
+        cap.release()
+        assert ok
+        h, w = room.shape[:2]
+        writer = cv2.VideoWriter(
+            str(seq / "video" / f"{cam}.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 60.0, (w, h)
+        )
+        for _ in range(5):
+            writer.write(room)
+        writer.release()
+    err = _track(seq, tmp_path, capsys)
+    assert "groundtruth/states.csv has no first-frame state" in err
+    assert "automatic start found no person in frame 0" in err
+
+
+def test_start_state_without_a_body_shape(seq, tmp_path, capsys):
+    (seq / "groundtruth" / "shape.toml").unlink()
+    err = _track(seq, tmp_path, capsys)
+    assert "groundtruth/shape.toml" in err and 'run.start = "auto"' in err

@@ -99,15 +99,23 @@ def test_same_seed_gives_identical_results_and_a_folder_is_not_overwritten(run, 
     assert "--resume" in capsys.readouterr().err
 
 
-def test_track_without_a_first_frame_state_names_the_file(tmp_path, capsys):
+def test_track_without_a_first_frame_state_starts_automatically(tmp_path):
     import shutil
 
     seq = tmp_path / "seq"
     shutil.copytree(small_sequence(), seq)
     (seq / "groundtruth" / "states.csv").unlink()
-    assert main(["track", str(seq), "--out", str(tmp_path / "o"), *TINY]) == 1
-    err = capsys.readouterr().err
-    assert "groundtruth/states.csv" in err and "first frame" in err
+    (seq / "groundtruth" / "shape.toml").unlink()
+    out = tmp_path / "o"
+    assert main(["track", str(seq), "--out", str(out), "--no-record", *TINY]) == 0
+    log = (out / "track.log").read_text()
+    assert "starting automatically" in log and "automatic start: pelvis at" in log
+    start = tomllib.loads((out / "start.toml").read_text())
+    assert start["default_body"] and 1400 < start["stature_mm"] < 2000
+    assert set(start["state"]) == set(DOF_NAMES)
+    assert (out / "start_shape.toml").is_file()  # the default body, for --resume
+    metrics = pd.read_csv(out / "metrics.csv")  # the joints' ground truth is still there
+    assert len(metrics) == FRAMES and (metrics["error_3d_mm"] < 300).all()
 
 
 def test_progress_is_quiet_off_a_terminal():
