@@ -132,3 +132,26 @@ def test_pose_state_uses_the_layout():
     state = pose_state("arms_out", yaw=1.0)
     assert state[dof_index("root_yaw")] == 1.0
     assert state[dof_index("shoulder_l_abduction")] == pytest.approx(np.deg2rad(80.0))
+
+
+@pytest.mark.slow
+def test_track_without_any_ground_truth_start_resumes_identically(tmp_path):
+    """`humantrack track` with neither states nor shape: default body from the hull; --resume
+    rebuilds that body from start_shape.toml and continues bit-identically."""
+    import shutil
+
+    from track_helpers import TINY, small_sequence
+
+    from humantrack.cli import main
+
+    seq = tmp_path / "seq"
+    shutil.copytree(small_sequence(), seq)
+    (seq / "groundtruth" / "states.csv").unlink()
+    (seq / "groundtruth" / "shape.toml").unlink()
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    assert main(["track", str(seq), "--out", str(whole), "--no-record", *TINY]) == 0
+    assert main(["track", str(seq), "--out", str(part), "--no-record", "--frames", "3", *TINY]) == 0
+    resume = ["--resume", "--frames", "5", "--no-record", *TINY]
+    assert main(["track", str(seq), "--out", str(part), *resume]) == 0
+    for name in ("joints.csv", "poses.csv", "metrics.csv"):
+        assert (whole / name).read_bytes() == (part / name).read_bytes(), name
