@@ -76,7 +76,9 @@ def looped_sequence(source: Path, dest: Path, length: int) -> Path:
     return dest
 
 
-def measure(sequence: Path, frames: int, out: Path, record: bool) -> tuple[float, float]:
+def measure(
+    sequence: Path, frames: int, out: Path, record: bool, settings: list[str] | None = None
+) -> tuple[float, float]:
     """Run `humantrack track` on the first ``frames`` frames in a child process.
 
     Returns the child's peak resident memory (MiB) and its wall time (s).
@@ -86,6 +88,8 @@ def measure(sequence: Path, frames: int, out: Path, record: bool) -> tuple[float
            "--set", "tracker.apf.particles=50"]  # fmt: skip
     if not record:
         cmd.append("--no-record")
+    for setting in settings or []:
+        cmd += ["--set", setting]
     probe = (
         "import resource, subprocess, sys, time\n"
         "t = time.perf_counter(); r = subprocess.run(sys.argv[1:]).returncode\n"
@@ -106,6 +110,9 @@ def main() -> int:
     parser.add_argument("--lengths", default="100,400", help="comma-separated frame counts")
     parser.add_argument("--out", type=Path, default=Path("out/benchmark/memory"))
     parser.add_argument("--no-record", action="store_true", help="track without the .rrd")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="more track settings"
+    )
     args = parser.parse_args()
     lengths = [int(v) for v in args.lengths.split(",")]
     walk = synthesize_default(None, clips=("walk",), record=False)[0]
@@ -113,7 +120,7 @@ def main() -> int:
     rows = []
     for n in lengths:
         t0 = time.perf_counter()
-        mib, seconds = measure(looped, n, args.out / f"run{n}", not args.no_record)
+        mib, seconds = measure(looped, n, args.out / f"run{n}", not args.no_record, args.set)
         rows.append({"frames": n, "peak_rss_mib": round(mib, 1), "seconds": round(seconds, 1),
                      "frames_per_s": round(n / seconds, 2)})  # fmt: skip
         print(f"{n:5d} frames: peak RSS {mib:7.1f} MiB, {seconds:6.1f} s "
