@@ -9,9 +9,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from humantrack.body.layout import dof_index
 from humantrack.experiment import clip_silhouettes, track_clip
 from humantrack.io.sequence import Sequence
 from humantrack.jobs import synthesize_default
+from humantrack.likelihood.fusion import fuse_equal
+from humantrack.likelihood.silhouette import view_costs
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.tracking.apf import APFConfig
 
@@ -38,3 +41,31 @@ def test_paper_configuration_tracks_the_studio_jog_within_bound(jog):
         seq, sils["improved"], "equal", 0, APFConfig(), 4, None, sils["improved_first"][0]
     )[0]
     np.testing.assert_array_equal(states, again)  # one seed, bit-identical
+
+
+def test_likelihood_is_lowest_at_the_true_pose_on_a_studio_frame(jog):
+    seq, sils = jog
+    shape = seq.ground_truth_shape()
+    frame = 10
+    truth = seq.ground_truth_states()[1][frame]
+    states = [truth.copy()]
+    for name, delta in [
+        ("root_tx", 80.0),
+        ("root_ty", -80.0),
+        ("root_tz", 60.0),
+        ("root_yaw", np.deg2rad(40.0)),
+        ("waist_flexion", np.deg2rad(30.0)),
+        ("hip_l_flexion", np.deg2rad(40.0)),
+        ("knee_r_flexion", np.deg2rad(50.0)),
+        ("shoulder_r_abduction", np.deg2rad(60.0)),
+        ("elbow_l_flexion", np.deg2rad(60.0)),
+    ]:
+        x = truth.copy()
+        x[dof_index(name)] += delta
+        states.append(x)
+    fused = fuse_equal(view_costs(np.array(states), shape, seq.cameras, sils["improved"][frame], 4))
+    assert np.all(fused[1:] > fused[0]), fused.round(4)
+    # On the baseline silhouettes (with shadow) the raised elbow scored lower than the truth
+    # (0.241 against 0.248): one reason method 1 drifts.
+    base = fuse_equal(view_costs(np.array(states), shape, seq.cameras, sils["baseline"][frame], 4))
+    assert np.all(base[1:-1] > base[0]), base.round(4)
