@@ -118,6 +118,10 @@ class OutputSettings:
     checkpoint_every : int
         Save the filter state every N frames (results are appended every frame; a resumed run
         recomputes at most N - 1 frames).
+    recording_part_frames : int
+        Start a new recording file every N frames (``track.part<frame>.rrd``; open them
+        together with ``rerun track*.rrd``), which keeps memory bounded on long runs; 0 writes
+        one file.
     log_level : str
         ``"debug"``, ``"info"`` or ``"warning"``; the log file ``track.log`` always gets
         ``"debug"``.
@@ -131,6 +135,7 @@ class OutputSettings:
     jpeg_quality: int = 75
     outline_scale: int = 2
     checkpoint_every: int = 1
+    recording_part_frames: int = 200
     log_level: str = "info"
 
 
@@ -168,6 +173,7 @@ _LIMITS: dict[str, tuple[float | None, float | None] | tuple[str, ...]] = {
     "output.silhouette_stages": ("eq5", "shadow", "improved", "baseline", "contour"),
     "output.outline_scale": ("1", "2", "4"),
     "output.checkpoint_every": (1, None),
+    "output.recording_part_frames": (0, None),
     "output.log_level": ("debug", "info", "warning"),
     "tracker.sigma": (0.0, None),
     "silhouette.background.components": (1, None),

@@ -328,6 +328,7 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
                 recording_id=f"{seq.info.name}-{fp}",
                 masks_as_png=True,
                 silhouette_stages=out_cfg.silhouette_stages,
+                part_frames=out_cfg.recording_part_frames,
             )
         else:
             recording = recorder.path

@@ -83,3 +83,26 @@ def test_recording_carries_a_default_blueprint(run):
     blueprint = reader.stream(store=reader.blueprints()[0]).to_chunks()
     paths = {c.entity_path for c in blueprint}
     assert any("container" in p for p in paths) and any("view" in p for p in paths)
+
+
+def test_recording_in_parts_holds_every_frame_once_with_the_rig_in_each(tmp_path):
+    out = tmp_path / "parts"
+    args = ["--set", "output.recording_part_frames=2", "--set", "output.record_images=false"]
+    assert main(["track", str(small_sequence()), "--out", str(out), *TINY, *args]) == 0
+    parts = sorted(out.glob("track*.rrd"))
+    assert [p.name for p in parts] == [
+        "track.part000002.rrd",
+        "track.part000004.rrd",
+        "track.rrd",
+    ]
+    metrics = pd.read_csv(out / "metrics.csv")
+    series = {}
+    for part in parts:
+        assert "Pinhole:image_from_camera" in rrd_entities(part)["/world/C1/image"]
+        got = _series(part, "/metrics/error_3d_mm")
+        assert not set(got) & set(series)  # no frame in two parts
+        series.update(got)
+    assert sorted(series) == list(range(FRAMES))
+    np.testing.assert_allclose(
+        [series[t] for t in range(FRAMES)], metrics["error_3d_mm"], rtol=1e-5
+    )  # the CSV keeps 4 decimals

@@ -162,6 +162,12 @@ class RerunSink:
     silhouette_stages : sequence of str
         Which silhouette stages to log (default all: ``eq5``, ``shadow``, ``baseline``,
         ``improved`` and ``contour``).
+    part_frames : int
+        When > 0, start a new file every ``part_frames`` frames (``<stem>.part<frame>.rrd``
+        beside ``path``, same recording id, the static rig and annotations logged again), so
+        that a long run's memory stays bounded: the SDK's recording stream grew by 0.1-0.16 MB
+        per tracked frame and gave it back only when replaced (README, memory row). Open all
+        parts together (``rerun <stem>*.rrd``). 0 writes one file.
     compact : bool
         Rewrite the file when the recording ends (:func:`compact_recording`); it holds the
         whole recording in memory meanwhile, so it is for bounded runs such as the demo.
@@ -193,8 +199,13 @@ class RerunSink:
         masks_as_png: bool = False,
         silhouette_stages: Sequence[str] = ("eq5", "shadow", "baseline", "improved", "contour"),
         compact: bool = False,
+        part_frames: int = 0,
     ) -> None:
+        if part_frames < 0 or (part_frames and compact):
+            raise ValueError(f"part_frames: expected >= 0 (and 0 with compact), got {part_frames}")
         self.path = Path(path)
+        self.part_frames = int(part_frames)
+        self.parts: list[Path] = [self.path]
         self.application_id = application_id
         self.jpeg_quality = int(jpeg_quality)
         self.frustum_mm = float(frustum_mm)
@@ -210,6 +221,7 @@ class RerunSink:
         self.compact = compact
         self.keep_open = False
         self.rec: rr.RecordingStream | None = None
+        self._recording_id = ""
         self._frames_written = 0
         self.cameras: list[Camera] = []
         self.part_radii = np.full(len(PART_NAMES), 40.0)
@@ -223,10 +235,13 @@ class RerunSink:
             return
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.cameras = list(context.cameras)
-        rec = rr.RecordingStream(
-            self.application_id, recording_id=self.recording_id or f"{context.name}"
-        )
-        rec.save(self.path, default_blueprint=default_blueprint(self.cameras, self.series))
+        self._recording_id = self.recording_id or f"{context.name}"
+        self.rec = self._start_stream(self.path)
+
+    def _start_stream(self, path: Path) -> rr.RecordingStream:
+        """A recording stream saving to ``path``, with the static rig and annotations logged."""
+        rec = rr.RecordingStream(self.application_id, recording_id=self._recording_id)
+        rec.save(path, default_blueprint=default_blueprint(self.cameras, self.series))
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         rec.log(
             "world",
@@ -273,12 +288,18 @@ class RerunSink:
                 ),
                 static=True,
             )
-        self.rec = rec
+        return rec
 
     def write(self, packet: FramePacket) -> None:
         rec = self.rec
         if rec is None:
             raise RuntimeError("RerunSink.write before open")
+        if (
+            self.part_frames
+            and self._frames_written
+            and not (self._frames_written % self.part_frames)
+        ):
+            rec = self._next_part(int(packet.index))
         rec.set_time("frame", sequence=int(packet.index))
         self._frames_written += 1
         if self._frames_written % FLUSH_EVERY == 0:
@@ -420,6 +441,16 @@ class RerunSink:
                     f"{_camera_entity(cam)}/image/{image_name}",
                     rr.LineStrips2D(uv[edges], radii=1.5, colors=color),
                 )
+
+    def _next_part(self, frame: int) -> rr.RecordingStream:
+        """End the current file and continue the recording in ``<stem>.part<frame>.rrd``."""
+        assert self.rec is not None
+        self.rec.flush()
+        self.rec.disconnect()
+        path = self.path.with_name(f"{self.path.stem}.part{frame:06d}{self.path.suffix}")
+        self.rec = self._start_stream(path)
+        self.parts.append(path)
+        return self.rec
 
     def close(self) -> None:
         """Flush; end the recording unless :attr:`keep_open` (then, with ``compact``, rewrite
