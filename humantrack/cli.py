@@ -435,7 +435,9 @@ def _track(args: argparse.Namespace) -> int:
     if result.mean_error_3d_mm is not None:
         print(f"mean 3-D error: {result.mean_error_3d_mm:.1f} mm (metrics.csv)")
     if result.recording is not None:
-        print(f"  open the recording with:  rerun {result.recording}")
+        parts = sorted(Path(result.recording).parent.glob("track*.rrd"))
+        shown = Path(result.recording).parent / "track*.rrd" if len(parts) > 1 else result.recording
+        print(f"  open the recording with:  rerun {shown}")
     return 0
 
 
