@@ -47,9 +47,8 @@ References
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
@@ -76,6 +75,8 @@ __all__ = [
     "row_prefix_sums",
     "silhouette_costs",
     "view_costs",
+    "PreparedSilhouette",
+    "prepare_silhouettes",
 ]
 
 #: ``(w_m2i, w_i2m)``: weights of the model-to-image and image-to-model terms, as in [1]_.
@@ -322,7 +323,8 @@ def view_costs(
     silhouettes : mapping camera name -> mask, or sequence of K masks in camera order
         Observed bool silhouettes, each either at full resolution ``(H, W)`` (down-sampled here
         by ``scale`` with :func:`humantrack.render.rasterize.block_downsample`) or already at
-        ``(H // scale, W // scale)``.
+        ``(H // scale, W // scale)``, or :class:`PreparedSilhouette` from
+        :func:`prepare_silhouettes`.
     scale : {1, 2, 4}
         Resolution of the comparison (see :func:`~humantrack.render.rasterize.render_masks`).
     weights : (2,) sequence of float, optional
@@ -345,40 +347,25 @@ def view_costs(
 
     Notes
     -----
-    With ``"scanline"``, the down-sampled silhouette and its row prefix sums are kept for the
-    last few masks seen (checked against a copy, so a mask changed in place is seen as new):
-    the filter scores every annealing layer against the same frame.
+    Raw masks are prepared (down-sampled, prefix-summed) on every call; to score many batches
+    against one frame, pass :func:`prepare_silhouettes` once instead.
     """
     if method not in METHODS:
         raise ValueError(f"method: expected one of {METHODS}, got {method!r}")
     w_m2i, w_i2m = _check_weights(weights)
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
     cameras = list(cameras)
-    if isinstance(silhouettes, Mapping):
-        missing = [c.name for c in cameras if c.name not in silhouettes]
-        if missing:
-            raise ValueError(
-                f"silhouettes: no silhouette for camera(s) {missing}; got {sorted(silhouettes)}"
-            )
-        masks = [silhouettes[c.name] for c in cameras]
-    else:
-        masks = list(silhouettes)
-        if len(masks) != len(cameras):
-            raise ValueError(
-                f"silhouettes: expected {len(cameras)} masks (one per camera), got {len(masks)}"
-            )
+    prepared = prepare_silhouettes(cameras, silhouettes, scale)
     out = np.empty((states.shape[0], len(cameras)), dtype=np.float64)
     poses = forward_kinematics(states, shape)  # once for every view
     cones = _cone_arrays(shape)
-    for k, (camera, mask) in enumerate(zip(cameras, masks, strict=True)):
+    for k, (camera, sil) in enumerate(zip(cameras, prepared, strict=True)):
         if method == "masks":
-            small = _scaled_silhouette(camera, mask, scale)
             model = rasterize_poses(poses, shape, camera, scale)
-            out[:, k] = silhouette_costs(model, small, weights)
+            out[:, k] = silhouette_costs(model, sil.small, weights)
         else:
-            small, prefix, s_area = _prepared_silhouette(camera, mask, scale)
-            counts = _count_posed(poses.rotations, poses.origins, cones, camera, scale, prefix)
-            out[:, k] = _costs_from_counts(counts, s_area, w_m2i, w_i2m)
+            counts = _count_posed(poses.rotations, poses.origins, cones, camera, scale, sil.prefix)
+            out[:, k] = _costs_from_counts(counts, sil.area, w_m2i, w_i2m)
     return out
 
 
@@ -401,34 +388,81 @@ def _scaled_silhouette(camera: Camera, mask: np.ndarray, scale: int) -> np.ndarr
     )
 
 
-#: (id, scale, camera size) -> (copy of the mask as given, scaled mask, prefix sums, |S|).
-_PREPARED: OrderedDict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, int]] = OrderedDict()
-_PREPARED_MAX = 16
-_PREPARED_LOCK = threading.Lock()
+@dataclass(frozen=True)
+class PreparedSilhouette:
+    """One view's silhouette ready for counting: prepare once per frame, score many batches.
+
+    Attributes
+    ----------
+    small : (H // scale, W // scale) bool ndarray
+        The silhouette at the comparison's resolution.
+    prefix : (H // scale, W // scale + 1) int32 ndarray
+        Its :func:`row_prefix_sums`.
+    area : int
+        ``|S|``, its pixel count.
+    scale : int
+        The resolution divisor it was prepared for.
+    """
+
+    small: np.ndarray
+    prefix: np.ndarray
+    area: int
+    scale: int
 
 
-def _prepared_silhouette(
-    camera: Camera, mask: np.ndarray, scale: int
-) -> tuple[np.ndarray, np.ndarray, int]:
-    """Scaled silhouette, its :func:`row_prefix_sums` and area, from a small cache."""
-    key = (id(mask), scale, tuple(camera.size))
-    hit = _PREPARED.get(key)
-    mask_arr = np.asarray(mask)
-    if (
-        hit is not None
-        and hit[0].dtype == mask_arr.dtype
-        and hit[0].shape == mask_arr.shape
-        and np.array_equal(hit[0], mask_arr)
-    ):
-        with _PREPARED_LOCK:
-            if key in _PREPARED:
-                _PREPARED.move_to_end(key)
-        return hit[1], hit[2], hit[3]
-    small = _scaled_silhouette(camera, mask, scale)
-    prefix = row_prefix_sums(small)
-    entry = (np.array(mask, copy=True), small, prefix, int(prefix[:, -1].sum()))
-    with _PREPARED_LOCK:
-        _PREPARED[key] = entry
-        while len(_PREPARED) > _PREPARED_MAX:
-            _PREPARED.popitem(last=False)
-    return entry[1], entry[2], entry[3]
+def prepare_silhouettes(
+    cameras: Sequence[Camera],
+    silhouettes: Mapping[str, np.ndarray] | Sequence[np.ndarray],
+    scale: int = 4,
+) -> list[PreparedSilhouette]:
+    """Check, down-sample and prefix-sum one silhouette per camera for :func:`view_costs`.
+
+    The filter scores every annealing layer of a frame against the same silhouettes, so the
+    body model prepares them once per frame (:meth:`BodyTrackingModel.set_frame`). Entries that
+    are already :class:`PreparedSilhouette` (at this ``scale``) are passed through.
+
+    Parameters
+    ----------
+    cameras : sequence of K Camera
+    silhouettes : mapping camera name -> mask, or sequence of K masks in camera order
+        Bool masks at full resolution or at 1/``scale`` (as in :func:`view_costs`).
+    scale : {1, 2, 4}
+
+    Returns
+    -------
+    list of K PreparedSilhouette
+
+    Raises
+    ------
+    ValueError
+        When a camera has no silhouette, or one has the wrong dtype, shape or scale; the
+        message names the camera.
+    """
+    cameras = list(cameras)
+    if isinstance(silhouettes, Mapping):
+        missing = [c.name for c in cameras if c.name not in silhouettes]
+        if missing:
+            raise ValueError(
+                f"silhouettes: no silhouette for camera(s) {missing}; got {sorted(silhouettes)}"
+            )
+        masks = [silhouettes[c.name] for c in cameras]
+    else:
+        masks = list(silhouettes)
+        if len(masks) != len(cameras):
+            raise ValueError(
+                f"silhouettes: expected {len(cameras)} masks (one per camera), got {len(masks)}"
+            )
+    out = []
+    for camera, mask in zip(cameras, masks, strict=True):
+        if isinstance(mask, PreparedSilhouette):
+            if mask.scale != scale:
+                raise ValueError(
+                    f"silhouettes[{camera.name!r}]: prepared at 1/{mask.scale}, "
+                    f"compared at 1/{scale}"
+                )
+            out.append(mask)
+            continue
+        small = _scaled_silhouette(camera, mask, scale)
+        prefix = row_prefix_sums(small)
+        out.append(PreparedSilhouette(small, prefix, int(prefix[:, -1].sum()), scale))
+    return out

@@ -28,7 +28,11 @@ from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
 from humantrack.likelihood.edge import edge_costs
 from humantrack.likelihood.fusion import fuse_equal, fuse_weighted
-from humantrack.likelihood.silhouette import view_costs
+from humantrack.likelihood.silhouette import (
+    PreparedSilhouette,
+    prepare_silhouettes,
+    view_costs,
+)
 
 __all__ = [
     "DEFAULT_SIGMA",
@@ -142,7 +146,7 @@ class BodyTrackingModel:
         self.edge_weight = float(edge_weight)
         self.lower = lower_limits()
         self.upper = upper_limits()
-        self.silhouettes: list[np.ndarray] | None = None
+        self.silhouettes: list[PreparedSilhouette] | None = None
         self.edge_maps: list[np.ndarray] | None = None
         self.theta: np.ndarray | None = None
 
@@ -178,7 +182,8 @@ class BodyTrackingModel:
                 f"edge_maps: edge_weight is {self.edge_weight} > 0, so every frame needs one edge "
                 "map per camera (humantrack.likelihood.edge_map of its image)"
             )
-        self.silhouettes = list(silhouettes)
+        # Down-sampled and prefix-summed once: every layer of the frame is scored against them.
+        self.silhouettes = prepare_silhouettes(self.cameras, silhouettes, self.scale)
         self.edge_maps = None if edge_maps is None else list(edge_maps)
         self.theta = None if theta is None else np.asarray(theta, dtype=np.float64)
 

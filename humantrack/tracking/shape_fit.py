@@ -32,7 +32,7 @@ from humantrack.body.layout import PART_NAMES
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
 from humantrack.likelihood.fusion import fuse_equal
-from humantrack.likelihood.silhouette import view_costs
+from humantrack.likelihood.silhouette import prepare_silhouettes, view_costs
 
 __all__ = ["RADIUS_GROUPS", "ShapeFit", "fit_radii"]
 
@@ -124,7 +124,7 @@ def fit_radii(
         When the numbers of states and silhouette frames differ or a setting is out of range.
     """
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
-    silhouettes = [list(frame) for frame in silhouettes]
+    silhouettes = list(silhouettes)
     if len(silhouettes) != len(states):
         raise ValueError(
             f"silhouettes: expected one frame of masks per state ({len(states)}), "
@@ -135,6 +135,8 @@ def fit_radii(
             f"expected sweeps >= 1, odd steps >= 3 and 0 < span < 1; "
             f"got sweeps={sweeps}, steps={steps}, span={span}"
         )
+    # Prepared once: the descent scores the same frames a few hundred times.
+    silhouettes = [prepare_silhouettes(cameras, frame, scale) for frame in silhouettes]
     index = {name: [PART_NAMES.index(p) for p in parts] for name, parts in RADIUS_GROUPS.items()}
     base = shape.radii.copy()
     factors = np.ones(len(PART_NAMES))
