@@ -17,7 +17,7 @@ import numpy as np
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
 from humantrack.errors import SequenceError
-from humantrack.io.sequence import FrameSource, MultiViewFrame, SequenceInfo
+from humantrack.io.sequence import FrameSource, MultiViewFrame, SequenceInfo, stream_frames
 
 __all__ = ["ClippedSource", "ForeignSequence", "check_frame_counts", "check_sizes"]
 
@@ -176,16 +176,7 @@ class ForeignSequence:
 
     def frames(self, start: int = 0, stop: int | None = None) -> Iterator[MultiViewFrame]:
         """Stream synchronised frames ``start`` to ``stop`` (exclusive)."""
-        iters = [self.sources[c].frames(start, stop) for c in self.camera_names]
-        try:
-            for items in zip(*iters, strict=True):
-                yield MultiViewFrame(
-                    items[0][0],
-                    {c: img for c, (_, img) in zip(self.camera_names, items, strict=True)},
-                )
-        finally:
-            for it in iters:
-                it.close()
+        return stream_frames(self.sources, self.camera_names, start, stop)
 
     def background(self, camera: str) -> Source | None:
         """The background plates of ``camera``, or None."""

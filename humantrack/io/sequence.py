@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -334,6 +334,25 @@ def _find_source(root: Path, camera: str, video_dir: str, image_dir: str) -> Pat
     return found[0] if found else None
 
 
+def stream_frames(
+    sources: Mapping[str, FrameSource],
+    cameras: tuple[str, ...] | list[str],
+    start: int = 0,
+    stop: int | None = None,
+) -> Iterator[MultiViewFrame]:
+    """Synchronised frames ``start`` to ``stop`` (exclusive) of one source per camera, streamed;
+    every source is closed when the stream ends or is abandoned."""
+    iters = [sources[c].frames(start, stop) for c in cameras]
+    try:
+        for items in zip(*iters, strict=True):
+            yield MultiViewFrame(
+                items[0][0], {c: img for c, (_, img) in zip(cameras, items, strict=True)}
+            )
+    finally:
+        for it in iters:
+            it.close()
+
+
 class Sequence:
     """An opened, checked sequence folder.
 
@@ -408,16 +427,7 @@ class Sequence:
 
     def frames(self, start: int = 0, stop: int | None = None) -> Iterator[MultiViewFrame]:
         """Stream synchronised frames ``start`` to ``stop`` (exclusive)."""
-        iters = [self.sources[c].frames(start, stop) for c in self.camera_names]
-        try:
-            for items in zip(*iters, strict=True):
-                yield MultiViewFrame(
-                    items[0][0],
-                    {c: img for c, (_, img) in zip(self.camera_names, items, strict=True)},
-                )
-        finally:
-            for it in iters:
-                it.close()
+        return stream_frames(self.sources, self.camera_names, start, stop)
 
     def background(self, camera: str) -> FrameSource | None:
         """The background plates of ``camera``, or None when the sequence has none.
