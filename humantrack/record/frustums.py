@@ -18,7 +18,24 @@ import rerun as rr
 
 from humantrack.camera import Camera
 
-__all__ = ["log_camera_frustums", "record_check"]
+__all__ = ["log_camera", "log_camera_frustums", "record_check"]
+
+
+def log_camera(rec: rr.RecordingStream, entity: str, cam: Camera, frustum_mm: float) -> None:
+    """Log one camera, static: its pose at ``entity`` (world from camera) and its pinhole
+    (our K, image size, OpenCV's right-down-forward axes) at ``<entity>/image``, with the image
+    plane drawn ``frustum_mm`` in front of the centre."""
+    rec.log(entity, rr.Transform3D(translation=cam.center, mat3x3=cam.R.T), static=True)
+    rec.log(
+        f"{entity}/image",
+        rr.Pinhole(
+            image_from_camera=cam.K,
+            resolution=[cam.width, cam.height],
+            camera_xyz=rr.ViewCoordinates.RDF,
+            image_plane_distance=frustum_mm,
+        ),
+        static=True,
+    )
 
 
 def log_camera_frustums(
@@ -50,17 +67,7 @@ def log_camera_frustums(
     paths = []
     for cam in cameras:
         entity = f"{root}/{cam.name}"
-        rec.log(entity, rr.Transform3D(translation=cam.center, mat3x3=cam.R.T), static=True)
-        rec.log(
-            f"{entity}/image",
-            rr.Pinhole(
-                image_from_camera=cam.K,
-                resolution=[cam.width, cam.height],
-                camera_xyz=rr.ViewCoordinates.RDF,
-                image_plane_distance=frustum_mm,
-            ),
-            static=True,
-        )
+        log_camera(rec, entity, cam, frustum_mm)
         if images and cam.name in images:
             rec.log(
                 f"{entity}/image", rr.Image(images[cam.name]).compress(jpeg_quality=75), static=True

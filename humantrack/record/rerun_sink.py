@@ -56,6 +56,7 @@ import rerun.chunk as rrc
 
 from humantrack.body.layout import PART_NAMES, SKELETON_EDGES
 from humantrack.camera import Camera
+from humantrack.record.frustums import log_camera
 from humantrack.runner import FramePacket, RunContext
 
 __all__ = [
@@ -277,17 +278,7 @@ class RerunSink:
                 ),
                 static=True,
             )
-            rec.log(entity, rr.Transform3D(translation=cam.center, mat3x3=cam.R.T), static=True)
-            rec.log(
-                f"{entity}/image",
-                rr.Pinhole(
-                    image_from_camera=cam.K,
-                    resolution=[cam.width, cam.height],
-                    camera_xyz=rr.ViewCoordinates.RDF,
-                    image_plane_distance=self.frustum_mm,
-                ),
-                static=True,
-            )
+            log_camera(rec, entity, cam, self.frustum_mm)
         return rec
 
     def write(self, packet: FramePacket) -> None:
