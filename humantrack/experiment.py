@@ -94,6 +94,7 @@ def clip_silhouettes(
     backgrounds = sequence_backgrounds(seq, config)
     deltas = calibrate_baseline_delta(seq, backgrounds)
     out: dict[str, list[list[np.ndarray]]] = {"baseline": [], "improved": []}
+    first: dict[str, list[np.ndarray]] = {"baseline": [], "improved": []}
     for t, frame in enumerate(seq.frames(0, stop)):
         base, imp = [], []
         for k, cam in enumerate(seq.camera_names):
@@ -103,10 +104,12 @@ def clip_silhouettes(
             base.append(block_downsample(b, scale))
             imp.append(block_downsample(i, scale))
             if t == 0:
-                out.setdefault("baseline_first", [[]])[0].append(b)
-                out.setdefault("improved_first", [[]])[0].append(i)
+                first["baseline"].append(b)
+                first["improved"].append(i)
         out["baseline"].append(base)
         out["improved"].append(imp)
+    for kind, masks in first.items():
+        out[f"{kind}_first"] = [masks]
     return out
 
 

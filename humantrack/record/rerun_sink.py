@@ -206,7 +206,6 @@ class RerunSink:
             raise ValueError(f"part_frames: expected >= 0 (and 0 with compact), got {part_frames}")
         self.path = Path(path)
         self.part_frames = int(part_frames)
-        self.parts: list[Path] = [self.path]
         self.application_id = application_id
         self.jpeg_quality = int(jpeg_quality)
         self.frustum_mm = float(frustum_mm)
@@ -440,7 +439,6 @@ class RerunSink:
         self.rec.disconnect()
         path = self.path.with_name(f"{self.path.stem}.part{frame:06d}{self.path.suffix}")
         self.rec = self._start_stream(path)
-        self.parts.append(path)
         return self.rec
 
     def close(self) -> None:
