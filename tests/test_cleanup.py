@@ -1,11 +1,14 @@
-"""Small-component removal and hole filling: hand-made masks and a scipy.ndimage reference."""
+"""Small-component removal and hole filling: hand-made masks, a scipy.ndimage reference, and
+the kernels against their py_func and OpenCV."""
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 from scipy import ndimage
 
+from humantrack.silhouette._cleanup_kernels import _component_boxes, _keep_large_components
 from humantrack.silhouette.cleanup import cleanup, fill_small_holes, remove_small_components
 from humantrack.silhouette.config import CleanupConfig
 
@@ -157,3 +160,43 @@ def test_errors():
     with pytest.raises(ValueError, match="min_area: expected an integer"):
         remove_small_components(mask, 2.5)
     assert not remove_small_components(mask, 3).any() and fill_small_holes(~mask, 3).all()
+
+
+# ---------------------------------------------------------------------------------------------
+# Kernels against their py_func and against OpenCV
+# ---------------------------------------------------------------------------------------------
+
+
+def cv2_remove(mask, min_area, connectivity):
+    """The former implementation: OpenCV's labelling and areas."""
+    _, labels, stats, _ = cv2.connectedComponentsWithStats(
+        mask.astype(np.uint8), connectivity=connectivity
+    )
+    keep = stats[:, cv2.CC_STAT_AREA] >= min_area
+    keep[0] = False
+    return keep[labels]
+
+
+@pytest.mark.parametrize("eight", [False, True])
+def test_keep_large_components_matches_py_func_and_opencv(rng, eight):
+    # Speckle on a 120 x 160 image plus a large blob touching two borders.
+    mask = rng.random((120, 160)) < 0.2
+    mask[60:, 100:] |= rng.random((60, 60)) < 0.9
+    for min_area in (2, 10, 40):
+        got = []
+        for fn in (_keep_large_components, _keep_large_components.py_func):
+            out = np.zeros(mask.shape, dtype=bool)
+            fn(mask.astype(np.uint8), min_area, eight, np.empty(mask.size, np.int32), out)
+            got.append(out)
+        np.testing.assert_array_equal(got[0], got[1])
+        np.testing.assert_array_equal(got[0], cv2_remove(mask, min_area, 8 if eight else 4))
+
+
+def test_component_boxes_match_py_func_and_opencv_stats(rng):
+    mask = (rng.random((90, 70)) < 0.35).astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    for fn in (_component_boxes, _component_boxes.py_func):
+        boxes = fn(labels, n)
+        x, y, w, h, area = stats[1:].T
+        np.testing.assert_array_equal(boxes[1:], np.stack([x, y, x + w, y + h, area], axis=1))
+        np.testing.assert_array_equal(boxes[0], [70, 90, 0, 0, 0])

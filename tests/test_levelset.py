@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import replace
 
 import cv2
-import numba
 import numpy as np
 import pytest
 from scipy import ndimage as ndi
@@ -74,18 +73,6 @@ def hausdorff(result: LevelSetResult) -> tuple[float, float]:
         float(cKDTree(truth_pts).query(found)[0].max()),
         float(cKDTree(found).query(truth_pts)[0].max()),
     )
-
-
-@pytest.fixture()
-def one_thread():
-    """Run Numba kernels on one thread: many short parallel regions stall on a loaded machine.
-
-    Results do not depend on the thread count (test_thread_count_does_not_change_the_result).
-    """
-    old = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(old)
 
 
 # --- NumPy references ---------------------------------------------------------------------
@@ -186,6 +173,54 @@ def integrals(image, phi):
     )
 
 
+def reference_refine(feature, initial, config):
+    """The whole-image computation: every kernel visits every pixel of the image (no region of
+    interest, no narrow band), integral images from ``cv2.integral``, one Python iteration at
+    a time. Only the initial mask's bounding box grown by the margin may move, as in refine.
+
+    Returns the mask, phi (float32) and the iterations run.
+    """
+    feat = np.asarray(feature, dtype=np.float64)
+    h, w = feat.shape
+    x, y, bw, bh = cv2.boundingRect(initial.astype(np.uint8))
+    m = config.margin
+    active = np.array(
+        [max(y - m, 0), min(y + bh + m, h), max(x - m, 0), min(x + bw + m, w)], dtype=np.int64
+    )
+    rd = _k.Redistance((h, w), reach(config.band))
+    phi = np.empty((h, w))
+    rd(np.where(initial, -0.5, 0.5), phi)
+    sum_all = cv2.integral(feat, sdepth=cv2.CV_64F)
+    force, curv, stepped = (np.empty((h, w)) for _ in range(3))
+    cols = np.empty((h, w + 1), dtype=np.int32)
+    lo, hi = all_columns((h, w))
+    inside, still, done = initial.copy(), 0, 0
+    for it in range(1, config.iterations + 1):
+        sum_in = cv2.integral(np.where(inside, feat, 0.0), sdepth=cv2.CV_64F)
+        count_in = cv2.integral(inside.astype(np.uint8), sdepth=cv2.CV_64F)
+        _k._band_update(
+            phi, feat, sum_in, count_in, sum_all, config.radius, config.band, config.alpha,
+            config.energy == "chan_vese", active, lo, hi, force, curv, cols, stepped,
+        )  # fmt: skip
+        rd(stepped, phi)
+        now = phi <= 0
+        still = still + 1 if np.array_equal(now, inside) else 0
+        inside, done = now, it
+        if still >= PATIENCE:
+            break
+    return inside, phi.astype(np.float32), done
+
+
+def assert_same_as_whole_image(feature, initial, config):
+    """refine (box and narrow band) equals reference_refine bit for bit."""
+    result = refine(feature, initial, config)
+    mask, phi, done = reference_refine(feature, initial, config)
+    np.testing.assert_array_equal(result.mask, mask)
+    np.testing.assert_array_equal(result.phi, phi)
+    assert result.iterations == done
+    return result
+
+
 # --- kernels ----------------------------------------------------------------------------------
 
 
@@ -198,10 +233,16 @@ def kernel_inputs(seed: int = 3, shape=(40, 46)):
     return phi, image, integrals(image, phi)
 
 
-def run_band_update(fn, phi, image, sums, rad, chan_vese, active):
+def all_columns(shape):
+    """Column bounds ``lo, hi`` (h,) that make a kernel visit every pixel."""
+    return np.zeros(shape[0], dtype=np.int64), np.full(shape[0], shape[1], dtype=np.int64)
+
+
+def run_band_update(fn, phi, image, sums, rad, chan_vese, active, alpha=0.2):
     force, curv, out = (np.empty_like(phi) for _ in range(3))
     cols = np.empty((phi.shape[0], phi.shape[1] + 1), dtype=np.int32)
-    dt = fn(phi, image, *sums, rad, 1.2, 0.2, chan_vese, active, force, curv, cols, out)
+    lo, hi = all_columns(phi.shape)
+    dt = fn(phi, image, *sums, rad, 1.2, alpha, chan_vese, active, lo, hi, force, curv, cols, out)
     return force, curv, out, dt
 
 
@@ -226,10 +267,8 @@ def test_band_update_leaves_flat_energy_alone():
     phi, _, _ = kernel_inputs()
     image = np.full(phi.shape, 0.5)
     sums = integrals(image, phi)
-    force, curv, out = (np.empty_like(phi) for _ in range(3))
     active = np.array([0, 40, 0, 46], dtype=np.int64)
-    cols = np.empty((40, 47), dtype=np.int32)
-    dt = _k._band_update(phi, image, *sums, 9, 1.2, 0.0, False, active, force, curv, cols, out)
+    _, _, out, dt = run_band_update(_k._band_update, phi, image, sums, 9, False, active, 0.0)
     assert dt == 0.0
     np.testing.assert_array_equal(out, phi)
 
@@ -257,7 +296,7 @@ def test_redistance_matches_py_func_and_brute_force():
     front = np.empty_like(rd.is_front)
     cols = np.empty_like(rd.front_cols)
     count = np.empty_like(rd.front_count)
-    _k._interface.py_func(phi, float(far), py, foot, front, cols, count)
+    _k._interface.py_func(phi, float(far), py, foot, front, cols, count, *all_columns(phi.shape))
     _k._spread.py_func(py, foot, front, cols, count, rd.window)
     np.testing.assert_allclose(jit, py, rtol=1e-13, atol=1e-13)
     np.testing.assert_array_equal(front, rd.is_front)
@@ -285,10 +324,99 @@ def test_redistance_is_exact_for_a_straight_front_and_close_for_a_circle(angle):
     assert np.all(np.abs(out[~near]) > 2.0)
 
 
+def test_integrals_equal_cv2_bit_for_bit():
+    rng = np.random.default_rng(5)
+    feature = rng.standard_normal((37, 53)) * 100.0  # not integers: the order of sums matters
+    inside = rng.random((37, 53)) < 0.4
+    for fn in (_k._integrals, _k._integrals.py_func):
+        count_in, sum_in = np.empty((38, 54)), np.empty((38, 54))
+        fn(inside, feature, count_in, sum_in)
+        np.testing.assert_array_equal(count_in, cv2.integral(inside.view(np.uint8), sdepth=6))
+        np.testing.assert_array_equal(
+            sum_in, cv2.integral(np.where(inside, feature, 0.0), sdepth=cv2.CV_64F)
+        )
+
+
+def square_dilation_bounds(mask, d):
+    """Per-row [min, max + 1) columns of ``mask`` dilated by a (2d + 1) square; (w, 0) if empty."""
+    grown = ndi.binary_dilation(mask, np.ones((2 * d + 1, 2 * d + 1), bool)) if d else mask
+    h, w = mask.shape
+    lo, hi = np.full(h, w), np.zeros(h, dtype=np.int64)
+    for r in range(h):
+        cols = np.flatnonzero(grown[r])
+        if cols.size:
+            lo[r], hi[r] = cols[0], cols[-1] + 1
+    return lo, hi
+
+
+def test_near_columns_hold_every_near_pixel_and_grow_is_a_square_dilation():
+    phi, _, _ = kernel_inputs(shape=(30, 34))
+    rd = _k.Redistance(phi.shape, reach(1.2))
+    out = np.empty_like(phi)
+    rd(1.7 * phi, out)
+    front = rd.is_front.astype(bool)
+    want = square_dilation_bounds(front, rd.window)
+    for near, grow in ((_k._near_columns, _k._grow), (_k._near_columns.py_func, _k._grow.py_func)):
+        lo, hi = np.empty(30, np.int64), np.empty(30, np.int64)
+        near(rd.front_cols, rd.front_count, rd.window, lo, hi)
+        np.testing.assert_array_equal(lo, want[0])
+        np.testing.assert_array_equal(hi, want[1])
+        cols = np.arange(34)
+        inner = (cols >= lo[:, None]) & (cols < hi[:, None])
+        assert np.all(np.abs(out[~inner]) == reach(1.2))  # outside the columns: +-far
+        for d in (1, 2):
+            lo_d, hi_d = np.empty(30, np.int64), np.empty(30, np.int64)
+            grow(lo, hi, d, 34, lo_d, hi_d)
+            ref = square_dilation_bounds(inner, d)
+            np.testing.assert_array_equal(lo_d, ref[0])
+            np.testing.assert_array_equal(hi_d, ref[1])
+
+
+def test_update_inside_matches_py_func_and_numpy():
+    phi, _, _ = kernel_inputs(shape=(20, 24))
+    lo, hi = np.full(20, 3, np.int64), np.full(20, 17, np.int64)
+    lo[5], hi[5] = 24, 0  # an empty row
+    for fn in (_k._update_inside, _k._update_inside.py_func):
+        inside = np.zeros((20, 24), dtype=bool)
+        assert fn(phi, inside, lo, hi)
+        want = phi <= 0
+        want[:, :3] = want[:, 17:] = want[5] = False
+        np.testing.assert_array_equal(inside, want)
+        assert not fn(phi, inside, lo, hi)
+
+
+def test_iterate_matches_py_func():
+    image, truth = ellipse_scene()
+    initial = np.roll(truth, (3, -3), axis=(0, 1))
+    results = []
+    for fn in (_k._iterate, _k._iterate.py_func):
+        rd = _k.Redistance(initial.shape, reach(1.2))
+        phi = np.empty(initial.shape)
+        rd(np.where(initial, -0.5, 0.5), phi)
+        lo, hi = np.empty(N, np.int64), np.empty(N, np.int64)
+        rd.near_columns(lo, hi)
+        inside = initial.copy()
+        scratch = (
+            cv2.integral(image, sdepth=cv2.CV_64F),
+            *(np.empty((N + 1, N + 1)) for _ in range(2)),
+            *(np.empty((N, N)) for _ in range(2)),
+            np.empty((N, N + 1), dtype=np.int32),
+            np.empty((N, N)),
+            rd.foot, rd.is_front, rd.front_cols, rd.front_count,
+        )  # fmt: skip
+        active = np.array([5, 75, 5, 75], dtype=np.int64)
+        done = fn(
+            phi, inside, lo, hi, image, *scratch, 9, 1.2, 0.2, True, active, 3.0, rd.window,
+            4, PATIENCE, 0,
+        )  # fmt: skip
+        results.append((phi, inside, lo, hi, done))
+    for a, b in zip(*results, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
 # --- refine -----------------------------------------------------------------------------------
 
 
-@pytest.mark.usefixtures("one_thread")
 @pytest.mark.parametrize("energy", ["mean_separation", "chan_vese"])
 @pytest.mark.parametrize(
     "start",
@@ -323,7 +451,6 @@ def test_recovers_the_ellipse_within_a_pixel(energy, start):
         assert not np.any(result.mask[~initial])
 
 
-@pytest.mark.usefixtures("one_thread")
 @pytest.mark.parametrize("energy", ["mean_separation", "chan_vese"])
 def test_start_on_the_true_boundary_stays_there(energy):
     image, truth = ellipse_scene(noise=0.1)
@@ -361,7 +488,6 @@ def test_sign_convention_force_pulls_outward_inside_the_object():
             assert np.sign(np.median(new[pure] - phi[pure])) == sign
 
 
-@pytest.mark.usefixtures("one_thread")
 def test_curvature_alone_rounds_a_square_from_the_corners():
     """Flat feature (F = 0): curvature alone only removes pixels, corners first.
 
@@ -378,7 +504,6 @@ def test_curvature_alone_rounds_a_square_from_the_corners():
     assert not lost[10, 20] and not lost[20, 10]  # straight sides stay (kappa = 0)
 
 
-@pytest.mark.usefixtures("one_thread")
 def test_only_the_region_of_interest_changes():
     image, truth = ellipse_scene()
     image[2:10, 2:10] = 5.0  # a bright spot far from the mask: must be ignored
@@ -395,7 +520,6 @@ def test_only_the_region_of_interest_changes():
     assert np.all(result.phi[outside_roi] == reach(cfg.band))
 
 
-@pytest.mark.usefixtures("one_thread")
 def test_blob_touching_the_image_border():
     image, truth = ellipse_scene()
     image, truth = image[:, 25:], truth[:, 25:]  # ellipse cut by the left border
@@ -406,7 +530,6 @@ def test_blob_touching_the_image_border():
     np.testing.assert_array_equal(result.phi <= 0, result.mask)
 
 
-@pytest.mark.usefixtures("one_thread")
 def test_transposed_and_flipped_inputs_give_transposed_and_flipped_results():
     """The scheme has no preferred axis or direction (inputs are non-contiguous views)."""
     image, truth = ellipse_scene()
@@ -419,7 +542,6 @@ def test_transposed_and_flipped_inputs_give_transposed_and_flipped_results():
         assert other.iterations == ref.iterations
 
 
-@pytest.mark.usefixtures("one_thread")
 def test_truncation_does_not_change_the_result(monkeypatch):
     """phi truncated at 3 px (default band) gives the same masks as at 6 px (search window 5)."""
     image, truth = ellipse_scene()
@@ -432,20 +554,6 @@ def test_truncation_does_not_change_the_result(monkeypatch):
     # Wider windows offer more tangent lines: values near the front move by <= 0.06 px.
     near = np.abs(default.phi) < 2.6
     np.testing.assert_allclose(wide.phi[near], default.phi[near], atol=0.1)
-
-
-def test_thread_count_does_not_change_the_result():
-    image, truth = ellipse_scene()
-    initial = ndi.binary_erosion(truth, iterations=2)
-    many = refine(image, initial)
-    old = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
-        one = refine(image, initial)
-    finally:
-        numba.set_num_threads(old)
-    np.testing.assert_array_equal(one.mask, many.mask)
-    np.testing.assert_array_equal(one.phi, many.phi)
 
 
 def test_empty_mask_stays_empty_and_callback_is_not_called():
@@ -542,3 +650,22 @@ def test_bad_settings_are_named(change, field):
     with pytest.raises(InputError) as info:
         refine(image, truth, replace(LevelSetConfig(), **change))
     assert info.value.field == field
+
+
+@pytest.mark.parametrize("energy", ["mean_separation", "chan_vese"])
+@pytest.mark.parametrize("start", ["shrunk4", "grown4", "shifted3", "left_border", "corner"])
+def test_box_and_narrow_band_equal_the_whole_image_computation(energy, start):
+    """The region of interest and the narrow band change nothing, bit for bit."""
+    image, truth = ellipse_scene()
+    if start == "left_border":
+        image, truth = image[:, 25:], truth[:, 25:]  # the ellipse cut by the left border
+    if start == "corner":
+        image, truth = image[22:, 25:], truth[22:, 25:]  # cut by the top and left borders
+    initial = {
+        "shrunk4": lambda m: ndi.binary_erosion(m, iterations=4),
+        "grown4": lambda m: ndi.binary_dilation(m, iterations=4),
+        "shifted3": lambda m: np.roll(m, (3, -3), axis=(0, 1)),
+        "left_border": lambda m: ndi.binary_erosion(m, iterations=3),
+        "corner": lambda m: ndi.binary_dilation(m, iterations=2),
+    }[start](truth)
+    assert_same_as_whole_image(image, initial, replace(LONG, energy=energy, margin=5))

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 
+import cv2
 import numpy as np
 import pytest
+from test_cleanup import cv2_remove
+from test_levelset import assert_same_as_whole_image
 from test_runner_and_recording import rrd_entities
 
 from humantrack.camera import humaneva_like_rig
@@ -17,8 +20,16 @@ from humantrack.metrics import segmentation_scores
 from humantrack.record.rerun_sink import RerunSink
 from humantrack.render.studio import synthesize_clip
 from humantrack.runner import RunContext, Runner
-from humantrack.silhouette.chain import baseline_silhouette, improved_silhouette
+from humantrack.silhouette.background import foreground
+from humantrack.silhouette.chain import (
+    _groups,
+    baseline_silhouette,
+    improved_silhouette,
+    level_set_feature,
+)
+from humantrack.silhouette.cleanup import cleanup, remove_small_components
 from humantrack.silhouette.config import SilhouetteConfig
+from humantrack.silhouette.shadow import hsv_of, shadow_mask_hsv
 from humantrack.silhouette_jobs import bundled_video, silhouettes_of_video
 from humantrack.stages import SilhouetteStage, sequence_backgrounds, sequence_packets
 
@@ -123,3 +134,57 @@ def test_silhouette_report_writes_tables_and_recordings(tmp_path):
     assert (out / "silhouettes.csv").is_file()
     ents = rrd_entities(out / "jog.rrd")
     assert "LineStrips2D:strips" in ents["/world/C1/image/silhouette/contour"]
+
+
+def old_groups(mask, pad):
+    """The former grouping: OpenCV's stats and whole-image masks per group."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    boxes = [[x - pad, y - pad, x + w + pad, y + h + pad, a, [k]] for k, (x, y, w, h, a) in
+             enumerate(stats[1:], start=1)]  # fmt: skip
+    merged = True
+    while merged:
+        merged = False
+        for i, j in ((p, q) for p in range(len(boxes)) for q in range(p + 1, len(boxes))):
+            a, b = boxes[i], boxes[j]
+            if a[0] <= b[2] and b[0] <= a[2] and a[1] <= b[3] and b[1] <= a[3]:
+                a[0:4] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3])]
+                a[4] += b[4]
+                a[5] += b[5]
+                del boxes[j]
+                merged = True
+                break
+    boxes.sort(key=lambda b: -b[4])
+    return [(np.isin(labels, b[5]), int(b[4])) for b in boxes]
+
+
+def test_boxes_and_narrow_band_equal_the_whole_image_on_studio_frames(small_sequence):
+    """Components in boxes, the level set in its region of interest and narrow band: the same
+    masks, phi and groups as the whole-image computation, also with the person cut by the
+    image border (the frame cropped through the person's middle)."""
+    seq = small_sequence
+    config = SilhouetteConfig()
+    lc = config.levelset
+    backgrounds = sequence_backgrounds(seq, config)
+    frame = next(iter(seq.frames(2, 3)))
+    for cam in seq.camera_names:
+        image, bg = frame.images[cam], backgrounds[cam]
+        fg = foreground(image, bg.model, config.background.log10_delta_improved)
+        rows, cols = np.nonzero(seq.ground_truth_mask(cam, frame.index))
+        crop = (slice(int(rows.mean()), None), slice(int(cols.mean()), None))
+        for view in ((slice(None), slice(None)), crop):
+            shadow = shadow_mask_hsv(
+                hsv_of(image[view]), bg.mean_hsv[view], fg[view], config.shadow
+            )
+            raw = fg[view] & ~shadow
+            np.testing.assert_array_equal(remove_small_components(raw, 10), cv2_remove(raw, 10, 4))
+            start = cleanup(raw, config.cleanup)
+            groups = _groups(start, lc.margin + lc.radius)
+            old = old_groups(start, lc.margin + lc.radius)
+            assert [a for _, a in groups] == [a for _, a in old]
+            for (members, _), (members_old, _) in zip(groups, old, strict=True):
+                np.testing.assert_array_equal(members, members_old)
+            feature = level_set_feature(image[view], bg, lc.feature)
+            person = groups[0][0]
+            if view is crop:
+                assert person[0].any() and person[:, 0].any()  # cut by the top and left borders
+            assert_same_as_whole_image(feature, person, lc)

@@ -5,6 +5,19 @@ All arrays are the region of interest (ROI) of the image, ``(h, w)`` float64 and
 Window sums arrive as integral images ``(h + 1, w + 1)`` (``cv2.integral`` layout: entry
 ``[i, j]`` is the sum over rows ``< i`` and columns ``< j``). The kernels trust their inputs:
 the wrapper checks shapes and dtypes.
+
+Narrow band (Adalsteinsson and Sethian 1995). After a re-initialisation phi is ``+-far`` except
+on the *near* pixels: the front and the pixels within ``window`` rows and columns of it. Row r's
+near pixels lie in the columns ``[lo[r], hi[r])`` that :func:`_near_columns` derives from the
+front (an empty row has ``lo = w, hi = 0``). The kernels of one iteration only visit those
+columns, grown by :func:`_grow`, and give the same values, bit for bit, as visiting every pixel
+(tested): band pixels (``|phi| <= band < far``) are near; a pixel becomes a front pixel only if
+it or a 4-neighbour is near (two adjacent pixels that are not near were both off the front, so
+they are on the same side); a pixel not visited keeps its ``+-far``, which is what a full pass
+would give it. :func:`_iterate` grows the columns by 1 for the re-initialisation (every
+possible front pixel, and every old near pixel to reset) and by 2 for the step (the pixels the
+re-initialisation reads). The kernels run serially: a parallel region per kernel per iteration
+cost more than it saved on 2 shared cores.
 """
 
 from __future__ import annotations
@@ -46,7 +59,7 @@ def _curvature(phi: np.ndarray, r: int, c: int) -> float:
     return (pxx * py * py - 2.0 * px * py * pxy + pyy * px * px) / (g2 * math.sqrt(g2))
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _band_update(
     phi: np.ndarray,
     feature: np.ndarray,
@@ -58,6 +71,8 @@ def _band_update(
     alpha: float,
     chan_vese: bool,
     active: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
     force: np.ndarray,
     curv: np.ndarray,
     band_cols: np.ndarray,
@@ -68,26 +83,27 @@ def _band_update(
     phi, feature (h, w); sum_in, count_in, sum_all (h + 1, w + 1) integral images of
     ``feature * (phi <= 0)``, ``(phi <= 0)`` and ``feature``; active (4,) int64 ``r0, r1, c0,
     c1``: only pixels with ``r0 <= r < r1``, ``c0 <= c < c1`` and ``|phi| <= band`` move.
-    Writes the image force F and the curvature kappa of band pixels into force and curv (zero
+    lo, hi (h,) int64: row r's columns ``lo[r] <= c < hi[r]`` are visited; every band pixel
+    must be among them (pass ``0, w`` for every row to visit all). On the visited pixels,
+    writes the image force F and the curvature kappa of band pixels into force and curv (zero
     elsewhere) and ``phi + dt * (F / max|F| + alpha * kappa)`` on the band (phi elsewhere) into
-    out; band_cols (h, w + 1) int32 is scratch (row r's band columns, their count last).
-    Returns dt = 0.45 / (max|dphi| + eps), or 0.0 (and out = phi) when dphi is zero on the
-    whole band or the band is empty.
-
-    The local statistics, F and kappa are computed in parallel over rows; the two maxima and
-    the update then run over the band only, serially (one parallel region per call).
+    out; other pixels of the three are not written. band_cols (h, w + 1) int32 is scratch (row
+    r's band columns, their count last). Returns dt = 0.45 / (max|dphi| + eps), or 0.0 (and
+    out = phi) when dphi is zero on the whole band or the band is empty.
     """
     h, w = phi.shape
     r0, r1, c0, c1 = active[0], active[1], active[2], active[3]
-    for r in nb.prange(h):
-        force[r, :] = 0.0
-        curv[r, :] = 0.0
-        out[r, :] = phi[r, :]
+    for r in range(h):
+        a, b = lo[r], hi[r]
+        for c in range(a, b):
+            force[r, c] = 0.0
+            curv[r, c] = 0.0
+            out[r, c] = phi[r, c]
         n = 0
         if r >= r0 and r < r1:
             top = max(r - rad, 0)
             bottom = min(r + rad + 1, h)
-            for c in range(c0, c1):
+            for c in range(max(a, c0), min(b, c1)):
                 if abs(phi[r, c]) > band:
                     continue
                 left = max(c - rad, 0)
@@ -131,7 +147,7 @@ def _band_update(
     return dt
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _interface(
     phi: np.ndarray,
     far: float,
@@ -140,6 +156,8 @@ def _interface(
     is_front: np.ndarray,
     front_cols: np.ndarray,
     front_count: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
 ) -> None:
     """Sub-pixel distances and closest points of the pixels next to the zero crossing.
 
@@ -150,18 +168,20 @@ def _interface(
     (exact for a straight front; along one axis it is the interpolated crossing ``phi_p /
     (phi_p - phi_q)``) and its closest point on the crossing is ``p - phi_p g / |g|^2``.
 
-    Front pixels get that distance with their own sign in out, and ``foot[:, r, c]`` (foot
-    (4, h, w)) holds the closest point (row, column) and the unit normal ``g / |g|`` (row,
-    column components); all other pixels get ``+-far``. is_front
-    (h, w) uint8 receives the front flags and row r's front columns go to
-    ``front_cols[r, :front_count[r]]`` (front_cols (h, w) int32, front_count (h,) int32).
+    Visits row r's columns ``lo[r] <= c < hi[r]`` (lo, hi (h,) int64), which must hold every
+    front pixel. Front pixels get that distance with their own sign in out, and ``foot[:, r,
+    c]`` (foot (4, h, w)) holds the closest point (row, column) and the unit normal ``g / |g|``
+    (row, column components); the other visited pixels get ``+-far``. is_front (h, w) uint8
+    receives the front flags of the visited pixels and row r's front columns go to
+    ``front_cols[r, :front_count[r]]`` in increasing order (front_cols (h, w) int32,
+    front_count (h,) int32, written for every row).
     """
     h, w = phi.shape
-    for r in nb.prange(h):
+    for r in range(h):
         n = 0
         rm = max(r - 1, 0)
         rp = min(r + 1, h - 1)
-        for c in range(w):
+        for c in range(lo[r], hi[r]):
             p = phi[r, c]
             inside = p <= 0.0
             cm = max(c - 1, 0)
@@ -199,14 +219,14 @@ def _interface(
                 gy = (phi[rp, c] - phi[rm, c]) / (rp - rm)
             g = math.sqrt(gx * gx + gy * gy)
             out[r, c] = -abs(p) / g if inside else p / g
-            foot[0, r, c] = r - p * gy / (g * g)
-            foot[1, r, c] = c - p * gx / (g * g)
-            foot[2, r, c] = gy / g
-            foot[3, r, c] = gx / g
+            foot[r, n - 1, 0] = r - p * gy / (g * g)
+            foot[r, n - 1, 1] = c - p * gx / (g * g)
+            foot[r, n - 1, 2] = gy / g
+            foot[r, n - 1, 3] = gx / g
         front_count[r] = n
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _spread(
     out: np.ndarray,
     foot: np.ndarray,
@@ -222,34 +242,82 @@ def _spread(
     s and t are the normal and tangential offsets of p from q's closest point along q's normal
     (from :func:`_interface`), so p within one pixel along the tangent gets its distance to
     q's tangent line (exact for a straight front; closest points of neighbouring front pixels
-    are up to sqrt(2) apart). Parallel over the rows
-    written; front pixels are read, never written.
+    are up to sqrt(2) apart). Front pixels are read, never written.
+
+    The square root is skipped when ``s^2 + max(t - 1, 0)^2`` exceeds ``out^2`` by a relative
+    1e-9, far more than the rounding of the squares: then the distance cannot be below
+    ``|out|``, and the result is the same as without the test.
     """
     h, w = out.shape
-    for r in nb.prange(h):
+    for r in range(h):
         for rr in range(max(r - window, 0), min(r + window + 1, h)):
             for k in range(front_count[rr]):
                 cq = front_cols[rr, k]
                 q_inside = out[rr, cq] <= 0.0
-                dr = r - foot[0, rr, cq]
-                fc = foot[1, rr, cq]
-                nr = foot[2, rr, cq]
-                nc = foot[3, rr, cq]
+                dr = r - foot[rr, k, 0]
+                fc = foot[rr, k, 1]
+                nr = foot[rr, k, 2]
+                nc = foot[rr, k, 3]
+                sign = -1.0 if q_inside else 1.0
                 for c in range(max(cq - window, 0), min(cq + window + 1, w)):
-                    if is_front[r, c] != 0:
-                        continue
                     o = out[r, c]
-                    if (o <= 0.0) != q_inside:
-                        continue
                     dc = c - fc
                     normal = dr * nr + dc * nc
                     tangent = max(abs(dr * nc - dc * nr) - 1.0, 0.0)
                     d = math.sqrt(normal * normal + tangent * tangent)
-                    if q_inside:
-                        if -o > d:
-                            out[r, c] = -d
-                    elif o > d:
-                        out[r, c] = d
+                    # Branch-free select (same side, not a front pixel, closer).
+                    take = (is_front[r, c] == 0) & ((o <= 0.0) == q_inside) & (abs(o) > d)
+                    out[r, c] = sign * d if take else o
+
+
+@nb.njit(cache=True)
+def _near_columns(
+    front_cols: np.ndarray, front_count: np.ndarray, window: int, lo: np.ndarray, hi: np.ndarray
+) -> None:
+    """Row r's near columns ``[lo[r], hi[r])``: within ``window`` rows and columns of the front.
+
+    front_cols (h, w) int32 and front_count (h,) int32 as :func:`_interface` leaves them (each
+    row's front columns increasing); lo, hi (h,) int64 receive the bounds, ``w, 0`` for a row
+    with no front pixel within ``window`` rows.
+    """
+    h, w = front_cols.shape
+    for r in range(h):
+        a = w
+        b = 0
+        for rr in range(max(r - window, 0), min(r + window + 1, h)):
+            n = front_count[rr]
+            if n > 0:
+                a = min(a, front_cols[rr, 0] - window)
+                b = max(b, front_cols[rr, n - 1] + window + 1)
+        lo[r] = max(a, 0)
+        hi[r] = min(b, w)
+        if lo[r] >= hi[r]:
+            lo[r] = w
+            hi[r] = 0
+
+
+@nb.njit(cache=True)
+def _grow(lo: np.ndarray, hi: np.ndarray, d: int, w: int, lo_d: np.ndarray, hi_d: np.ndarray):
+    """Row column bounds grown by ``d`` rows and columns (the bounds of a dilation by a square).
+
+    lo, hi (h,) int64 as :func:`_near_columns` gives them; lo_d, hi_d (h,) int64 receive row
+    r's ``[min lo - d, max hi + d)`` over rows ``r - d .. r + d``, clipped to ``[0, w)`` (``w,
+    0`` when all those rows are empty).
+    """
+    h = lo.shape[0]
+    for r in range(h):
+        a = w
+        b = 0
+        for rr in range(max(r - d, 0), min(r + d + 1, h)):
+            if lo[rr] < hi[rr]:
+                a = min(a, lo[rr])
+                b = max(b, hi[rr])
+        if a < b:
+            lo_d[r] = max(a - d, 0)
+            hi_d[r] = min(b + d, w)
+        else:
+            lo_d[r] = w
+            hi_d[r] = 0
 
 
 class Redistance:
@@ -260,17 +328,137 @@ class Redistance:
     columns of the front and truncated at ``+-reach``. A pixel at distance d from the front has
     a front pixel on its side whose closest point is within 0.71 px of its own along the front,
     hence within about ``sqrt(d^2 + 0.5)`` px: every pixel closer than ``reach - 0.4`` is found.
+    Every pixel is visited; afterwards ``near_columns(lo, hi)`` gives the near columns.
     """
 
     def __init__(self, shape: tuple[int, int], reach: int) -> None:
         self.reach = int(reach)
         self.window = max(self.reach - 1, 1)
-        self.foot = np.empty((4, *shape))
+        self.foot = np.empty((*shape, 4))
         self.is_front = np.empty(shape, dtype=np.uint8)
         self.front_cols = np.empty(shape, dtype=np.int32)
         self.front_count = np.empty(shape[0], dtype=np.int32)
+        self.all_lo = np.zeros(shape[0], dtype=np.int64)
+        self.all_hi = np.full(shape[0], shape[1], dtype=np.int64)
 
     def __call__(self, phi: np.ndarray, out: np.ndarray) -> None:
         far = float(self.reach)
-        _interface(phi, far, out, self.foot, self.is_front, self.front_cols, self.front_count)
-        _spread(out, self.foot, self.is_front, self.front_cols, self.front_count, self.window)
+        fr = (self.foot, self.is_front, self.front_cols, self.front_count)
+        _interface(phi, far, out, *fr, self.all_lo, self.all_hi)
+        _spread(out, *fr, self.window)
+
+    def near_columns(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        """Near columns of the last call's result into lo, hi (h,) int64 (see _near_columns)."""
+        _near_columns(self.front_cols, self.front_count, self.window, lo, hi)
+
+
+@nb.njit(cache=True)
+def _integrals(inside: np.ndarray, feature: np.ndarray, count_in: np.ndarray, sum_in: np.ndarray):
+    """Integral images of ``inside`` and ``feature * inside`` in ``cv2.integral``'s order.
+
+    inside (h, w) bool, feature (h, w); count_in, sum_in (h + 1, w + 1) receive the tables.
+    Each row is a running sum added to the row above (``s += x; S[r + 1, c + 1] = S[r, c + 1]
+    + s``), the order of OpenCV's ``integral`` for float64, so the tables equal
+    ``cv2.integral(inside.view(np.uint8))`` and ``cv2.integral(np.where(inside, feature,
+    0.0))`` bit for bit (tested).
+    """
+    h, w = inside.shape
+    for c in range(w + 1):
+        count_in[0, c] = 0.0
+        sum_in[0, c] = 0.0
+    for r in range(h):
+        count_in[r + 1, 0] = 0.0
+        sum_in[r + 1, 0] = 0.0
+        n = 0.0
+        s = 0.0
+        for c in range(w):
+            if inside[r, c]:
+                n += 1.0
+                s += feature[r, c]
+            else:
+                s += 0.0
+            count_in[r + 1, c + 1] = count_in[r, c + 1] + n
+            sum_in[r + 1, c + 1] = sum_in[r, c + 1] + s
+
+
+@nb.njit(cache=True)
+def _update_inside(phi: np.ndarray, inside: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Set ``inside = phi <= 0`` (both (h, w)) on row r's columns ``[lo[r], hi[r])``.
+
+    Returns whether any of those pixels changed side.
+    """
+    h = phi.shape[0]
+    changed = False
+    for r in range(h):
+        for c in range(lo[r], hi[r]):
+            now = phi[r, c] <= 0.0
+            if now != inside[r, c]:
+                inside[r, c] = now
+                changed = True
+    return changed
+
+
+@nb.njit(cache=True)
+def _iterate(
+    phi: np.ndarray,
+    inside: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    feature: np.ndarray,
+    sum_all: np.ndarray,
+    sum_in: np.ndarray,
+    count_in: np.ndarray,
+    force: np.ndarray,
+    curv: np.ndarray,
+    band_cols: np.ndarray,
+    stepped: np.ndarray,
+    foot: np.ndarray,
+    is_front: np.ndarray,
+    front_cols: np.ndarray,
+    front_count: np.ndarray,
+    rad: int,
+    band: float,
+    alpha: float,
+    chan_vese: bool,
+    active: np.ndarray,
+    far: float,
+    window: int,
+    iterations: int,
+    patience: int,
+    still: int,
+) -> tuple[int, int]:
+    """Up to ``iterations`` level-set iterations in one call: integrals, step, re-initialisation.
+
+    phi (h, w) is the current re-initialised signed distance, inside (h, w) bool its ``phi <=
+    0`` and lo, hi (h,) int64 its near columns (:func:`_near_columns`); the three are updated
+    in place. One iteration is :func:`_integrals` of inside, :func:`_band_update` into stepped
+    on the near columns grown by 2, :func:`_interface` of stepped into phi on those grown by 1,
+    :func:`_spread` (window ``window``, truncation ``far``), :func:`_update_inside` and the new
+    near columns. ``still`` counts the preceding iterations in which no pixel changed side; the
+    loop stops when it reaches ``patience``. The other arrays are scratch (shapes as in those
+    kernels; is_front must hold the flags of the last re-initialisation). Returns (iterations
+    run, still).
+    """
+    h, w = phi.shape
+    lo1 = np.empty_like(lo)
+    hi1 = np.empty_like(hi)
+    lo2 = np.empty_like(lo)
+    hi2 = np.empty_like(hi)
+    done = 0
+    for _ in range(iterations):
+        _grow(lo, hi, 1, w, lo1, hi1)
+        _grow(lo, hi, 2, w, lo2, hi2)
+        _integrals(inside, feature, count_in, sum_in)
+        _band_update(
+            phi, feature, sum_in, count_in, sum_all, rad, band, alpha, chan_vese, active,
+            lo2, hi2, force, curv, band_cols, stepped,
+        )  # fmt: skip
+        _interface(stepped, far, phi, foot, is_front, front_cols, front_count, lo1, hi1)
+        _spread(phi, foot, is_front, front_cols, front_count, window)
+        changed = _update_inside(phi, inside, lo1, hi1)
+        _near_columns(front_cols, front_count, window, lo, hi)
+        done += 1
+        still = 0 if changed else still + 1
+        if still >= patience:
+            break
+    return done, still

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from humantrack.silhouette._cleanup_kernels import _component_boxes
 from humantrack.silhouette.background import (
     BackgroundModel,
     background_mean_image,
@@ -212,13 +213,17 @@ def improved_silhouette(
 def _groups(mask: np.ndarray, pad: int) -> list[tuple[np.ndarray, int]]:
     """Connected components of ``mask`` grouped where their padded boxes overlap.
 
-    Returns (component labels of the group, pixel count) per group, largest first.
+    Returns (component labels of the group, pixel count) per group, largest first. The
+    components and their order are those of ``cv2.connectedComponents`` (8-connected); their
+    boxes come from one pass over the labels (``_component_boxes``), and each group's mask is
+    built inside its box only.
     """
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    n, labels = cv2.connectedComponents(mask.view(np.uint8), connectivity=8, ltype=cv2.CV_32S)
+    stats = _component_boxes(labels, n)
     boxes = []
     for k in range(1, n):
-        x, y, w, h, area = stats[k]
-        boxes.append([x - pad, y - pad, x + w + pad, y + h + pad, area, [k]])
+        x0, y0, x1, y1, area = (int(v) for v in stats[k])
+        boxes.append([x0 - pad, y0 - pad, x1 + pad, y1 + pad, area, [k]])
     merged = True
     while merged:
         merged = False
@@ -235,7 +240,14 @@ def _groups(mask: np.ndarray, pad: int) -> list[tuple[np.ndarray, int]]:
             if merged:
                 break
     boxes.sort(key=lambda b: -b[4])
-    return [(np.isin(labels, b[5]), int(b[4])) for b in boxes]
+    out = []
+    for b in boxes:
+        # The padded box less the padding is the members' bounding box.
+        r0, r1, c0, c1 = b[1] + pad, b[3] - pad, b[0] + pad, b[2] - pad
+        members = np.zeros(mask.shape, dtype=bool)
+        members[r0:r1, c0:c1] = np.isin(labels[r0:r1, c0:c1], b[5])
+        out.append((members, int(b[4])))
+    return out
 
 
 def refine_by_region(

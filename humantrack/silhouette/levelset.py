@@ -50,8 +50,20 @@ Differences from ``localized_seg.m``
 * Only the region of interest (the initial mask's bounding box grown by ``margin``) may change,
   and the level set stops after :data:`PATIENCE` iterations without any pixel changing side.
 
-Local sums come from integral images (``cv2.integral``) of ``I H(-phi)``, ``H(-phi)`` and
-``I``; the band update is the Numba kernel ``_band_update``, parallel over rows.
+Local sums come from integral images of ``I H(-phi)``, ``H(-phi)`` and ``I`` (the first two
+rebuilt every iteration by a kernel in ``cv2.integral``'s summation order). All iterations run
+in one call of the Numba kernel ``_iterate`` (one per iteration when a callback listens), which
+visits only the narrow band: the pixels within a few rows and columns of the front, where phi
+is not truncated (see :mod:`~humantrack.silhouette._levelset_kernels` for why that gives the
+same result as visiting the whole region of interest, bit for bit; tested).
+
+Why the region of interest is exact, not an approximation: only band pixels move, only inside
+the initial mask's box grown by ``margin`` (the ``active`` box), and the front moves at most
+0.45 px per iteration; the window sums of an active pixel read ``radius`` pixels further, which
+the region of interest includes, and no front pixel, curvature stencil or re-initialisation
+window reaches its border except where it is the image border. Running every kernel over the
+whole image gives the same masks and phi bit for bit (tested, also with the mask cut by the
+image border).
 
 References
 ----------
@@ -304,50 +316,53 @@ def refine(
             f"in the region of interest rows {r0}:{r1}, columns {c0}:{c1}",
             field="feature",
         )
-    inside = np.ascontiguousarray(initial[r0:r1, c0:c1])
+    inside = np.array(initial[r0:r1, c0:c1], dtype=np.bool_, order="C")
     phi = np.empty(feat.shape)
-    stepped = np.empty(feat.shape)
-    force = np.empty(feat.shape)
-    curv = np.empty(feat.shape)
-    band_cols = np.empty((feat.shape[0], feat.shape[1] + 1), dtype=np.int32)
     redistance = _k.Redistance(feat.shape, far)
     redistance(np.where(inside, -0.5, 0.5), phi)
-    sum_all = cv2.integral(feat, sdepth=cv2.CV_64F)
-    chan_vese = config.energy == "chan_vese"
+    h_roi, w_roi = feat.shape
+    lo = np.empty(h_roi, dtype=np.int64)
+    hi = np.empty(h_roi, dtype=np.int64)
+    redistance.near_columns(lo, hi)
+    scratch = (
+        cv2.integral(feat, sdepth=cv2.CV_64F),  # sum_all
+        np.empty((h_roi + 1, w_roi + 1)),  # sum_in
+        np.empty((h_roi + 1, w_roi + 1)),  # count_in
+        np.empty(feat.shape),  # force
+        np.empty(feat.shape),  # curv
+        np.empty((h_roi, w_roi + 1), dtype=np.int32),  # band_cols
+        np.empty(feat.shape),  # stepped
+        redistance.foot,
+        redistance.is_front,
+        redistance.front_cols,
+        redistance.front_count,
+    )
+    settings = (
+        int(config.radius),
+        float(config.band),
+        float(config.alpha),
+        config.energy == "chan_vese",
+        active,
+        float(far),
+        redistance.window,
+    )
 
-    done = 0
-    still = 0
-    for it in range(1, config.iterations + 1):
-        count_in = cv2.integral(inside.view(np.uint8), sdepth=cv2.CV_64F)
-        sum_in = cv2.integral(np.where(inside, feat, 0.0), sdepth=cv2.CV_64F)
-        _k._band_update(
-            phi,
-            feat,
-            sum_in,
-            count_in,
-            sum_all,
-            int(config.radius),
-            float(config.band),
-            float(config.alpha),
-            chan_vese,
-            active,
-            force,
-            curv,
-            band_cols,
-            stepped,
+    if callback is None:
+        done, _ = _k._iterate(
+            phi, inside, lo, hi, feat, *scratch, *settings, config.iterations, PATIENCE, 0
         )
-        redistance(stepped, phi)
-        now = phi <= 0.0
-        changed = not np.array_equal(now, inside)
-        inside = now
-        done = it
-        if callback is not None:
+    else:
+        done = still = 0
+        for it in range(1, config.iterations + 1):
+            _, still = _k._iterate(
+                phi, inside, lo, hi, feat, *scratch, *settings, 1, PATIENCE, still
+            )
+            done = it
             current = initial.copy()
             current[r0:r1, c0:c1] = inside
             callback(it, current)
-        still = 0 if changed else still + 1
-        if still >= PATIENCE:
-            break
+            if still >= PATIENCE:
+                break
 
     mask = initial.copy()
     mask[r0:r1, c0:c1] = inside
