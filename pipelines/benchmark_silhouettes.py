@@ -2,17 +2,21 @@
 
 Times each stage of the improved chain (eq. 5, eq. 6, component cleanup, level-set feature,
 level set) and the baseline on frames of a studio clip (rendered or taken from the cache), after
-a warm-up, and prints median milliseconds per view-frame and view-frames per second.
+a warm-up, prints median milliseconds per view-frame and view-frames per second and, with
+``--out``, writes the same medians as a CSV (stage, median_ms, view_frames_per_s, samples).
 
-    python pipelines/benchmark_silhouettes.py --clip walk --frames 40
+    python pipelines/benchmark_silhouettes.py --clip walk --frames 40 \
+        --out out/benchmark/silhouettes.csv
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import os
 import statistics
 import time
+from pathlib import Path
 
 import numba
 
@@ -30,6 +34,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--clip", default="walk")
     parser.add_argument("--frames", type=int, default=40, help="frames timed (default: 40)")
+    parser.add_argument("--out", type=Path, help="CSV of the per-stage medians")
     args = parser.parse_args()
 
     (folder,) = synthesize_default(clips=[args.clip], record=False)
@@ -74,6 +79,16 @@ def main() -> int:
     print(f"  improved chain {1e3 * chain:6.2f} ms per view-frame = {1 / chain:5.1f} view-frames/s")
     base = med["baseline"]
     print(f"  baseline       {1e3 * base:6.2f} ms = {1 / base:5.1f} view-frames/s")
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        with args.out.open("w", newline="", encoding="utf-8") as f:
+            out = csv.writer(f)
+            out.writerow(["stage", "median_ms", "view_frames_per_s", "samples"])
+            rows = [*med.items(), ("improved chain", chain)]
+            for key, value in rows:
+                n = len(times.get(key, times["eq5"]))
+                out.writerow([key, f"{1e3 * value:.3f}", f"{1 / value:.1f}", n])
+        print(f"wrote {args.out}")
     return 0
 
 
