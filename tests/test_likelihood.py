@@ -181,6 +181,12 @@ def test_block_downsample_matches_stages() -> None:
     mask = rng.random((49, 66)) < 0.5
     for scale in (1, 2, 4):
         np.testing.assert_array_equal(_block_downsample(mask, scale), block_downsample(mask, scale))
+        # Against the definition: at least half of each full block (the ragged edge dropped).
+        h, w = 49 // scale, 66 // scale
+        blocks = mask[: h * scale, : w * scale].reshape(h, scale, w, scale)
+        np.testing.assert_array_equal(
+            _block_downsample(mask, scale), blocks.mean(axis=(1, 3)) >= 0.5
+        )
 
 
 # --- fusion --------------------------------------------------------------------------------------

@@ -15,13 +15,9 @@ NEAR_MM = 10.0
 
 
 @nb.njit(cache=True, inline="always")
-def _project(cam: np.ndarray, x: float, y: float, z: float, f: float) -> tuple[float, float, float]:
-    """Project a world point; returns (u, v, depth) in pixels of the image scaled by 1/f."""
-    xc = cam[10] * x + cam[11] * y + cam[12] * z + cam[19]
-    yc = cam[13] * x + cam[14] * y + cam[15] * z + cam[20]
-    zc = cam[16] * x + cam[17] * y + cam[18] * z + cam[21]
-    if zc < NEAR_MM:
-        return 0.0, 0.0, zc
+def _pixel(cam: np.ndarray, xc: float, yc: float, zc: float, f: float) -> tuple[float, float]:
+    """Lens distortion and intrinsics of a camera-frame point (zc > 0): pixel (u, v) of the image
+    scaled by 1/f."""
     a = xc / zc
     b = yc / zc
     r2 = a * a + b * b
@@ -31,7 +27,45 @@ def _project(cam: np.ndarray, x: float, y: float, z: float, f: float) -> tuple[f
     u = cam[0] * ad + cam[4] * bd + cam[2]
     v = cam[1] * bd + cam[3]
     half = 0.5 * (f - 1.0)
-    return (u - half) / f, (v - half) / f, zc
+    return (u - half) / f, (v - half) / f
+
+
+@nb.njit(cache=True, inline="always")
+def _project(cam: np.ndarray, x: float, y: float, z: float, f: float) -> tuple[float, float, float]:
+    """Project a world point; returns (u, v, depth) in pixels of the image scaled by 1/f."""
+    xc = cam[10] * x + cam[11] * y + cam[12] * z + cam[19]
+    yc = cam[13] * x + cam[14] * y + cam[15] * z + cam[20]
+    zc = cam[16] * x + cam[17] * y + cam[18] * z + cam[21]
+    if zc < NEAR_MM:
+        return 0.0, 0.0, zc
+    u, v = _pixel(cam, xc, yc, zc, f)
+    return u, v, zc
+
+
+@nb.njit(cache=True, inline="always")
+def _compose(rot: np.ndarray, org: np.ndarray, cam: np.ndarray, out: np.ndarray) -> None:
+    """Camera-from-part transform of one part pose: ``out[:9]`` the rotation ``R_cam @ rot``
+    (row-major), ``out[9:]`` the translation ``R_cam @ org + t_cam`` (out (12,) float64).
+
+    Composing once per part and view, then mapping each ring point with :func:`_to_camera`,
+    takes half the multiplications of taking every point to the world first.
+    """
+    for i in range(3):
+        r0 = cam[10 + 3 * i]
+        r1 = cam[11 + 3 * i]
+        r2 = cam[12 + 3 * i]
+        for j in range(3):
+            out[3 * i + j] = r0 * rot[0, j] + r1 * rot[1, j] + r2 * rot[2, j]
+        out[9 + i] = r0 * org[0] + r1 * org[1] + r2 * org[2] + cam[19 + i]
+
+
+@nb.njit(cache=True, inline="always")
+def _to_camera(mt: np.ndarray, lx: float, ly: float, lz: float) -> tuple[float, float, float]:
+    """A part-frame point in the camera frame, by the transform of :func:`_compose`."""
+    xc = mt[0] * lx + mt[1] * ly + mt[2] * lz + mt[9]
+    yc = mt[3] * lx + mt[4] * ly + mt[5] * lz + mt[10]
+    zc = mt[6] * lx + mt[7] * ly + mt[8] * lz + mt[11]
+    return xc, yc, zc
 
 
 @nb.njit(cache=True, inline="always")
@@ -132,63 +166,95 @@ def _part_hull(
     """
     k_ring = ring.shape[0]
     depth_sum = 0.0
+    mt = np.empty(12)
+    _compose(rot, org, cam, mt)
     for e in range(2):
         for k in range(k_ring):
             lx, ly, lz = _ring_point(ends, axes, radii, ring, e, k)
-            u, v, depth = _project_local(rot, org, cam, lx, ly, lz, f)
+            xc, yc, depth = _to_camera(mt, lx, ly, lz)
             if depth < NEAR_MM:
                 return 0, depth
             depth_sum += depth
             i = e * k_ring + k
-            pts[i, 0] = u
-            pts[i, 1] = v
+            pts[i, 0], pts[i, 1] = _pixel(cam, xc, yc, depth, f)
     m = 2 * k_ring
     _sort_points(pts, m)
     return _hull_of_sorted(pts, m, hull), depth_sum / m
 
 
-@nb.njit(cache=True)
-def _row_span(hull: np.ndarray, n: int, row: float) -> tuple[float, float]:
-    """Leftmost and rightmost u where the horizontal line v = row meets the convex polygon."""
-    lo = np.inf
-    hi = -np.inf
-    for i in range(n):
-        j = i + 1 if i + 1 < n else 0
-        v0 = hull[i, 1]
-        v1 = hull[j, 1]
-        if (v0 <= row <= v1) or (v1 <= row <= v0):
-            if v0 == v1:
-                u_a = hull[i, 0]
-                u_b = hull[j, 0]
-            else:
-                t = (row - v0) / (v1 - v0)
-                u_a = hull[i, 0] + t * (hull[j, 0] - hull[i, 0])
-                u_b = u_a
-            lo = min(lo, u_a, u_b)
-            hi = max(hi, u_a, u_b)
-    return lo, hi
+@nb.njit(cache=True, error_model="numpy")
+def _polygon_spans(
+    hull: np.ndarray, n: int, h: int, w: int, c0: np.ndarray, c1: np.ndarray
+) -> tuple[int, int]:
+    """Pixel spans of a convex polygon in every image row it covers.
 
+    hull (n + 1, 2) vertices (u, v) in order (either orientation, as
+    :func:`_hull_of_sorted` writes them); h, w the image size; c0, c1 (>= h,) int32, written
+    for the returned rows only. Returns ``(r0, r1)``: row r in ``r0..r1`` (clipped to the
+    image) holds the columns ``c0[r]..c1[r]`` whose pixel centre lies in the closed polygon
+    (none when ``c0[r] > c1[r]``); ``r0 > r1`` when the polygon is degenerate (n < 3) or off
+    the image.
 
-@nb.njit(cache=True)
-def _fill_hull(hull: np.ndarray, n: int, img: np.ndarray, value: int) -> None:
-    """Set every pixel of ``img`` (h, w) whose centre lies in the convex polygon to ``value``."""
+    From the topmost vertex the boundary runs down to the bottom on both sides; the two chains
+    are walked together, one edge of each per row, so the work is linear in rows plus vertices.
+    """
     if n < 3:
-        return
-    h, w = img.shape
-    vmin = np.inf
-    vmax = -np.inf
-    for i in range(n):
-        vmin = min(vmin, hull[i, 1])
+        return 0, -1
+    top = 0
+    vmax = hull[0, 1]
+    for i in range(1, n):
+        if hull[i, 1] < hull[top, 1]:
+            top = i
         vmax = max(vmax, hull[i, 1])
-    r0 = max(int(np.ceil(vmin)), 0)
-    r1 = min(int(np.floor(vmax)), h - 1)
+    # Clamped before the conversion, so far-off vertices cannot overflow an int.
+    r0 = max(int(np.ceil(max(hull[top, 1], -1.0))), 0)
+    r1 = min(int(np.floor(min(vmax, float(h)))), h - 1)
+    if r0 > r1:
+        return 0, -1
+    a = top
+    an = top + 1 if top + 1 < n else 0
+    b = top
+    bn = top - 1 if top > 0 else n - 1
     for r in range(r0, r1 + 1):
-        lo, hi = _row_span(hull, n, float(r))
-        if lo > hi:
-            continue
-        c0 = max(int(np.ceil(lo)), 0)
-        c1 = min(int(np.floor(hi)), w - 1)
-        for c in range(c0, c1 + 1):
+        row = float(r)
+        while hull[an, 1] < row:
+            a = an
+            an = a + 1 if a + 1 < n else 0
+        while hull[bn, 1] < row:
+            b = bn
+            bn = b - 1 if b > 0 else n - 1
+        # Edge a -> an and edge b -> bn both have v[start] <= row <= v[end].
+        va, van = hull[a, 1], hull[an, 1]
+        if va == van:
+            lo = min(hull[a, 0], hull[an, 0])
+            hi = max(hull[a, 0], hull[an, 0])
+        else:
+            ua = hull[a, 0] + (row - va) / (van - va) * (hull[an, 0] - hull[a, 0])
+            lo = ua
+            hi = ua
+        vb, vbn = hull[b, 1], hull[bn, 1]
+        if vb == vbn:
+            lo = min(lo, hull[b, 0], hull[bn, 0])
+            hi = max(hi, hull[b, 0], hull[bn, 0])
+        else:
+            ub = hull[b, 0] + (row - vb) / (vbn - vb) * (hull[bn, 0] - hull[b, 0])
+            lo = min(lo, ub)
+            hi = max(hi, ub)
+        c0[r] = max(int(np.ceil(max(lo, -1.0))), 0)
+        c1[r] = min(int(np.floor(min(hi, float(w)))), w - 1)
+    return r0, r1
+
+
+@nb.njit(cache=True)
+def _fill_hull(
+    hull: np.ndarray, n: int, img: np.ndarray, value: int, c0: np.ndarray, c1: np.ndarray
+) -> None:
+    """Set every pixel of ``img`` (h, w) whose centre lies in the convex polygon to ``value``
+    (c0, c1 (h,) int32 scratch for :func:`_polygon_spans`)."""
+    h, w = img.shape
+    r0, r1 = _polygon_spans(hull, n, h, w, c0, c1)
+    for r in range(r0, r1 + 1):
+        for c in range(c0[r], c1[r] + 1):
             img[r, c] = value
 
 
@@ -213,7 +279,10 @@ def _rasterize(
     """
     n_states, n_parts = rot.shape[0], rot.shape[1]
     m = 2 * ring.shape[0]
+    h = out.shape[1]
     for s in nb.prange(n_states):
+        c0 = np.empty(h, dtype=np.int32)
+        c1 = np.empty(h, dtype=np.int32)
         pts = np.empty((m, 2))
         hulls = np.empty((n_parts, m + 1, 2))
         counts = np.zeros(n_parts, dtype=np.int64)
@@ -226,7 +295,7 @@ def _rasterize(
             order = np.argsort(-depths)
             for i in range(n_parts):
                 p = order[i]
-                _fill_hull(hulls[p], counts[p], out[s], p + 1)
+                _fill_hull(hulls[p], counts[p], out[s], p + 1, c0, c1)
         else:
             for p in range(n_parts):
-                _fill_hull(hulls[p], counts[p], out[s], 1)
+                _fill_hull(hulls[p], counts[p], out[s], 1, c0, c1)

@@ -29,6 +29,8 @@ References
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from humantrack.body.kinematics import PartPoses, forward_kinematics
@@ -90,15 +92,36 @@ def block_downsample(mask: np.ndarray, scale: int) -> np.ndarray:
     if scale == 1:
         return mask
     h, w = mask.shape[0] // scale, mask.shape[1] // scale
-    blocks = mask[: h * scale, : w * scale].reshape(h, scale, w, scale)
-    return blocks.mean(axis=(1, 3)) >= 0.5
+    cells = np.ascontiguousarray(mask, dtype=bool).view(np.uint8)
+    # Block sums by strided adds (a reshape-and-reduce over small axes is ten times slower).
+    count = np.zeros((h, w), dtype=np.uint8)
+    for i in range(scale):
+        for j in range(scale):
+            count += cells[i : h * scale : scale, j : w * scale : scale]
+    return 2 * count.astype(np.uint16) >= scale * scale
+
+
+def _shape_key(shape: BodyShape) -> tuple:
+    """Every field of a shape as hashable values (arrays as bytes): equal keys, equal cones."""
+    values = (getattr(shape, f.name) for f in dataclasses.fields(shape))
+    return tuple(v.tobytes() if isinstance(v, np.ndarray) else v for v in values)
 
 
 def _cone_arrays(shape: BodyShape) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(ends, axes, radii)`` of the shape's cones for the kernels, kept on the shape object
+    with the key of its fields (a tracker scores one shape thousands of times per frame, and
+    building the cone table takes longer than the key; arrays changed in place change the key).
+    """
+    key = _shape_key(shape)
+    cached = shape.__dict__.get("_kernel_cones")
+    if cached is not None and cached[0] == key:
+        return cached[1]
     table = shape.cone_table()
     ends = np.ascontiguousarray(np.stack([table.proximal, table.distal], axis=1))
     axes = np.ascontiguousarray(np.stack([table.u, table.v], axis=1))
-    return ends, axes, np.ascontiguousarray(table.radii)
+    cones = (ends, axes, np.ascontiguousarray(table.radii))
+    object.__setattr__(shape, "_kernel_cones", (key, cones))
+    return cones
 
 
 def rasterize_cones(
@@ -110,6 +133,7 @@ def rasterize_cones(
     camera: Camera,
     scale: int = 1,
     labels: bool = False,
+    ring_points: int = RING_POINTS,
 ) -> np.ndarray:
     """Rasterise any set of posed truncated cones into one view.
 
@@ -131,12 +155,17 @@ def rasterize_cones(
         ``[scale*r, scale*r + scale) x [scale*c, scale*c + scale)``.
     labels : bool
         False for binary masks, True for labels (cone p is p + 1, nearer cones on top).
+    ring_points : int
+        Samples K on each end ring (>= 3; default :data:`RING_POINTS`), area-corrected by
+        :func:`ring_samples`: fewer make each part cheaper to project and a coarser polygon.
 
     Returns
     -------
     (N, H // scale, W // scale) ndarray
         ``bool`` masks, or ``uint8`` labels.
     """
+    if int(ring_points) < 3:
+        raise ValueError(f"ring_points: expected at least 3, got {ring_points!r}")
     rot = np.ascontiguousarray(rotations, dtype=np.float64)
     org = np.ascontiguousarray(origins, dtype=np.float64)
     n_parts = rot.shape[1] if rot.ndim == 4 else -1
@@ -161,7 +190,7 @@ def rasterize_cones(
         np.ascontiguousarray(radii, dtype=np.float64),
         camera_parameters(camera),
         float(scale),
-        ring_samples(),
+        ring_samples(int(ring_points)),
         bool(labels),
         out,
     )
@@ -169,7 +198,12 @@ def rasterize_cones(
 
 
 def rasterize_poses(
-    poses: PartPoses, shape: BodyShape, camera: Camera, scale: int = 1, labels: bool = False
+    poses: PartPoses,
+    shape: BodyShape,
+    camera: Camera,
+    scale: int = 1,
+    labels: bool = False,
+    ring_points: int = RING_POINTS,
 ) -> np.ndarray:
     """Rasterise part poses (from :func:`~humantrack.body.forward_kinematics`) into one view.
 
@@ -183,6 +217,8 @@ def rasterize_poses(
         Down-sampling factor (see :func:`rasterize_cones`).
     labels : bool
         False for binary masks, True for part labels.
+    ring_points : int
+        Samples on each end ring (see :func:`rasterize_cones`).
 
     Returns
     -------
@@ -194,7 +230,9 @@ def rasterize_poses(
             f"poses: expected rotations (N, {N_PARTS}, 3, 3), got {np.shape(poses.rotations)}"
         )
     ends, axes, radii = _cone_arrays(shape)
-    return rasterize_cones(poses.rotations, poses.origins, ends, axes, radii, camera, scale, labels)
+    return rasterize_cones(
+        poses.rotations, poses.origins, ends, axes, radii, camera, scale, labels, ring_points
+    )
 
 
 def render_masks(
