@@ -52,12 +52,8 @@ import humantrack.tracking.body_model as body_model_module
 from humantrack.body.kinematics import forward_kinematics, markers
 from humantrack.io.sequence import Sequence
 from humantrack.jobs import synthesize_default
-from humantrack.likelihood.silhouette import (
-    overlap_counts,
-    pose_overlap_counts,
-    row_prefix_sums,
-    view_costs,
-)
+from humantrack.likelihood.counting import multiview_counts, prepare_silhouettes
+from humantrack.likelihood.silhouette import overlap_counts, view_costs
 from humantrack.metrics import pose_error_3d
 from humantrack.render._reference import render_masks_reference
 from humantrack.render.rasterize import block_downsample, rasterize_poses
@@ -140,10 +136,10 @@ def _likelihood_rates(
     kinematics, the same for every path, timed on its own)."""
     cam, n = clip.cameras[0], len(states)
     poses = forward_kinematics(states, clip.shape)
-    prefix = row_prefix_sums(small)  # once per frame and view in the tracker
+    views = prepare_silhouettes([cam], [small], scale)  # once per frame in the tracker
 
     def scanline() -> np.ndarray:
-        return pose_overlap_counts(poses, clip.shape, cam, small, scale, prefix)
+        return multiview_counts(poses, clip.shape, [cam], views)[:, 0]
 
     def masks() -> np.ndarray:
         return overlap_counts(rasterize_poses(poses, clip.shape, cam, scale), small)

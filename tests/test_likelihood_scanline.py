@@ -8,11 +8,12 @@ import pytest
 from humantrack.body import N_DOF, BodyShape, forward_kinematics
 from humantrack.body.kinematics import PartPoses
 from humantrack.body.layout import dof_index, lower_limits, upper_limits
-from humantrack.camera import humaneva_like_rig
+from humantrack.camera import Camera, humaneva_like_rig
 from humantrack.likelihood import _scanline
+from humantrack.likelihood.counting import multiview_counts, prepare_silhouettes
 from humantrack.likelihood.silhouette import (
     pose_overlap_counts,
-    row_prefix_sums,
+    row_bits,
     view_costs,
 )
 from humantrack.render import _kernels as render_kernels
@@ -60,7 +61,9 @@ def _numpy_counts(masks: np.ndarray, silhouette: np.ndarray) -> np.ndarray:
     ).astype(np.int64)
 
 
-def _kernel_args(poses: PartPoses, shape: BodyShape, camera, scale: int, silhouette):
+def _kernel_args(poses: PartPoses, shape: BodyShape, cameras, scale: int, silhouettes, k=16):
+    """Arguments of the multi-view kernels up to (not including) ``n_chunks`` / ``out``."""
+    views = prepare_silhouettes(cameras, silhouettes, scale)
     ends, axes, radii = _cone_arrays(shape)
     return (
         np.ascontiguousarray(poses.rotations),
@@ -68,11 +71,19 @@ def _kernel_args(poses: PartPoses, shape: BodyShape, camera, scale: int, silhoue
         ends,
         axes,
         radii,
-        camera_parameters(camera),
+        np.stack([camera_parameters(c) for c in cameras]),
         float(scale),
-        ring_samples(),
-        row_prefix_sums(silhouette),
+        ring_samples(k),
+        views.bits,
+        views.sizes,
     )
+
+
+def _small_camera(cam: Camera) -> Camera:
+    """The camera with a smaller image (3/4 of the width, 1/2 of the height, same centre
+    offset): views of different sizes share the kernel's padded prefix array."""
+    w, h = cam.size
+    return Camera(f"{cam.name}-small", (3 * w // 4, h // 2), cam.K, cam.dist, cam.R, cam.t)
 
 
 @pytest.fixture(scope="module")
@@ -97,19 +108,26 @@ def scene():
 @pytest.mark.parametrize("scale", SCALES)
 def test_counts_equal_drawn_masks_exactly(scene, scale: int) -> None:
     shape, cameras, _, poses, full = scene
-    for cam, mask in zip(cameras, full, strict=True):
-        small = block_downsample(mask, scale)
-        expected = _numpy_counts(rasterize_poses(poses, shape, cam, scale), small)
+    smalls = [block_downsample(m, scale) for m in full]
+    expected = np.stack(
+        [
+            _numpy_counts(rasterize_poses(poses, shape, cam, scale), small)
+            for cam, small in zip(cameras, smalls, strict=True)
+        ],
+        axis=1,
+    )
+    for k, (cam, small) in enumerate(zip(cameras, smalls, strict=True)):
         got = pose_overlap_counts(poses, shape, cam, small, scale)
-        np.testing.assert_array_equal(got, expected, err_msg=f"{cam.name} 1/{scale}")
-        # Both compiles, whatever the batch size.
-        args = _kernel_args(poses, shape, cam, scale, small)
-        for chunks in (1, 3, 1000):
-            out = np.zeros_like(got)
-            _scanline._scanline_counts(*args, chunks, out)
-            np.testing.assert_array_equal(out, expected)
-        out = np.zeros_like(got)
-        _scanline._scanline_counts_serial(*args, out)
+        np.testing.assert_array_equal(got, expected[:, k], err_msg=f"{cam.name} 1/{scale}")
+    views = prepare_silhouettes(cameras, smalls, scale)
+    for parallel in (False, True):
+        got = multiview_counts(poses, shape, cameras, views, parallel=parallel)
+        np.testing.assert_array_equal(got, expected)
+    # Both compiles, whatever the batch size.
+    args = _kernel_args(poses, shape, cameras, scale, smalls)
+    for chunks in (1, 3, 1000):
+        out = np.zeros_like(expected)
+        _scanline._multiview_counts(*args, chunks, out)
         np.testing.assert_array_equal(out, expected)
     # The poses cover every case: some invisible in a view, some cut by the border.
     h, w = scaled_size(cameras[0], scale)
@@ -119,49 +137,138 @@ def test_counts_equal_drawn_masks_exactly(scene, scale: int) -> None:
     assert (area == 0).any() and (area > 0).any() and border.any()
 
 
+@pytest.mark.parametrize("ring_points", [6, 8, 12])
+def test_other_ring_sizes_and_mixed_image_sizes_equal_drawn_masks(scene, ring_points) -> None:
+    shape, cameras, _, poses, full = scene
+    rig = [cameras[0], _small_camera(cameras[1]), cameras[2]]
+    smalls = [
+        block_downsample(full[0], 2),
+        block_downsample(full[1][: rig[1].size[1], : rig[1].size[0]], 2),
+        block_downsample(full[2], 2),
+    ]
+    views = prepare_silhouettes(rig, smalls, 2)
+    got = multiview_counts(poses, shape, rig, views, ring_points)
+    for k, (cam, small) in enumerate(zip(rig, smalls, strict=True)):
+        masks = rasterize_poses(poses, shape, cam, 2, ring_points=ring_points)
+        np.testing.assert_array_equal(got[:, k], _numpy_counts(masks, small), err_msg=cam.name)
+    # A coarser ring draws a different polygon, within 1/K of the area (measured here: 6 points
+    # up to +14%, 8 points +6%, 12 points +5%, medians +3.0, +1.7 and +0.4%).
+    if ring_points != 16:
+        area16 = rasterize_poses(poses, shape, rig[0], 2).sum(axis=(1, 2))
+        area_k = got[:, 0, 0]
+        assert not np.array_equal(area_k, area16)
+        seen = area16 > 200
+        assert np.all(np.abs(area_k[seen] - area16[seen]) < area16[seen] / ring_points)
+
+
 def test_kernels_match_py_func(scene) -> None:
     shape, cameras, _, poses, full = scene
-    cam, scale = cameras[1], 4
+    scale = 4
     few = PartPoses(poses.rotations[:12], poses.origins[:12])
-    small = block_downsample(full[1], scale)
-    args = _kernel_args(few, shape, cam, scale, small)
-    expected = np.zeros((12, 2), dtype=np.int64)
-    _scanline._scanline_counts(*args, 2, expected)
+    smalls = [block_downsample(m, scale) for m in full]
+    args = _kernel_args(few, shape, cameras, scale, smalls)
+    expected = np.zeros((12, len(cameras), 2), dtype=np.int64)
+    _scanline._multiview_counts(*args, 2, expected)
     for kernel, extra in (
-        (_scanline._scanline_counts.py_func, (2,)),
-        (_scanline._scanline_counts_serial.py_func, ()),
+        (_scanline._multiview_counts.py_func, (2,)),
+        (_scanline._multiview_counts_serial.py_func, ()),
+        (_scanline._multiview_counts_serial, ()),
     ):
         out = np.zeros_like(expected)
         kernel(*args, *extra, out)
         np.testing.assert_array_equal(out, expected)
-    # The pieces, one state at a time, through their Python bodies.
+    # The pieces, one state and view at a time, through their Python bodies.
     ends, axes, radii = args[2:5]
-    local = _scanline._local_rings(ends, axes, radii, args[7])
-    np.testing.assert_array_equal(_scanline._local_rings.py_func(ends, axes, radii, args[7]), local)
-    h, w = small.shape
+    ring = args[7]
+    local = _scanline._local_rings(ends, axes, radii, ring)
+    np.testing.assert_array_equal(_scanline._local_rings.py_func(ends, axes, radii, ring), local)
     m = local.shape[1]
+    cam = args[5][1]
+    sil = row_bits(smalls[1])
+    h, w = smalls[1].shape
+    mt = np.empty(12)
     for s in range(12):
-        c0 = np.zeros((15, h), np.int32)
-        c1 = np.zeros((15, h), np.int32)
-        rows = np.zeros((15, 2), np.int64)
+        bits = np.zeros_like(sil)
+        wlo, whi = np.full(h, sil.shape[1], np.int64), np.full(h, -1, np.int64)
+        top, bottom = h, -1
         for p in range(15):
             hull_a, hull_b = np.empty((m + 1, 2)), np.empty((m + 1, 2))
-            pts, tmp = np.empty((m, 2)), np.empty((m, 2))
-            n_fast = _scanline._part_hull_fast.py_func(
-                few.rotations[s, p], few.origins[s, p], local[p], args[5], 4.0, pts, tmp, hull_a
+            pts, tmp, xyz = np.empty((m, 2)), np.empty((m, 2)), np.empty((3, m))
+            render_kernels._compose.py_func(few.rotations[s, p], few.origins[s, p], cam, mt)
+            n_fast = _scanline._part_hull_composed.py_func(
+                mt, local[p], cam, 4.0, xyz, pts, tmp, hull_a
             )
             n_ref, _ = render_kernels._part_hull(
-                few.rotations[s, p], few.origins[s, p], ends[p], axes[p], radii[p], args[5],
-                4.0, args[7], pts, hull_b,
+                few.rotations[s, p], few.origins[s, p], ends[p], axes[p], radii[p], cam,
+                4.0, ring, pts, hull_b,
             )  # fmt: skip
             assert n_fast == n_ref
             np.testing.assert_array_equal(hull_a[:n_fast], hull_b[:n_ref])
-            lo, hi = np.empty(h), np.empty(h)
-            rows[p] = _scanline._hull_spans.py_func(hull_a, n_fast, w, lo, hi, c0[p], c1[p])
-        a, b = np.empty(15, np.int64), np.empty(15, np.int64)
-        got = _scanline._union_counts.py_func(c0, c1, rows, args[8], a, b)
-        assert got == _scanline._union_counts(c0, c1, rows, args[8], a, b)
-        assert got == tuple(expected[s])
+            c0, c1 = np.zeros(h, np.int32), np.zeros(h, np.int32)
+            r0, r1 = render_kernels._polygon_spans.py_func(hull_a, n_fast, h, w, c0, c1)
+            assert (r0, r1) == render_kernels._polygon_spans(hull_a, n_fast, h, w, c0, c1)
+            for r in range(r0, r1 + 1):
+                if c0[r] <= c1[r]:
+                    _scanline._set_bits.py_func(bits[r], int(c0[r]), int(c1[r]))
+                    wlo[r] = min(wlo[r], c0[r] >> 6)
+                    whi[r] = max(whi[r], c1[r] >> 6)
+            if r0 <= r1:
+                top, bottom = min(top, r0), max(bottom, r1)
+        union = np.unpackbits(bits.view(np.uint8), axis=1, bitorder="little")[:, :w] > 0
+        got = _scanline._union_counts.py_func(bits.copy(), sil, top, bottom, wlo.copy(), whi.copy())
+        assert got == _scanline._union_counts(bits, sil, top, bottom, wlo, whi)
+        assert got == tuple(expected[s, 1])
+        assert got == (union.sum(), (union & smalls[1]).sum())
+        assert not bits.any() and (wlo == sil.shape[1]).all() and (whi == -1).all()
+
+
+def test_bit_helpers_match_numpy() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        x = np.uint64(rng.integers(0, 2**63)) * np.uint64(2) + np.uint64(rng.integers(0, 2))
+        expected = bin(int(x)).count("1")
+        assert _scanline._popcount.py_func(x) == expected
+    for n_words in (1, 3):
+        for _ in range(200):
+            first = int(rng.integers(0, 64 * n_words))
+            last = int(rng.integers(first, 64 * n_words))
+            row = np.zeros(n_words, np.uint64)
+            row[0] = np.uint64(1)  # bits already set stay set
+            _scanline._set_bits(row, first, last)
+            cols = np.unpackbits(row.view(np.uint8), bitorder="little") > 0
+            want = np.zeros(64 * n_words, bool)
+            want[first : last + 1] = True
+            want[0] = True
+            np.testing.assert_array_equal(cols, want)
+            py_row = np.zeros(n_words, np.uint64)
+            py_row[0] = np.uint64(1)
+            _scanline._set_bits.py_func(py_row, first, last)
+            np.testing.assert_array_equal(py_row, row)
+    s = rng.random((5, 130)) < 0.5
+    bits = row_bits(s)
+    assert bits.shape == (5, 3) and bits.dtype == np.uint64
+    np.testing.assert_array_equal(
+        np.unpackbits(bits.view(np.uint8), axis=1, bitorder="little")[:, :130] > 0, s
+    )
+    assert not (np.unpackbits(bits.view(np.uint8), axis=1, bitorder="little")[:, 130:]).any()
+
+
+def test_composed_projection_matches_numpy_camera(scene) -> None:
+    """The composed camera-from-part transform and the lens model against Camera.project."""
+    shape, cameras, _, poses, _ = scene
+    rng = np.random.default_rng(2)
+    cam = cameras[0]
+    packed = camera_parameters(cam)
+    mt = np.empty(12)
+    for s, p in zip(rng.integers(0, 4, 10), rng.integers(0, 15, 10), strict=True):
+        rot, org = poses.rotations[s, p], poses.origins[s, p]
+        render_kernels._compose(rot, org, packed, mt)
+        local = rng.normal(0.0, 100.0, 3)
+        xc, yc, zc = render_kernels._to_camera.py_func(mt, *local)
+        world = rot @ local + org
+        np.testing.assert_allclose([xc, yc, zc], cam.R @ world + cam.t, rtol=0, atol=1e-9)
+        u, v = render_kernels._pixel.py_func(packed, xc, yc, zc, 1.0)
+        np.testing.assert_allclose([u, v], cam.project(world[None])[0], rtol=0, atol=1e-6)
 
 
 def test_fast_hull_equals_rasteriser_hull_on_degenerate_cones() -> None:
@@ -171,6 +278,7 @@ def test_fast_hull_equals_rasteriser_hull_on_degenerate_cones() -> None:
     ring = ring_samples()
     m = 2 * len(ring)
     axes = np.array([[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
+    mt = np.empty(12)
     for trial in range(200):
         ends = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, rng.choice([0.0, 300.0])]]])
         radii = rng.uniform(0.0, 80.0, (1, 2, 2))
@@ -179,9 +287,10 @@ def test_fast_hull_equals_rasteriser_hull_on_degenerate_cones() -> None:
         org = rng.normal([0.0, 0.0, 900.0], 500.0)
         local = _scanline._local_rings(ends, axes, radii, ring)[0]
         hull_a, hull_b = np.empty((m + 1, 2)), np.empty((m + 1, 2))
-        pts, tmp = np.empty((m, 2)), np.empty((m, 2))
+        pts, tmp, xyz = np.empty((m, 2)), np.empty((m, 2)), np.empty((3, m))
+        render_kernels._compose(rot, org, cam, mt)
         for f in (1.0, 4.0):
-            n_a = _scanline._part_hull_fast(rot, org, local, cam, f, pts, tmp, hull_a)
+            n_a = _scanline._part_hull_composed(mt, local, cam, f, xyz, pts, tmp, hull_a)
             n_b, _ = render_kernels._part_hull(
                 rot, org, ends[0], axes[0], radii[0], cam, f, ring, pts, hull_b
             )
@@ -214,20 +323,27 @@ def test_prepared_silhouette_sees_changes_in_place(scene) -> None:
     assert not np.array_equal(before, after)
 
 
-def test_row_prefix_sums_and_errors(scene) -> None:
+def test_row_bits_and_errors(scene) -> None:
     shape, cameras, _, poses, _ = scene
     s = np.array([[1, 0, 1, 1], [0, 0, 0, 0]], dtype=bool)
-    np.testing.assert_array_equal(row_prefix_sums(s), [[0, 1, 1, 2, 3], [0, 0, 0, 0, 0]])
+    np.testing.assert_array_equal(row_bits(s), np.array([[13], [0]], np.uint64))
     with pytest.raises(ValueError, match="silhouette"):
-        row_prefix_sums(s.astype(np.uint8))
+        row_bits(s.astype(np.uint8))
     small = np.zeros(scaled_size(cameras[0], 4), bool)
     with pytest.raises(ValueError, match="silhouette"):
         pose_overlap_counts(poses, shape, cameras[0], small, 2)
-    with pytest.raises(ValueError, match="prefix"):
-        pose_overlap_counts(poses, shape, cameras[0], small, 4, prefix=np.zeros((2, 2), np.int32))
     with pytest.raises(ValueError, match="poses"):
         pose_overlap_counts(
             PartPoses(poses.rotations[:, :3], poses.origins[:, :3]), shape, cameras[0], small
         )
     with pytest.raises(ValueError, match="method"):
         view_costs(_standing(), shape, cameras, [small] * 4, 4, method="fast")
+    views = prepare_silhouettes(cameras, [small] * 4, 4)
+    with pytest.raises(ValueError, match="views"):
+        multiview_counts(poses, shape, cameras[:2], views)
+    with pytest.raises(ValueError, match="ring_points"):
+        multiview_counts(poses, shape, cameras, views, ring_points=2)
+    with pytest.raises(ValueError, match="ring_points"):
+        rasterize_poses(poses, shape, cameras[0], 4, ring_points=0)
+    with pytest.raises(ValueError, match="C2"):
+        prepare_silhouettes(cameras, [small, np.zeros((5, 5), bool), small, small], 4)

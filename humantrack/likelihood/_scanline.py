@@ -1,24 +1,22 @@
 """Numba kernels of the scan-line silhouette counts (private: inputs are trusted, see
-:func:`humantrack.likelihood.silhouette.pose_overlap_counts` for the checked public wrapper).
+:func:`humantrack.likelihood.counting.multiview_counts` for the checked public wrapper).
 
 The counts ``|M|`` and ``|M and S|`` of a model mask ``M`` against a silhouette ``S`` are found
-without drawing ``M``: every part is the convex hull of its projected end rings, built from the
-rasteriser's own pieces (:mod:`humantrack.render._kernels`: ring points, projection, sort,
-monotone chain), each hull gives one x-span per image row, the spans of all parts in a row are
-merged into disjoint intervals, and each interval ``[a, b]`` adds ``b - a + 1`` to ``|M|`` and
-``P[r, b + 1] - P[r, a]`` to ``|M and S|``, where ``P`` is the per-row prefix sum of ``S``.
+without drawing ``M`` pixel by pixel: every part is the convex hull of its projected end rings,
+built from the rasteriser's own pieces (:mod:`humantrack.render._kernels`: ring points, the
+composed camera-from-part transform, lens model, sort, monotone chain, and the row spans of
+``_polygon_spans``), so the counts equal those of the drawn masks exactly. Each part's spans are
+OR-ed into a row-wise bit mask (64 columns per word), and the union is counted word by word:
+``|M|`` as the bits set, ``|M and S|`` as the bits set in the AND with the silhouette packed
+the same way. Only the touched words are counted and cleared.
 
-The row spans are those of the rasteriser's ``_fill_hull`` / ``_row_span``, bit for bit: the
-same edge interpolation with the same operands, walked edge by edge instead of row by row (each
-edge visits only the rows it crosses), so the counts equal those of the drawn masks exactly.
-The rings' part-frame points are computed once per call instead of once per state (the same
-arithmetic, so the same bits), and each ring is sorted alone before the two are merged.
+The rings' part-frame points are computed once per call (the same arithmetic as the
+rasteriser's ``_ring_point``, so the same bits); for each state, part and view the two
+transforms are composed once, and each ring is sorted alone before the two are merged.
 
-Where the time goes (``pipelines/benchmark.py``): projecting the 2 x 16 ring points of a part,
-sorting them and the monotone chain cost about the same each, and together about three
-quarters of a particle's time; the spans and their union the rest, growing with the rows the
-body covers. Walking each projected ring (convex in cyclic order) from its leftmost point
-instead of sorting it was tried and was slower: both are dominated by mispredicted branches.
+Where the time goes (``pipelines/benchmark.py``): with 8 points per ring, projecting, sorting
+and the hull take about two thirds of a view-evaluation, the spans and bit counting the rest,
+which grows with the rows the body covers.
 """
 
 from __future__ import annotations
@@ -28,124 +26,83 @@ import numpy as np
 
 from humantrack.render._kernels import (
     NEAR_MM,
+    _compose,
     _hull_of_sorted,
-    _project_local,
+    _pixel,
+    _polygon_spans,
     _ring_point,
     _sort_points,
+    _to_camera,
 )
 
-
-@nb.njit(cache=True)
-def _hull_spans(
-    hull: np.ndarray,
-    n: int,
-    w: int,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    c0: np.ndarray,
-    c1: np.ndarray,
-) -> tuple[int, int]:
-    """Integer pixel spans of a convex polygon in every image row it covers.
-
-    hull (n + 1, 2) vertices (u, v) from ``_part_hull``; lo, hi (h,) float64 scratch; c0, c1
-    (h,) int32, written for the returned rows only. Returns ``(r0, r1)``: rows ``r0..r1``
-    (clipped to the image) hold the columns ``c0[r]..c1[r]`` whose pixel centre lies in the
-    polygon (empty when ``c0[r] > c1[r]``); ``r0 > r1`` when the polygon is degenerate (n < 3)
-    or off the image.
-    """
-    if n < 3:
-        return 0, -1
-    vmin = np.inf
-    vmax = -np.inf
-    for i in range(n):
-        vmin = min(vmin, hull[i, 1])
-        vmax = max(vmax, hull[i, 1])
-    r0 = max(int(np.ceil(vmin)), 0)
-    r1 = min(int(np.floor(vmax)), c0.shape[0] - 1)
-    if r0 > r1:
-        return 0, -1
-    lo[r0 : r1 + 1] = np.inf
-    hi[r0 : r1 + 1] = -np.inf
-    for i in range(n):
-        j = i + 1 if i + 1 < n else 0
-        v0 = hull[i, 1]
-        v1 = hull[j, 1]
-        ra = max(int(np.ceil(min(v0, v1))), r0)
-        rb = min(int(np.floor(max(v0, v1))), r1)
-        for r in range(ra, rb + 1):
-            # Exactly _row_span's arithmetic for this edge and row.
-            row = float(r)
-            if v0 == v1:
-                u_a = hull[i, 0]
-                u_b = hull[j, 0]
-            else:
-                t = (row - v0) / (v1 - v0)
-                u_a = hull[i, 0] + t * (hull[j, 0] - hull[i, 0])
-                u_b = u_a
-            lo[r] = min(lo[r], u_a, u_b)
-            hi[r] = max(hi[r], u_a, u_b)
-    for r in range(r0, r1 + 1):
-        if lo[r] > hi[r]:
-            c0[r] = 1
-            c1[r] = 0
-        else:
-            c0[r] = max(int(np.ceil(lo[r])), 0)
-            c1[r] = min(int(np.floor(hi[r])), w - 1)
-    return r0, r1
+_ONE = np.uint64(1)
+_ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
+_M1 = np.uint64(0x5555555555555555)
+_M2 = np.uint64(0x3333333333333333)
+_M4 = np.uint64(0x0F0F0F0F0F0F0F0F)
+_S1 = np.uint64(1)
+_S2 = np.uint64(2)
+_S4 = np.uint64(4)
+_S8 = np.uint64(8)
+_S16 = np.uint64(16)
+_S32 = np.uint64(32)
+_LOW7 = np.uint64(0x7F)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
+def _popcount(x: np.uint64) -> int:
+    """Number of set bits of a uint64 (the shift-and-add reduction, no multiply)."""
+    x = x - ((x >> _S1) & _M1)
+    x = (x & _M2) + ((x >> _S2) & _M2)
+    x = (x + (x >> _S4)) & _M4
+    x = x + (x >> _S8)
+    x = x + (x >> _S16)
+    x = x + (x >> _S32)
+    return int(x & _LOW7)
+
+
+@nb.njit(cache=True, inline="always")
+def _set_bits(row: np.ndarray, first: int, last: int) -> None:
+    """Set bits ``first..last`` (columns, first <= last) of a packed row (W64,) uint64."""
+    w0 = first >> 6
+    w1 = last >> 6
+    low = _ALL << np.uint64(first & 63)
+    high = _ALL >> np.uint64(63 - (last & 63))
+    if w0 == w1:
+        row[w0] |= low & high
+        return
+    row[w0] |= low
+    for j in range(w0 + 1, w1):
+        row[j] = _ALL
+    row[w1] |= high
+
+
+@nb.njit(cache=True, error_model="numpy")
 def _union_counts(
-    c0: np.ndarray,
-    c1: np.ndarray,
-    rows: np.ndarray,
-    prefix: np.ndarray,
-    a: np.ndarray,
-    b: np.ndarray,
+    bits: np.ndarray,
+    sil: np.ndarray,
+    top: int,
+    bottom: int,
+    wlo: np.ndarray,
+    whi: np.ndarray,
 ) -> tuple[int, int]:
-    """``|M|`` and ``|M and S|`` of the union of the parts' spans.
+    """``|M|`` and ``|M and S|`` of the model bits in rows ``top..bottom``, clearing them.
 
-    c0, c1 (P, h) int32 spans of each part per row; rows (P, 2) row range of each part (empty
-    when ``rows[p, 0] > rows[p, 1]``); prefix (h, w + 1) int32 row prefix sums of S; a, b (P,)
-    int64 scratch for one row's spans.
+    bits (>= h, W64) uint64 the model's union, set in words ``wlo[r]..whi[r]`` of row r (none
+    when ``wlo[r] > whi[r]``); sil (>= h, W64) uint64 the silhouette packed the same way. On
+    return ``bits`` is zero and ``wlo``/``whi`` are reset to empty for those rows.
     """
-    n_parts = rows.shape[0]
-    top = 1 << 30
-    bottom = -1
-    for p in range(n_parts):
-        if rows[p, 0] <= rows[p, 1]:
-            top = min(top, rows[p, 0])
-            bottom = max(bottom, rows[p, 1])
     area = 0
     inter = 0
+    big = bits.shape[1]
     for r in range(top, bottom + 1):
-        m = 0
-        for p in range(n_parts):
-            if rows[p, 0] <= r <= rows[p, 1] and c0[p, r] <= c1[p, r]:
-                # Insertion by start column: a row rarely holds more than a few spans.
-                lo = c0[p, r]
-                hi = c1[p, r]
-                j = m - 1
-                while j >= 0 and a[j] > lo:
-                    a[j + 1] = a[j]
-                    b[j + 1] = b[j]
-                    j -= 1
-                a[j + 1] = lo
-                b[j + 1] = hi
-                m += 1
-        if m == 0:
-            continue
-        start = a[0]
-        stop = b[0]
-        for j in range(1, m + 1):
-            if j < m and a[j] <= stop + 1:
-                stop = max(stop, b[j])
-                continue
-            area += stop - start + 1
-            inter += prefix[r, stop + 1] - prefix[r, start]
-            if j < m:
-                start = a[j]
-                stop = b[j]
+        for j in range(wlo[r], whi[r] + 1):
+            m = bits[r, j]
+            area += _popcount(m)
+            inter += _popcount(m & sil[r, j])
+            bits[r, j] = 0
+        wlo[r] = big
+        whi[r] = -1
     return area, inter
 
 
@@ -167,31 +124,38 @@ def _local_rings(
     return out
 
 
-@nb.njit(cache=True)
-def _part_hull_fast(
-    rot: np.ndarray,
-    org: np.ndarray,
+@nb.njit(cache=True, error_model="numpy")
+def _part_hull_composed(
+    mt: np.ndarray,
     local: np.ndarray,
     cam: np.ndarray,
     f: float,
+    xyz: np.ndarray,
     pts: np.ndarray,
     tmp: np.ndarray,
     hull: np.ndarray,
 ) -> int:
-    """The hull of ``_part_hull`` (same vertices, same order) from part-frame points.
+    """The hull of the rasteriser's ``_part_hull`` (same vertices, same order, same bits).
 
-    local (2K, 3) from :func:`_local_rings`; pts, tmp (2K, 2) and hull (2K + 1, 2) scratch.
-    Returns the number of hull vertices, 0 when a ring point is nearer than NEAR_MM. Each ring
+    mt (12,) camera-from-part transform (``_compose``); local (2K, 3) from :func:`_local_rings`;
+    xyz (3, 2K), pts, tmp (2K, 2) and hull (2K + 1, 2) scratch. Returns the number of hull
+    vertices, 0 when a ring point is nearer than NEAR_MM. The points are mapped to the camera in
+    one branch-free loop (which the compiler vectorises) and checked for depth after; each ring
     is sorted on its own and the two merged: the same order as sorting all 2K points at once
-    (the sorted order is unique), about 10% faster.
+    (the sorted order is unique).
     """
     m = local.shape[0]
+    near = np.inf
     for i in range(m):
-        u, v, depth = _project_local(rot, org, cam, local[i, 0], local[i, 1], local[i, 2], f)
-        if depth < NEAR_MM:
-            return 0
-        tmp[i, 0] = u
-        tmp[i, 1] = v
+        xc, yc, zc = _to_camera(mt, local[i, 0], local[i, 1], local[i, 2])
+        xyz[0, i] = xc
+        xyz[1, i] = yc
+        xyz[2, i] = zc
+        near = min(near, zc)
+    if near < NEAR_MM:
+        return 0
+    for i in range(m):
+        tmp[i, 0], tmp[i, 1] = _pixel(cam, xyz[0, i], xyz[1, i], xyz[2, i], f)
     k = m // 2
     _sort_points(tmp[:k], k)
     _sort_points(tmp[k:], m - k)
@@ -212,85 +176,105 @@ def _part_hull_fast(
     return _hull_of_sorted(pts, m, hull)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _count_range(
     rot: np.ndarray,
     org: np.ndarray,
     local: np.ndarray,
-    cam: np.ndarray,
+    cams: np.ndarray,
     f: float,
-    prefix: np.ndarray,
+    sil_bits: np.ndarray,
+    sizes: np.ndarray,
     start: int,
     stop: int,
     out: np.ndarray,
 ) -> None:
-    """Counts of states ``start..stop - 1`` into ``out`` (see :func:`_scanline_counts`)."""
+    """Counts of states ``start..stop - 1`` in every view into ``out`` (see
+    :func:`_multiview_counts`)."""
     n_parts, m = local.shape[0], local.shape[1]
-    h = prefix.shape[0]
-    w = prefix.shape[1] - 1
+    n_views = cams.shape[0]
+    h_max, n_words = sil_bits.shape[1], sil_bits.shape[2]
+    mt = np.empty(12)
+    xyz = np.empty((3, m))
     pts = np.empty((m, 2))
     tmp = np.empty((m, 2))
     hull = np.empty((m + 1, 2))
-    lo = np.empty(h)
-    hi = np.empty(h)
-    c0 = np.empty((n_parts, h), dtype=np.int32)
-    c1 = np.empty((n_parts, h), dtype=np.int32)
-    rows = np.empty((n_parts, 2), dtype=np.int64)
-    a = np.empty(n_parts, dtype=np.int64)
-    b = np.empty(n_parts, dtype=np.int64)
+    c0 = np.empty(h_max, dtype=np.int32)
+    c1 = np.empty(h_max, dtype=np.int32)
+    bits = np.zeros((h_max, n_words), dtype=np.uint64)
+    wlo = np.full(h_max, n_words, dtype=np.int64)
+    whi = np.full(h_max, -1, dtype=np.int64)
     for s in range(start, stop):
-        for p in range(n_parts):
-            nv = _part_hull_fast(rot[s, p], org[s, p], local[p], cam, f, pts, tmp, hull)
-            rows[p, 0], rows[p, 1] = _hull_spans(hull, nv, w, lo, hi, c0[p], c1[p])
-        out[s, 0], out[s, 1] = _union_counts(c0, c1, rows, prefix, a, b)
+        for k in range(n_views):
+            cam = cams[k]
+            h = sizes[k, 0]
+            w = sizes[k, 1]
+            top = h
+            bottom = -1
+            for p in range(n_parts):
+                _compose(rot[s, p], org[s, p], cam, mt)
+                nv = _part_hull_composed(mt, local[p], cam, f, xyz, pts, tmp, hull)
+                r0, r1 = _polygon_spans(hull, nv, h, w, c0, c1)
+                for r in range(r0, r1 + 1):
+                    if c0[r] <= c1[r]:
+                        _set_bits(bits[r], c0[r], c1[r])
+                        wlo[r] = min(wlo[r], c0[r] >> 6)
+                        whi[r] = max(whi[r], c1[r] >> 6)
+                if r0 <= r1:
+                    top = min(top, r0)
+                    bottom = max(bottom, r1)
+            out[s, k, 0], out[s, k, 1] = _union_counts(bits, sil_bits[k], top, bottom, wlo, whi)
 
 
 @nb.njit(cache=True, parallel=True, nogil=True)
-def _scanline_counts(
+def _multiview_counts(
     rot: np.ndarray,
     org: np.ndarray,
     ends: np.ndarray,
     axes: np.ndarray,
     radii: np.ndarray,
-    cam: np.ndarray,
+    cams: np.ndarray,
     f: float,
     ring: np.ndarray,
-    prefix: np.ndarray,
+    sil_bits: np.ndarray,
+    sizes: np.ndarray,
     n_chunks: int,
     out: np.ndarray,
 ) -> None:
-    """Counts of every state's model mask against one silhouette, without drawing masks.
+    """Counts of every state's model mask against the silhouette of every view, no masks drawn.
 
-    rot (N, P, 3, 3), org (N, P, 3); ends (P, 2, 3); axes (P, 2, 3); radii (P, 2, 2); cam (22,)
-    packed camera; f the scale; ring (K, 2); prefix (h, w + 1) int32 row prefix sums of S;
-    n_chunks >= 1: the states are split into this many chunks, each with its own scratch, run
-    in parallel; out (N, 2) int64: ``out[i] = (|M_i|, |M_i and S|)``.
+    rot (N, P, 3, 3), org (N, P, 3); ends (P, 2, 3); axes (P, 2, 3); radii (P, 2, 2); cams
+    (V, 22) packed cameras; f the scale; ring (K, 2); sil_bits (V, h_max, W64) uint64 each view's S
+    packed 64 columns per word (view k's own (h, w) = ``sizes[k]`` in the top-left corner);
+    n_chunks >= 1: the states are split into this many chunks, each with its own scratch, run in
+    parallel; out (N, V, 2) int64: ``out[i, k] = (|M_ik|, |M_ik and S_k|)``.
     """
     n_states = rot.shape[0]
     local = _local_rings(ends, axes, radii, ring)
     for chunk in nb.prange(n_chunks):
         first = chunk * n_states // n_chunks
         last = (chunk + 1) * n_states // n_chunks
-        _count_range(rot, org, local, cam, f, prefix, first, last, out)
+        _count_range(rot, org, local, cams, f, sil_bits, sizes, first, last, out)
 
 
 @nb.njit(cache=True, nogil=True)
-def _scanline_counts_serial(
+def _multiview_counts_serial(
     rot: np.ndarray,
     org: np.ndarray,
     ends: np.ndarray,
     axes: np.ndarray,
     radii: np.ndarray,
-    cam: np.ndarray,
+    cams: np.ndarray,
     f: float,
     ring: np.ndarray,
-    prefix: np.ndarray,
+    sil_bits: np.ndarray,
+    sizes: np.ndarray,
     out: np.ndarray,
 ) -> None:
-    """:func:`_scanline_counts` in the calling thread (for small batches).
+    """:func:`_multiview_counts` in the calling thread (for small batches).
 
-    A separate function, not ``njit(_scanline_counts.py_func)``: Numba's cache index does not
+    A separate function, not ``njit(_multiview_counts.py_func)``: Numba's cache index does not
     tell a parallel compile from a serial one of the same function.
     """
     local = _local_rings(ends, axes, radii, ring)
-    _count_range(rot, org, local, cam, f, prefix, 0, rot.shape[0], out)
+    _count_range(rot, org, local, cams, f, sil_bits, sizes, 0, rot.shape[0], out)

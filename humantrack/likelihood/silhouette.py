@@ -27,10 +27,10 @@ information and does not change the ranking of particles.
 
 Counting without masks
 ----------------------
-The costs need only ``|M|`` and ``|M and S|``. :func:`pose_overlap_counts` finds them without
-drawing ``M``: per image row, the pixel spans of every part's polygon (the rasteriser's own
-hulls and inclusion rule), merged into disjoint intervals and counted against per-row prefix
-sums of ``S``. The counts are identical to drawing the masks with
+The costs need only ``|M|`` and ``|M and S|``. :mod:`humantrack.likelihood.counting` finds
+them for every view in one pass without drawing ``M``: per image row, the pixel spans of every
+part's polygon (the rasteriser's own hulls and row spans) are OR-ed into a bit mask and
+counted against ``S`` packed the same way. The counts are identical to drawing the masks with
 :func:`~humantrack.render.rasterize.rasterize_poses` and counting with :func:`overlap_counts`;
 the work per particle grows with the number of rows the body covers, not with the image area.
 :func:`view_costs` uses it by default (``method="scanline"``); ``method="masks"`` keeps the
@@ -48,34 +48,33 @@ References
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 
-import numba as nb
 import numpy as np
 
-from humantrack.body.kinematics import PartPoses, forward_kinematics
-from humantrack.body.layout import N_PARTS
+from humantrack.body.kinematics import forward_kinematics
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
-from humantrack.likelihood import _kernels, _scanline
-from humantrack.render.rasterize import (
-    _cone_arrays,
-    block_downsample,
-    camera_parameters,
-    rasterize_poses,
-    ring_samples,
-    scaled_size,
+from humantrack.likelihood import _kernels
+from humantrack.likelihood.counting import (
+    PreparedSilhouette,
+    PreparedViews,
+    multiview_counts,
+    pose_overlap_counts,
+    prepare_silhouettes,
+    row_bits,
 )
+from humantrack.render.rasterize import RING_POINTS, rasterize_poses
 
 __all__ = [
     "DEFAULT_WEIGHTS",
     "METHODS",
     "overlap_counts",
     "pose_overlap_counts",
-    "row_prefix_sums",
+    "row_bits",
     "silhouette_costs",
     "view_costs",
     "PreparedSilhouette",
+    "PreparedViews",
     "prepare_silhouettes",
 ]
 
@@ -83,12 +82,6 @@ __all__ = [
 DEFAULT_WEIGHTS: tuple[float, float] = (0.5, 0.5)
 #: How :func:`view_costs` counts: ``"scanline"`` (default, no masks drawn) or ``"masks"``.
 METHODS: tuple[str, ...] = ("scanline", "masks")
-#: Batches at least this large run the scan-line kernel on all threads. Measured with
-#: ``pipelines/benchmark.py`` on the 2-core machine shared with other jobs: a threaded call
-#: waited about 12 ms for its second thread whenever the other core was busy, more than the
-#: whole 200-particle batch takes in one thread (5-10 ms), so threads pay only for batches of
-#: thousands of particles.
-PARALLEL_MIN = 4096
 
 
 def _check_weights(weights: Sequence[float]) -> tuple[float, float]:
@@ -196,113 +189,6 @@ def _costs_from_counts(counts: np.ndarray, s_area: int, w_m2i: float, w_i2m: flo
     return w_m2i * term1 + w_i2m * term2
 
 
-def row_prefix_sums(silhouette: np.ndarray) -> np.ndarray:
-    """Per-row prefix sums of a silhouette: ``P[r, c] = sum(S[r, :c])``.
-
-    Parameters
-    ----------
-    silhouette : (h, w) bool ndarray
-
-    Returns
-    -------
-    (h, w + 1) int32 ndarray
-        ``P[:, 0] = 0``; ``P[r, b + 1] - P[r, a]`` counts the silhouette pixels of row r in
-        columns ``a..b``.
-    """
-    silhouette = np.asarray(silhouette)
-    if silhouette.dtype != np.bool_ or silhouette.ndim != 2:
-        raise ValueError(
-            f"silhouette: expected a (h, w) bool array, got {silhouette.dtype} {silhouette.shape}"
-        )
-    h, w = silhouette.shape
-    prefix = np.zeros((h, w + 1), dtype=np.int32)
-    np.cumsum(silhouette, axis=1, dtype=np.int32, out=prefix[:, 1:])
-    return prefix
-
-
-def pose_overlap_counts(
-    poses: PartPoses,
-    shape: BodyShape,
-    camera: Camera,
-    silhouette: np.ndarray,
-    scale: int = 4,
-    prefix: np.ndarray | None = None,
-) -> np.ndarray:
-    """``|M_i|`` and ``|M_i and S|`` of posed bodies in one view, without drawing the masks.
-
-    Scan-line counting (module docstring): equal, count for count, to
-    ``overlap_counts(rasterize_poses(poses, shape, camera, scale), silhouette)``, the model side
-    of the bi-directional likelihood of [1]_ (section 5.2) and [2]_ (section 2.3).
-
-    Parameters
-    ----------
-    poses : PartPoses
-        ``rotations`` (N, 15, 3, 3) and ``origins`` (N, 15, 3) from
-        :func:`~humantrack.body.forward_kinematics`.
-    shape : BodyShape
-    camera : Camera
-    silhouette : (H // scale, W // scale) bool ndarray
-        Observed silhouette ``S`` at the comparison scale.
-    scale : {1, 2, 4}
-        Resolution divisor (see :func:`~humantrack.render.rasterize.rasterize_cones`).
-    prefix : (H // scale, W // scale + 1) int32 ndarray, optional
-        :func:`row_prefix_sums` of ``silhouette``, when the caller already has it.
-
-    Returns
-    -------
-    (N, 2) int64 ndarray
-        ``[:, 0] = |M_i|``, ``[:, 1] = |M_i and S|``.
-
-    Raises
-    ------
-    ValueError
-        On a wrong shape or dtype; the message names the argument.
-    """
-    rot = np.ascontiguousarray(poses.rotations, dtype=np.float64)
-    org = np.ascontiguousarray(poses.origins, dtype=np.float64)
-    if rot.ndim != 4 or rot.shape[1:] != (N_PARTS, 3, 3) or org.shape != rot.shape[:3]:
-        raise ValueError(
-            f"poses: expected rotations (N, {N_PARTS}, 3, 3) and origins (N, {N_PARTS}, 3), "
-            f"got {rot.shape} and {org.shape}"
-        )
-    small = scaled_size(camera, scale)
-    silhouette = np.asarray(silhouette)
-    if silhouette.dtype != np.bool_ or silhouette.shape != small:
-        raise ValueError(
-            f"silhouette: expected a {small} bool mask (1/{scale} of camera {camera.name!r}), "
-            f"got {silhouette.dtype} {silhouette.shape}"
-        )
-    if prefix is None:
-        prefix = row_prefix_sums(silhouette)
-    elif prefix.dtype != np.int32 or prefix.shape != (small[0], small[1] + 1):
-        raise ValueError(
-            f"prefix: expected a {(small[0], small[1] + 1)} int32 array, "
-            f"got {prefix.dtype} {prefix.shape}"
-        )
-    return _count_posed(rot, org, _cone_arrays(shape), camera, scale, np.ascontiguousarray(prefix))
-
-
-def _count_posed(
-    rot: np.ndarray,
-    org: np.ndarray,
-    cones: tuple[np.ndarray, np.ndarray, np.ndarray],
-    camera: Camera,
-    scale: int,
-    prefix: np.ndarray,
-) -> np.ndarray:
-    """The kernel call of :func:`pose_overlap_counts` on checked, contiguous inputs; ``cones``
-    is ``(ends, axes, radii)`` of the shape (computing them takes longer than counting a few
-    particles, so :func:`view_costs` does it once for all views)."""
-    out = np.zeros((rot.shape[0], 2), dtype=np.int64)
-    args = (rot, org, *cones, camera_parameters(camera), float(scale), ring_samples(), prefix)
-    if rot.shape[0] >= PARALLEL_MIN:
-        chunks = min(rot.shape[0], 4 * nb.get_num_threads())
-        _scanline._scanline_counts(*args, chunks, out)
-    else:
-        _scanline._scanline_counts_serial(*args, out)
-    return out
-
-
 def view_costs(
     states: np.ndarray,
     shape: BodyShape,
@@ -311,6 +197,8 @@ def view_costs(
     scale: int = 4,
     weights: Sequence[float] = DEFAULT_WEIGHTS,
     method: str = "scanline",
+    ring_points: int = RING_POINTS,
+    parallel: bool | None = None,
 ) -> np.ndarray:
     """Score N states in every view against its silhouette.
 
@@ -333,6 +221,11 @@ def view_costs(
         ``"scanline"`` counts without drawing masks (:func:`pose_overlap_counts`);
         ``"masks"`` draws them with :func:`~humantrack.render.rasterize.rasterize_poses` and
         counts with :func:`overlap_counts`. Both give the same costs, bit for bit.
+    ring_points : int
+        Samples on each end ring of a cone, for either method (default 16, the rasteriser's).
+    parallel : bool, optional
+        Scan-line only: split the states across Numba's threads (None: from
+        :data:`~humantrack.likelihood.counting.PARALLEL_MIN` view-evaluations).
 
     Returns
     -------
@@ -347,7 +240,7 @@ def view_costs(
 
     Notes
     -----
-    Raw masks are prepared (down-sampled, prefix-summed) on every call; to score many batches
+    Raw masks are prepared (down-sampled, bit-packed) on every call; to score many batches
     against one frame, pass :func:`prepare_silhouettes` once instead.
     """
     if method not in METHODS:
@@ -356,113 +249,18 @@ def view_costs(
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
     cameras = list(cameras)
     prepared = prepare_silhouettes(cameras, silhouettes, scale)
-    out = np.empty((states.shape[0], len(cameras)), dtype=np.float64)
     poses = forward_kinematics(states, shape)  # once for every view
-    cones = _cone_arrays(shape)
+    if method == "scanline" and cameras:
+        counts = multiview_counts(poses, shape, cameras, prepared, ring_points, parallel)
+        return np.stack(
+            [
+                _costs_from_counts(counts[:, k], sil.area, w_m2i, w_i2m)
+                for k, sil in enumerate(prepared)
+            ],
+            axis=1,
+        ).reshape(states.shape[0], len(cameras))
+    out = np.empty((states.shape[0], len(cameras)), dtype=np.float64)
     for k, (camera, sil) in enumerate(zip(cameras, prepared, strict=True)):
-        if method == "masks":
-            model = rasterize_poses(poses, shape, camera, scale)
-            out[:, k] = silhouette_costs(model, sil.small, weights)
-        else:
-            counts = _count_posed(poses.rotations, poses.origins, cones, camera, scale, sil.prefix)
-            out[:, k] = _costs_from_counts(counts, sil.area, w_m2i, w_i2m)
-    return out
-
-
-def _scaled_silhouette(camera: Camera, mask: np.ndarray, scale: int) -> np.ndarray:
-    """The silhouette of ``camera`` at 1/scale, checked; the message names the camera."""
-    small = scaled_size(camera, scale)
-    mask = np.asarray(mask)
-    if mask.dtype != np.bool_:
-        raise ValueError(
-            f"silhouettes[{camera.name!r}]: expected a bool mask, got dtype {mask.dtype}"
-        )
-    width, height = camera.size
-    if mask.shape == small:
-        return mask
-    if mask.shape == (height, width):
-        return block_downsample(mask, scale)
-    raise ValueError(
-        f"silhouettes[{camera.name!r}]: expected shape {(height, width)} (full) or "
-        f"{small} (1/{scale}), got {mask.shape}"
-    )
-
-
-@dataclass(frozen=True)
-class PreparedSilhouette:
-    """One view's silhouette ready for counting: prepare once per frame, score many batches.
-
-    Attributes
-    ----------
-    small : (H // scale, W // scale) bool ndarray
-        The silhouette at the comparison's resolution.
-    prefix : (H // scale, W // scale + 1) int32 ndarray
-        Its :func:`row_prefix_sums`.
-    area : int
-        ``|S|``, its pixel count.
-    scale : int
-        The resolution divisor it was prepared for.
-    """
-
-    small: np.ndarray
-    prefix: np.ndarray
-    area: int
-    scale: int
-
-
-def prepare_silhouettes(
-    cameras: Sequence[Camera],
-    silhouettes: Mapping[str, np.ndarray] | Sequence[np.ndarray],
-    scale: int = 4,
-) -> list[PreparedSilhouette]:
-    """Check, down-sample and prefix-sum one silhouette per camera for :func:`view_costs`.
-
-    The filter scores every annealing layer of a frame against the same silhouettes, so the
-    body model prepares them once per frame (:meth:`BodyTrackingModel.set_frame`). Entries that
-    are already :class:`PreparedSilhouette` (at this ``scale``) are passed through.
-
-    Parameters
-    ----------
-    cameras : sequence of K Camera
-    silhouettes : mapping camera name -> mask, or sequence of K masks in camera order
-        Bool masks at full resolution or at 1/``scale`` (as in :func:`view_costs`).
-    scale : {1, 2, 4}
-
-    Returns
-    -------
-    list of K PreparedSilhouette
-
-    Raises
-    ------
-    ValueError
-        When a camera has no silhouette, or one has the wrong dtype, shape or scale; the
-        message names the camera.
-    """
-    cameras = list(cameras)
-    if isinstance(silhouettes, Mapping):
-        missing = [c.name for c in cameras if c.name not in silhouettes]
-        if missing:
-            raise ValueError(
-                f"silhouettes: no silhouette for camera(s) {missing}; got {sorted(silhouettes)}"
-            )
-        masks = [silhouettes[c.name] for c in cameras]
-    else:
-        masks = list(silhouettes)
-        if len(masks) != len(cameras):
-            raise ValueError(
-                f"silhouettes: expected {len(cameras)} masks (one per camera), got {len(masks)}"
-            )
-    out = []
-    for camera, mask in zip(cameras, masks, strict=True):
-        if isinstance(mask, PreparedSilhouette):
-            if mask.scale != scale:
-                raise ValueError(
-                    f"silhouettes[{camera.name!r}]: prepared at 1/{mask.scale}, "
-                    f"compared at 1/{scale}"
-                )
-            out.append(mask)
-            continue
-        small = _scaled_silhouette(camera, mask, scale)
-        prefix = row_prefix_sums(small)
-        out.append(PreparedSilhouette(small, prefix, int(prefix[:, -1].sum()), scale))
+        model = rasterize_poses(poses, shape, camera, scale, ring_points=ring_points)
+        out[:, k] = silhouette_costs(model, sil.small, weights)
     return out
