@@ -43,7 +43,7 @@ from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.jobs import synthesize_default
 from humantrack.metrics import pose_error_3d
 from humantrack.record.rerun_sink import RerunSink
-from humantrack.render.rasterize import block_downsample
+from humantrack.render.rasterize import RING_POINTS, block_downsample
 from humantrack.runner import FramePacket, RunContext
 from humantrack.silhouette.chain import baseline_silhouette, improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
@@ -136,6 +136,7 @@ def track_clip(
     sigma: np.ndarray | None = None,
     first_silhouettes: list[np.ndarray] | None = None,
     fit_shape: bool = True,
+    ring_points: int = RING_POINTS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Track a clip from its first ground-truth state; returns states (T, D) and 3-D errors (T,).
 
@@ -153,6 +154,7 @@ def track_clip(
         fusion=fusion,
         sigma=None if sigma is None else tuple(float(v) for v in sigma),
         fit_shape=fit_shape,
+        ring_points=ring_points,
     )
     tracker = BodyTracker(shape, seq.cameras, config, np.random.default_rng(seed))
     tracker.initialise(truth_states[1][0])
@@ -206,13 +208,15 @@ def paper_experiment(
     log: Callable[[str], None] = print,
     sigma: str = "default",
     fit_shape: bool = True,
+    ring_points: int = RING_POINTS,
 ) -> ExperimentResult:
     """Run the three methods on the clips for every seed; write the outputs (module notes).
 
     ``sigma="default"`` uses :func:`~humantrack.tracking.body_model.default_sigma` (estimated
     from all three clips of the subject, the tracked one included); ``"subject"`` estimates
     Sigma leaving the tracked clip out (:func:`subject_sigma`). ``fit_shape``
-    turns the first-frame radius fit on or off (for ablations).
+    turns the first-frame radius fit on or off (for ablations); ``ring_points`` sets the
+    model polygons' samples per end ring (:class:`~humantrack.tracking.tracker.TrackerConfig`).
     """
     if sigma not in ("subject", "default"):
         raise ValueError(f"sigma: expected 'subject' or 'default', got {sigma!r}")
@@ -236,7 +240,7 @@ def paper_experiment(
             for seed in seeds:
                 states, errors = track_clip(
                     seq, sils[kind], fusion, seed, apf, scale, clip_sigma,
-                    sils[f"{kind}_first"][0], fit_shape,
+                    sils[f"{kind}_first"][0], fit_shape, ring_points,
                 )  # fmt: skip
                 rows += [
                     {"clip": clip, "method": method, "seed": seed, "frame": t, "error_mm": e}

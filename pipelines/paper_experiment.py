@@ -34,7 +34,11 @@ def main() -> int:
     parser.add_argument(
         "--no-fit-shape", action="store_true", help="keep the stature-ratio radii (no fit)"
     )
+    parser.add_argument(
+        "--ring-points", type=int, default=None, help="samples per cone end ring (default: 16)"
+    )
     args = parser.parse_args()
+    extra = {} if args.ring_points is None else {"ring_points": args.ring_points}
     result = paper_experiment(
         args.out,
         clips=[c for c in args.clips.split(",") if c],
@@ -44,6 +48,7 @@ def main() -> int:
         scale=args.scale,
         sigma=args.sigma,
         fit_shape=not args.no_fit_shape,
+        **extra,
     )
     print(result.summary.to_string(index=False))
     print(f"outputs in {args.out.resolve()}")

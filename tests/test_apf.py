@@ -221,3 +221,42 @@ def test_states_valid_rejects_after_clipping_get_zero_weight():
     assert result.clipped[0] == np.count_nonzero(bad) > 0  # no limits: clipping cannot help
     assert np.all(np.isneginf(result.log_weights[bad]))
     assert np.all(np.isfinite(result.log_weights[~bad]))
+
+
+def _numpy_find_beta(ll: np.ndarray, target: float, lo: float, hi: float, tol: float):
+    """Independent NumPy reference of the bisection: survival rates through log-sum-exp."""
+
+    def surv(beta: float) -> float:
+        shifted = ll - ll.max()
+        with np.errstate(invalid="ignore"):
+            lw = np.where(np.isneginf(shifted), -np.inf, beta * shifted)
+        m = lw.max()
+        lse = m + np.log(np.exp(lw - m).sum())
+        lse2 = 2 * m + np.log(np.exp(2 * lw - 2 * m).sum())
+        return float(np.clip(np.exp(2 * lse - lse2 - np.log(ll.size)), 1 / ll.size, 1.0))
+
+    if surv(lo) <= target:
+        return lo, surv(lo)
+    if surv(hi) >= target:
+        return hi, surv(hi)
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if surv(mid) > target else (lo, mid)
+    return 0.5 * (lo + hi), surv(0.5 * (lo + hi))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_beta_kernel_matches_py_func_and_numpy_reference(seed):
+    from humantrack.tracking import _apf_kernels
+
+    rng = np.random.default_rng(seed)
+    ll = rng.normal(0.0, 3.0, 200)
+    ll[rng.random(200) < 0.1] = -np.inf
+    shifted = ll - ll.max()
+    for target in (0.5, 0.2, 0.9):
+        got = _apf_kernels._bisect_beta(shifted, target, 0.0, 1000.0, 1e-5)
+        assert got == _apf_kernels._bisect_beta.py_func(shifted, target, 0.0, 1000.0, 1e-5)
+        ref = _numpy_find_beta(ll, target, 0.0, 1000.0, 1e-5)
+        assert got[0] == pytest.approx(ref[0], abs=2e-5)
+        assert got[1] == pytest.approx(ref[1], rel=1e-9, abs=1e-4)
+        assert find_beta(ll, target, 0.0, 1000.0, 1e-5) == got

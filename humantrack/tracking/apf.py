@@ -37,6 +37,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from humantrack.errors import InputError
+from humantrack.tracking import _apf_kernels
 
 __all__ = [
     "APFConfig",
@@ -204,13 +205,6 @@ def survival_rate(log_weights: np.ndarray) -> float:
     return float(np.clip(rate, 1.0 / lw.size, 1.0))
 
 
-def _tempered_survival(shifted: np.ndarray, beta: float) -> float:
-    # shifted = l - max(l) <= 0 with -inf allowed; 0 * -inf must stay -inf (weight zero).
-    with np.errstate(invalid="ignore"):
-        lw = np.where(np.isneginf(shifted), -np.inf, beta * shifted)
-    return survival_rate(lw)
-
-
 def find_beta(
     log_likelihoods: np.ndarray,
     target: float = 0.5,
@@ -221,7 +215,8 @@ def find_beta(
     """Annealing exponent ``beta`` whose weights ``p^beta`` give the target survival rate.
 
     Bisection as in Intel PARSEC's bodytrack, on weights ``w_i = exp(beta (l_i - max l))``
-    (shifting by the maximum cannot overflow and leaves the survival rate unchanged).
+    (shifting by the maximum cannot overflow and leaves the survival rate unchanged); the loop
+    runs in a Numba kernel (``_apf_kernels._bisect_beta``, about 27 halvings of [0, 1000]).
 
     Parameters
     ----------
@@ -246,21 +241,11 @@ def find_beta(
     lw = _check_log_weights(log_likelihoods, "log_likelihoods")
     if not 0.0 <= lo < hi:
         raise InputError(f"expected 0 <= lo < hi, found [{lo}, {hi}]", field="lo")
-    shifted = lw - np.max(lw)
-    s_lo = _tempered_survival(shifted, lo)
-    if s_lo <= target:
-        return float(lo), s_lo
-    s_hi = _tempered_survival(shifted, hi)
-    if s_hi >= target:
-        return float(hi), s_hi
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if _tempered_survival(shifted, mid) > target:
-            lo = mid
-        else:
-            hi = mid
-    beta = 0.5 * (lo + hi)
-    return beta, _tempered_survival(shifted, beta)
+    shifted = np.ascontiguousarray(lw - np.max(lw))
+    beta, survival = _apf_kernels._bisect_beta(
+        shifted, float(target), float(lo), float(hi), float(tol)
+    )
+    return float(beta), float(survival)
 
 
 def systematic_resample(

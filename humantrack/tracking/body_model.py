@@ -33,6 +33,7 @@ from humantrack.likelihood.silhouette import (
     prepare_silhouettes,
     view_costs,
 )
+from humantrack.render.rasterize import RING_POINTS
 
 __all__ = [
     "DEFAULT_SIGMA",
@@ -124,6 +125,11 @@ class BodyTrackingModel:
     edge_weight : float
         Weight of the edge term added to each view's silhouette cost, >= 0; 0 (default, the
         paper) leaves it out. Then :meth:`set_frame` needs edge maps.
+    ring_points : int
+        Samples on each end ring of the model's cones (the silhouette cost's polygons).
+    parallel : bool, optional
+        Score batches on all of Numba's threads (None: by batch size, see
+        :func:`~humantrack.likelihood.counting.multiview_counts`).
 
     Attributes
     ----------
@@ -137,6 +143,8 @@ class BodyTrackingModel:
         cameras: Sequence[Camera],
         scale: int = 4,
         edge_weight: float = 0.0,
+        ring_points: int = RING_POINTS,
+        parallel: bool | None = None,
     ) -> None:
         if not (np.isfinite(edge_weight) and edge_weight >= 0.0):
             raise ValueError(f"edge_weight: expected a finite number >= 0, got {edge_weight!r}")
@@ -144,6 +152,8 @@ class BodyTrackingModel:
         self.cameras = list(cameras)
         self.scale = scale
         self.edge_weight = float(edge_weight)
+        self.ring_points = int(ring_points)
+        self.parallel = parallel
         self.lower = lower_limits()
         self.upper = upper_limits()
         self.silhouettes: list[PreparedSilhouette] | None = None
@@ -192,7 +202,15 @@ class BodyTrackingModel:
         ``edge_weight`` times the edge cost when ``edge_weight > 0``."""
         if self.silhouettes is None:
             raise RuntimeError("BodyTrackingModel: call set_frame before scoring states")
-        costs = view_costs(states, self.shape, self.cameras, self.silhouettes, self.scale)
+        costs = view_costs(
+            states,
+            self.shape,
+            self.cameras,
+            self.silhouettes,
+            self.scale,
+            ring_points=self.ring_points,
+            parallel=self.parallel,
+        )
         if self.edge_weight > 0.0:
             if self.edge_maps is None:
                 raise RuntimeError("BodyTrackingModel: edge_weight > 0 but no edge maps were set")

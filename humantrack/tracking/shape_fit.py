@@ -33,6 +33,7 @@ from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
 from humantrack.likelihood.fusion import fuse_equal
 from humantrack.likelihood.silhouette import prepare_silhouettes, view_costs
+from humantrack.render.rasterize import RING_POINTS
 
 __all__ = ["RADIUS_GROUPS", "ShapeFit", "fit_radii"]
 
@@ -76,10 +77,12 @@ def _cost(
     cameras: Sequence[Camera],
     silhouettes: Sequence[Sequence[np.ndarray]],
     scale: int,
+    ring_points: int,
 ) -> float:
     total = 0.0
     for state, frame in zip(states, silhouettes, strict=True):
-        total += float(fuse_equal(view_costs(state[None], shape, cameras, frame, scale))[0])
+        costs = view_costs(state[None], shape, cameras, frame, scale, ring_points=ring_points)
+        total += float(fuse_equal(costs)[0])
     return total / len(states)
 
 
@@ -92,6 +95,7 @@ def fit_radii(
     sweeps: int = 3,
     span: float = 0.5,
     steps: int = 11,
+    ring_points: int = RING_POINTS,
 ) -> ShapeFit:
     """Choose per-group radius factors that minimise the silhouette cost of known poses.
 
@@ -113,6 +117,8 @@ def fit_radii(
         First round's factors range over ``[1 - span, 1 + span]`` (relative to the current).
     steps : int
         Grid points per group and round (odd, so the current factor is among them).
+    ring_points : int
+        Samples on each end ring of the model's cones (the tracker's setting).
 
     Returns
     -------
@@ -145,7 +151,7 @@ def fit_radii(
         return shape.replace(radii=base * f[:, None])
 
     def cost(f: np.ndarray) -> float:
-        return _cost(states, shaped(f), cameras, silhouettes, scale)
+        return _cost(states, shaped(f), cameras, silhouettes, scale, ring_points)
 
     before = best = cost(factors)
     groups = [list(range(len(PART_NAMES)))] + list(index.values())

@@ -25,7 +25,7 @@ from humantrack.camera import Camera
 from humantrack.errors import InputError
 from humantrack.likelihood.edge import edge_map
 from humantrack.likelihood.fusion import view_weights
-from humantrack.render.rasterize import scaled_size
+from humantrack.render.rasterize import RING_POINTS, scaled_size
 from humantrack.tracking.apf import AnnealedParticleFilter, APFConfig, LayerCallback
 from humantrack.tracking.body_model import BodyTrackingModel, default_sigma
 from humantrack.tracking.shape_fit import ShapeFit, fit_radii
@@ -67,6 +67,14 @@ class TrackerConfig:
         ``(1 - e)^2`` of a smoothed gradient edge map of the frame's image along the parts'
         outlines (:mod:`humantrack.likelihood.edge`), in [0, 1]. 0 (the paper's experiment)
         turns it off; > 0 needs the frames' images. At most 10.
+    ring_points : int
+        Samples on each end ring of a cone in the silhouette cost's model (3 to 64). Fewer are
+        faster (projection, sort and hull are linear in them); the polygon's area error is
+        measured in ``tests/test_likelihood_scanline.py`` and the 3-D error in the README.
+    threads : bool
+        Score each layer's particles on all of Numba's threads (``NUMBA_NUM_THREADS``); False
+        keeps the likelihood in the calling thread (for a machine busy with other work, where
+        waiting for a second thread costs more than it gives).
     """
 
     apf: APFConfig = field(default_factory=APFConfig)
@@ -77,6 +85,8 @@ class TrackerConfig:
     fit_shape: bool = True
     fit_scale: int = 2
     edge_weight: float = 0.0
+    ring_points: int = RING_POINTS
+    threads: bool = True
 
     def __post_init__(self) -> None:
         if self.fusion not in FUSIONS:
@@ -95,6 +105,14 @@ class TrackerConfig:
             raise InputError(
                 f"expected 0 <= edge_weight <= 10, found {self.edge_weight!r}", field="edge_weight"
             )
+        points = self.ring_points
+        if isinstance(points, bool) or not (isinstance(points, int) and 3 <= points <= 64):
+            raise InputError(
+                f"expected an integer 3 <= ring_points <= 64, found {points!r}",
+                field="ring_points",
+            )
+        if not isinstance(self.threads, bool):
+            raise InputError(f"expected true or false, found {self.threads!r}", field="threads")
         if self.sigma is not None:
             sigma = np.asarray(self.sigma, dtype=np.float64)
             if sigma.shape != (N_DOF,) or not np.all(np.isfinite(sigma) & (sigma >= 0)):
@@ -158,9 +176,7 @@ class BodyTracker:
         self.shape = shape
         self.shape_fit: ShapeFit | None = None
         self._fit_pending = False
-        self.model = BodyTrackingModel(
-            shape, cameras, scale=config.scale, edge_weight=config.edge_weight
-        )
+        self.model = self._model(shape, cameras)
         self.filter = AnnealedParticleFilter(config.apf)
         self.sigma = default_sigma() if config.sigma is None else np.asarray(config.sigma)
         self.rng = rng
@@ -181,11 +197,19 @@ class BodyTracker:
         self.velocity = np.zeros_like(self.last_estimate)
         self._fit_pending = self.config.fit_shape
 
+    def _model(self, shape: BodyShape, cameras: Sequence[Camera]) -> BodyTrackingModel:
+        return BodyTrackingModel(
+            shape,
+            cameras,
+            scale=self.config.scale,
+            edge_weight=self.config.edge_weight,
+            ring_points=self.config.ring_points,
+            parallel=None if self.config.threads else False,
+        )
+
     def _set_shape(self, shape: BodyShape) -> None:
         self.shape = shape
-        self.model = BodyTrackingModel(
-            shape, self.model.cameras, scale=self.config.scale, edge_weight=self.config.edge_weight
-        )
+        self.model = self._model(shape, self.model.cameras)
 
     def fit_body(self, silhouettes: Sequence[np.ndarray]) -> ShapeFit:
         """Fit the radii to one silhouette per camera at the starting pose, now.
@@ -199,7 +223,12 @@ class BodyTracker:
         small = scaled_size(self.model.cameras[0], self.config.scale)
         scale = self.config.scale if np.shape(silhouettes[0]) == small else self.config.fit_scale
         self.shape_fit = fit_radii(
-            self.last_estimate, self.shape, self.model.cameras, [list(silhouettes)], scale=scale
+            self.last_estimate,
+            self.shape,
+            self.model.cameras,
+            [list(silhouettes)],
+            scale=scale,
+            ring_points=self.config.ring_points,
         )
         self._set_shape(self.shape_fit.shape)
         self._fit_pending = False
