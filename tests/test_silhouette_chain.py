@@ -26,9 +26,11 @@ from humantrack.silhouette.chain import (
     baseline_silhouette,
     improved_silhouette,
     level_set_feature,
+    refine_by_region,
 )
 from humantrack.silhouette.cleanup import cleanup, remove_small_components
 from humantrack.silhouette.config import SilhouetteConfig
+from humantrack.silhouette.levelset import refine
 from humantrack.silhouette.shadow import hsv_of, shadow_mask_hsv
 from humantrack.silhouette_jobs import bundled_video, silhouettes_of_video
 from humantrack.stages import SilhouetteStage, sequence_backgrounds, sequence_packets
@@ -180,11 +182,34 @@ def test_boxes_and_narrow_band_equal_the_whole_image_on_studio_frames(small_sequ
             start = cleanup(raw, config.cleanup)
             groups = _groups(start, lc.margin + lc.radius)
             old = old_groups(start, lc.margin + lc.radius)
-            assert [a for _, a in groups] == [a for _, a in old]
-            for (members, _), (members_old, _) in zip(groups, old, strict=True):
-                np.testing.assert_array_equal(members, members_old)
+            assert [g[1] for g in groups] == [a for _, a in old]
+            wholes = []
+            for (members, _, (r0, r1, c0, c1)), (members_old, _) in zip(groups, old, strict=True):
+                whole = np.zeros_like(start)
+                whole[r0:r1, c0:c1] = members
+                np.testing.assert_array_equal(whole, members_old)
+                wholes.append(whole)
             feature = level_set_feature(image[view], bg, lc.feature)
-            person = groups[0][0]
+            # Groups refined on their crops = each refined on the whole frame, joined.
+            seen = []
+            joined = refine_by_region(
+                feature, start, config, lambda i, m, seen=seen: seen.append(m)
+            )
+            whole_frame = [refine(feature, m, lc) for m in wholes]
+            np.testing.assert_array_equal(
+                joined.mask, np.logical_or.reduce([r.mask for r in whole_frame])
+            )
+            np.testing.assert_array_equal(
+                joined.phi, np.minimum.reduce([r.phi for r in whole_frame])
+            )
+            lines = [line for r in whole_frame for line in r.contours]
+            assert len(joined.contours) == len(lines)
+            for a, b in zip(joined.contours, lines, strict=True):
+                np.testing.assert_array_equal(a, b)
+            assert joined.iterations == whole_frame[0].iterations == len(seen)
+            assert seen[-1].shape == start.shape
+            np.testing.assert_array_equal(seen[-1], whole_frame[0].mask)
+            person = wholes[0]
             if view is crop:
                 assert person[0].any() and person[:, 0].any()  # cut by the top and left borders
             assert_same_as_whole_image(feature, person, lc)

@@ -35,7 +35,7 @@ from humantrack.silhouette.background import (
 )
 from humantrack.silhouette.cleanup import cleanup
 from humantrack.silhouette.config import SilhouetteConfig
-from humantrack.silhouette.levelset import LevelSetResult, refine
+from humantrack.silhouette.levelset import LevelSetResult, reach, refine
 from humantrack.silhouette.shadow import hsv_of, shadow_mask_hsv
 
 __all__ = [
@@ -210,13 +210,13 @@ def improved_silhouette(
     return ImprovedResult(fg, shadow, start, ls, cleanup(ls.mask, config.cleanup))
 
 
-def _groups(mask: np.ndarray, pad: int) -> list[tuple[np.ndarray, int]]:
+def _groups(mask: np.ndarray, pad: int) -> list[tuple[np.ndarray, int, tuple[int, int, int, int]]]:
     """Connected components of ``mask`` grouped where their padded boxes overlap.
 
-    Returns (component labels of the group, pixel count) per group, largest first. The
-    components and their order are those of ``cv2.connectedComponents`` (8-connected); their
-    boxes come from one pass over the labels (``_component_boxes``), and each group's mask is
-    built inside its box only.
+    Returns, per group and largest first, the group's pixels inside its members' bounding box,
+    their count and that box ``(r0, r1, c0, c1)``. The components and their order are those of
+    ``cv2.connectedComponents`` (8-connected); their boxes come from one pass over the labels
+    (``_component_boxes``).
     """
     n, labels = cv2.connectedComponents(mask.view(np.uint8), connectivity=8, ltype=cv2.CV_32S)
     stats = _component_boxes(labels, n)
@@ -244,9 +244,7 @@ def _groups(mask: np.ndarray, pad: int) -> list[tuple[np.ndarray, int]]:
     for b in boxes:
         # The padded box less the padding is the members' bounding box.
         r0, r1, c0, c1 = b[1] + pad, b[3] - pad, b[0] + pad, b[2] - pad
-        members = np.zeros(mask.shape, dtype=bool)
-        members[r0:r1, c0:c1] = np.isin(labels[r0:r1, c0:c1], b[5])
-        out.append((members, int(b[4])))
+        out.append((np.isin(labels[r0:r1, c0:c1], b[5]), int(b[4]), (r0, r1, c0, c1)))
     return out
 
 
@@ -262,7 +260,9 @@ def refine_by_region(
     one stray speck far from the person would stretch that box over the whole frame. Here the
     components whose boxes (grown by the level set's margin and window) overlap are refined
     together and the others apart; the masks and contours are then joined. ``callback`` follows
-    the largest group (the person).
+    the largest group (the person). Each group is refined on the crop of the image that
+    ``refine`` would read anyway (its box grown by margin and radius, clipped to the image), so
+    the result is the same as refining it on the whole frame, bit for bit (tested).
 
     Returns
     -------
@@ -271,18 +271,48 @@ def refine_by_region(
         iteration count.
     """
     lc = config.levelset
+    feature = np.asarray(feature)
+    if feature.shape[:2] != start.shape:
+        return refine(feature, start, lc)  # refine names the mismatch
     groups = _groups(start, lc.margin + lc.radius)
     if not groups:
         return refine(feature, start, lc)
+    h, w = start.shape
+    grow = lc.margin + lc.radius
     mask = np.zeros_like(start)
-    phi = None
+    phi = np.full((h, w), reach(lc.band), dtype=np.float32)
     contours: list[np.ndarray] = []
     iterations = 0
-    for g, (members, _) in enumerate(groups):
-        res = refine(feature, members, lc, callback=callback if g == 0 else None)
-        mask |= res.mask
-        phi = res.phi if phi is None else np.minimum(phi, res.phi)
+    for g, (members, _, (r0, r1, c0, c1)) in enumerate(groups):
+        # refine on the crop it would use anyway: the members' box grown by margin + radius.
+        y0, y1, x0, x1 = max(r0 - grow, 0), min(r1 + grow, h), max(c0 - grow, 0), min(c1 + grow, w)
+        initial = np.zeros((y1 - y0, x1 - x0), dtype=bool)
+        initial[r0 - y0 : r1 - y0, c0 - x0 : c1 - x0] = members
+        listen = None
+        if g == 0 and callback is not None:
+            listen = _in_frame(callback, (h, w), (y0, y1, x0, x1))
+        res = refine(feature[y0:y1, x0:x1], initial, lc, callback=listen)
+        mask[y0:y1, x0:x1] |= res.mask
+        np.minimum(phi[y0:y1, x0:x1], res.phi, out=phi[y0:y1, x0:x1])
+        for line in res.contours:
+            line += (x0, y0)
         contours += res.contours
         if g == 0:
             iterations = res.iterations
     return LevelSetResult(mask, phi, iterations, contours)
+
+
+def _in_frame(
+    callback: Callable[[int, np.ndarray], None],
+    shape: tuple[int, int],
+    box: tuple[int, int, int, int],
+) -> Callable[[int, np.ndarray], None]:
+    """A level-set callback on a crop that passes ``callback`` the whole-frame mask."""
+    y0, y1, x0, x1 = box
+
+    def listen(iteration: int, crop: np.ndarray) -> None:
+        full = np.zeros(shape, dtype=bool)
+        full[y0:y1, x0:x1] = crop
+        callback(iteration, full)
+
+    return listen
