@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial import ConvexHull, QhullError
 
 from humantrack.body import N_DOF, BodyShape, forward_kinematics
 from humantrack.body.kinematics import PartPoses
@@ -180,8 +181,10 @@ def test_kernels_match_py_func(scene) -> None:
     # The pieces, one state and view at a time, through their Python bodies.
     ends, axes, radii = args[2:5]
     ring = args[7]
-    local = _scanline._local_rings(ends, axes, radii, ring)
-    np.testing.assert_array_equal(_scanline._local_rings.py_func(ends, axes, radii, ring), local)
+    local = render_kernels._local_rings(ends, axes, radii, ring)
+    np.testing.assert_array_equal(
+        render_kernels._local_rings.py_func(ends, axes, radii, ring), local
+    )
     m = local.shape[1]
     cam = args[5][1]
     sil = row_bits(smalls[1])
@@ -192,21 +195,23 @@ def test_kernels_match_py_func(scene) -> None:
         wlo, whi = np.full(h, sil.shape[1], np.int64), np.full(h, -1, np.int64)
         top, bottom = h, -1
         for p in range(15):
-            hull_a, hull_b = np.empty((m + 1, 2)), np.empty((m + 1, 2))
-            pts, tmp, xyz = np.empty((m, 2)), np.empty((m, 2)), np.empty((3, m))
+            pts, xyz = np.zeros((m, 2)), np.empty((3, m))
             render_kernels._compose.py_func(few.rotations[s, p], few.origins[s, p], cam, mt)
-            n_fast = _scanline._part_hull_composed.py_func(
-                mt, local[p], cam, 4.0, xyz, pts, tmp, hull_a
+            near, depth = render_kernels._project_rings.py_func(mt, local[p], cam, 4.0, xyz, pts)
+            pts_jit = np.zeros_like(pts)
+            assert (near, depth) == render_kernels._project_rings(
+                mt, local[p], cam, 4.0, xyz, pts_jit
             )
-            n_ref, _ = render_kernels._part_hull(
-                few.rotations[s, p], few.origins[s, p], ends[p], axes[p], radii[p], cam,
-                4.0, ring, pts, hull_b,
-            )  # fmt: skip
-            assert n_fast == n_ref
-            np.testing.assert_array_equal(hull_a[:n_fast], hull_b[:n_ref])
+            np.testing.assert_array_equal(pts, pts_jit)
+            if near < render_kernels.NEAR_MM:
+                continue
+            lo, hi = np.empty(h), np.empty(h)
             c0, c1 = np.zeros(h, np.int32), np.zeros(h, np.int32)
-            r0, r1 = render_kernels._polygon_spans.py_func(hull_a, n_fast, h, w, c0, c1)
-            assert (r0, r1) == render_kernels._polygon_spans(hull_a, n_fast, h, w, c0, c1)
+            r0, r1 = render_kernels._cone_spans.py_func(pts, m // 2, h, w, lo, hi, c0, c1)
+            c0j, c1j = np.zeros(h, np.int32), np.zeros(h, np.int32)
+            assert (r0, r1) == render_kernels._cone_spans(pts, m // 2, h, w, lo, hi, c0j, c1j)
+            np.testing.assert_array_equal(c0[r0 : r1 + 1], c0j[r0 : r1 + 1])
+            np.testing.assert_array_equal(c1[r0 : r1 + 1], c1j[r0 : r1 + 1])
             for r in range(r0, r1 + 1):
                 if c0[r] <= c1[r]:
                     _scanline._set_bits.py_func(bits[r], int(c0[r]), int(c1[r]))
@@ -220,6 +225,64 @@ def test_kernels_match_py_func(scene) -> None:
         assert got == tuple(expected[s, 1])
         assert got == (union.sum(), (union & smalls[1]).sum())
         assert not bits.any() and (wlo == sil.shape[1]).all() and (whi == -1).all()
+
+
+def _hull_pixels(pts: np.ndarray, h: int, w: int) -> np.ndarray | None:
+    """Independent: pixel centres inside the Qhull hull of the points, by half-plane tests
+    over the image (None when the points are collinear)."""
+    try:
+        hull = ConvexHull(pts)
+    except QhullError:
+        return None
+    rows, cols = np.mgrid[0:h, 0:w]
+    grid = np.stack([cols.ravel(), rows.ravel()], axis=1).astype(float)
+    inside = np.all(grid @ hull.equations[:, :2].T + hull.equations[:, 2] <= 1e-9, axis=1)
+    return inside.reshape(h, w)
+
+
+def _span_pixels(pts: np.ndarray, k: int, h: int, w: int) -> np.ndarray:
+    lo, hi = np.empty(h), np.empty(h)
+    c0, c1 = np.zeros(h, np.int32), np.zeros(h, np.int32)
+    r0, r1 = render_kernels._cone_spans(pts, k, h, w, lo, hi, c0, c1)
+    out = np.zeros((h, w), bool)
+    for r in range(r0, r1 + 1):
+        out[r, c0[r] : c1[r] + 1] = True
+    return out
+
+
+@pytest.mark.parametrize("k", [3, 8, 16])
+def test_cone_spans_equal_the_hull_of_the_ring_points(k: int) -> None:
+    """Cones of every kind (point ends, flat or zero rings, seen end-on, cut by the border):
+    the spans from the outline edges against Qhull's hull of the same projected points."""
+    rng = np.random.default_rng(5 + k)
+    cam = camera_parameters(humaneva_like_rig()[2])
+    ring = ring_samples(k)
+    axes = np.array([[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
+    h, w = 122, 164
+    mt, xyz, pts = np.empty(12), np.empty((3, 2 * k)), np.empty((2 * k, 2))
+    compared = 0
+    for trial in range(300):
+        ends = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, rng.choice([0.0, 300.0, 800.0])]]])
+        radii = rng.uniform(0.0, 150.0, (1, 2, 2))
+        radii[0, :, 1] = radii[0, :, 0] * rng.uniform(0.3, 1.0)  # ends similar, as in the body
+        if trial % 5 == 0:
+            radii[0, trial % 2] = 0.0  # a point end
+        rot = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        org = rng.normal([0.0, 0.0, 900.0], 600.0)
+        local = render_kernels._local_rings(ends, axes, radii, ring)[0]
+        render_kernels._compose(rot, org, cam, mt)
+        near, _ = render_kernels._project_rings(mt, local, cam, 4.0, xyz, pts)
+        if near < render_kernels.NEAR_MM:
+            continue
+        got = _span_pixels(pts, k, h, w)
+        ref = _hull_pixels(pts, h, w)
+        if ref is None:
+            assert got.sum() <= h  # a segment: at most a pixel centre per row
+            continue
+        compared += 1
+        # The lens model bends the rings slightly: at most a pixel apart.
+        assert np.count_nonzero(got != ref) <= 1, trial
+    assert compared > 200
 
 
 def test_bit_helpers_match_numpy() -> None:
@@ -269,34 +332,6 @@ def test_composed_projection_matches_numpy_camera(scene) -> None:
         np.testing.assert_allclose([xc, yc, zc], cam.R @ world + cam.t, rtol=0, atol=1e-9)
         u, v = render_kernels._pixel.py_func(packed, xc, yc, zc, 1.0)
         np.testing.assert_allclose([u, v], cam.project(world[None])[0], rtol=0, atol=1e-6)
-
-
-def test_fast_hull_equals_rasteriser_hull_on_degenerate_cones() -> None:
-    """Cones with a point end (16 equal ring points), a flat or a zero ring, seen end-on."""
-    rng = np.random.default_rng(5)
-    cam = camera_parameters(humaneva_like_rig()[2])
-    ring = ring_samples()
-    m = 2 * len(ring)
-    axes = np.array([[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
-    mt = np.empty(12)
-    for trial in range(200):
-        ends = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, rng.choice([0.0, 300.0])]]])
-        radii = rng.uniform(0.0, 80.0, (1, 2, 2))
-        radii[0, trial % 2] = [0.0, 0.0] if trial % 3 else [radii[0, 0, 0], 0.0]
-        rot = np.linalg.qr(rng.normal(size=(3, 3)))[0]
-        org = rng.normal([0.0, 0.0, 900.0], 500.0)
-        local = _scanline._local_rings(ends, axes, radii, ring)[0]
-        hull_a, hull_b = np.empty((m + 1, 2)), np.empty((m + 1, 2))
-        pts, tmp, xyz = np.empty((m, 2)), np.empty((m, 2)), np.empty((3, m))
-        render_kernels._compose(rot, org, cam, mt)
-        for f in (1.0, 4.0):
-            n_a = _scanline._part_hull_composed(mt, local, cam, f, xyz, pts, tmp, hull_a)
-            n_b, _ = render_kernels._part_hull(
-                rot, org, ends[0], axes[0], radii[0], cam, f, ring, pts, hull_b
-            )
-            assert n_a == n_b
-            if n_a:
-                np.testing.assert_array_equal(hull_a[: n_a + 1], hull_b[: n_b + 1])
 
 
 @pytest.mark.parametrize("scale", SCALES)

@@ -2,21 +2,19 @@
 :func:`humantrack.likelihood.counting.multiview_counts` for the checked public wrapper).
 
 The counts ``|M|`` and ``|M and S|`` of a model mask ``M`` against a silhouette ``S`` are found
-without drawing ``M`` pixel by pixel: every part is the convex hull of its projected end rings,
-built from the rasteriser's own pieces (:mod:`humantrack.render._kernels`: ring points, the
-composed camera-from-part transform, lens model, sort, monotone chain, and the row spans of
-``_polygon_spans``), so the counts equal those of the drawn masks exactly. Each part's spans are
-OR-ed into a row-wise bit mask (64 columns per word), and the union is counted word by word:
-``|M|`` as the bits set, ``|M and S|`` as the bits set in the AND with the silhouette packed
-the same way. Only the touched words are counted and cleared.
+without drawing ``M`` pixel by pixel, from the rasteriser's own pieces
+(:mod:`humantrack.render._kernels`: the composed camera-from-part transform, the lens model and
+each cone's row spans from its outline edges, ``_cone_spans``), so the counts equal those of
+the drawn masks exactly. Each part's spans are OR-ed into a row-wise bit mask (64 columns per
+word), and the union is counted word by word: ``|M|`` as the bits set, ``|M and S|`` as the
+bits set in the AND with the silhouette packed the same way. Only the touched words are counted
+and cleared.
 
-The rings' part-frame points are computed once per call (the same arithmetic as the
-rasteriser's ``_ring_point``, so the same bits); for each state, part and view the two
-transforms are composed once, and each ring is sorted alone before the two are merged.
+The rings' part-frame points are computed once per call, and for each state, part and view the
+two transforms are composed once (``_compose``).
 
-Where the time goes (``pipelines/benchmark.py``): with 8 points per ring, projecting, sorting
-and the hull take about two thirds of a view-evaluation, the spans and bit counting the rest,
-which grows with the rows the body covers.
+Where the time goes (``pipelines/benchmark.py`` prints the split): projecting the 2K ring
+points, the spans (growing with the rows the body covers) and the bit counting.
 """
 
 from __future__ import annotations
@@ -27,12 +25,9 @@ import numpy as np
 from humantrack.render._kernels import (
     NEAR_MM,
     _compose,
-    _hull_of_sorted,
-    _pixel,
-    _polygon_spans,
-    _ring_point,
-    _sort_points,
-    _to_camera,
+    _cone_spans,
+    _local_rings,
+    _project_rings,
 )
 
 _ONE = np.uint64(1)
@@ -106,76 +101,6 @@ def _union_counts(
     return area, inter
 
 
-@nb.njit(cache=True)
-def _local_rings(
-    ends: np.ndarray, axes: np.ndarray, radii: np.ndarray, ring: np.ndarray
-) -> np.ndarray:
-    """Part-frame ring points of every cone, (P, 2K, 3), point ``e * K + k`` as the rasteriser
-    orders them (ends (P, 2, 3), axes (P, 2, 3), radii (P, 2, 2), ring (K, 2))."""
-    n_parts, k_ring = ends.shape[0], ring.shape[0]
-    out = np.empty((n_parts, 2 * k_ring, 3))
-    for p in range(n_parts):
-        for e in range(2):
-            for k in range(k_ring):
-                i = e * k_ring + k
-                out[p, i, 0], out[p, i, 1], out[p, i, 2] = _ring_point(
-                    ends[p], axes[p], radii[p], ring, e, k
-                )
-    return out
-
-
-@nb.njit(cache=True, error_model="numpy")
-def _part_hull_composed(
-    mt: np.ndarray,
-    local: np.ndarray,
-    cam: np.ndarray,
-    f: float,
-    xyz: np.ndarray,
-    pts: np.ndarray,
-    tmp: np.ndarray,
-    hull: np.ndarray,
-) -> int:
-    """The hull of the rasteriser's ``_part_hull`` (same vertices, same order, same bits).
-
-    mt (12,) camera-from-part transform (``_compose``); local (2K, 3) from :func:`_local_rings`;
-    xyz (3, 2K), pts, tmp (2K, 2) and hull (2K + 1, 2) scratch. Returns the number of hull
-    vertices, 0 when a ring point is nearer than NEAR_MM. The points are mapped to the camera in
-    one branch-free loop (which the compiler vectorises) and checked for depth after; each ring
-    is sorted on its own and the two merged: the same order as sorting all 2K points at once
-    (the sorted order is unique).
-    """
-    m = local.shape[0]
-    near = np.inf
-    for i in range(m):
-        xc, yc, zc = _to_camera(mt, local[i, 0], local[i, 1], local[i, 2])
-        xyz[0, i] = xc
-        xyz[1, i] = yc
-        xyz[2, i] = zc
-        near = min(near, zc)
-    if near < NEAR_MM:
-        return 0
-    for i in range(m):
-        tmp[i, 0], tmp[i, 1] = _pixel(cam, xyz[0, i], xyz[1, i], xyz[2, i], f)
-    k = m // 2
-    _sort_points(tmp[:k], k)
-    _sort_points(tmp[k:], m - k)
-    a = 0
-    b = k
-    for t in range(m):
-        # Take from the first ring unless the second ring's point sorts strictly before.
-        if b >= m or (
-            a < k and (tmp[b, 0] > tmp[a, 0] or (tmp[b, 0] == tmp[a, 0] and tmp[b, 1] >= tmp[a, 1]))
-        ):
-            pts[t, 0] = tmp[a, 0]
-            pts[t, 1] = tmp[a, 1]
-            a += 1
-        else:
-            pts[t, 0] = tmp[b, 0]
-            pts[t, 1] = tmp[b, 1]
-            b += 1
-    return _hull_of_sorted(pts, m, hull)
-
-
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _count_range(
     rot: np.ndarray,
@@ -197,8 +122,8 @@ def _count_range(
     mt = np.empty(12)
     xyz = np.empty((3, m))
     pts = np.empty((m, 2))
-    tmp = np.empty((m, 2))
-    hull = np.empty((m + 1, 2))
+    lo = np.empty(h_max)
+    hi = np.empty(h_max)
     c0 = np.empty(h_max, dtype=np.int32)
     c1 = np.empty(h_max, dtype=np.int32)
     bits = np.zeros((h_max, n_words), dtype=np.uint64)
@@ -213,8 +138,10 @@ def _count_range(
             bottom = -1
             for p in range(n_parts):
                 _compose(rot[s, p], org[s, p], cam, mt)
-                nv = _part_hull_composed(mt, local[p], cam, f, xyz, pts, tmp, hull)
-                r0, r1 = _polygon_spans(hull, nv, h, w, c0, c1)
+                near, _ = _project_rings(mt, local[p], cam, f, xyz, pts)
+                if near < NEAR_MM:
+                    continue
+                r0, r1 = _cone_spans(pts, m // 2, h, w, lo, hi, c0, c1)
                 for r in range(r0, r1 + 1):
                     if c0[r] <= c1[r]:
                         _set_bits(bits[r], c0[r], c1[r])

@@ -69,17 +69,6 @@ def _to_camera(mt: np.ndarray, lx: float, ly: float, lz: float) -> tuple[float, 
 
 
 @nb.njit(cache=True, inline="always")
-def _ring_point(
-    ends: np.ndarray, axes: np.ndarray, radii: np.ndarray, ring: np.ndarray, e: int, k: int
-) -> tuple[float, float, float]:
-    """Point k of end ring e of a cone, in part coordinates (see :func:`_part_hull`)."""
-    lx = ends[e, 0] + radii[e, 0] * ring[k, 0] * axes[0, 0] + radii[e, 1] * ring[k, 1] * axes[1, 0]
-    ly = ends[e, 1] + radii[e, 0] * ring[k, 0] * axes[0, 1] + radii[e, 1] * ring[k, 1] * axes[1, 1]
-    lz = ends[e, 2] + radii[e, 0] * ring[k, 0] * axes[0, 2] + radii[e, 1] * ring[k, 1] * axes[1, 2]
-    return lx, ly, lz
-
-
-@nb.njit(cache=True, inline="always")
 def _project_local(
     rot: np.ndarray, org: np.ndarray, cam: np.ndarray, lx: float, ly: float, lz: float, f: float
 ) -> tuple[float, float, float]:
@@ -90,172 +79,155 @@ def _project_local(
     return _project(cam, wx, wy, wz, f)
 
 
-@nb.njit(cache=True)
-def _sort_points(pts: np.ndarray, m: int) -> None:
-    """Sort the first m points (u, v) of ``pts`` by u, then v: insertion sort, linear time on
-    nearly sorted input."""
-    for i in range(1, m):
-        pu = pts[i, 0]
-        pv = pts[i, 1]
-        j = i - 1
-        while j >= 0 and (pts[j, 0] > pu or (pts[j, 0] == pu and pts[j, 1] > pv)):
-            pts[j + 1, 0] = pts[j, 0]
-            pts[j + 1, 1] = pts[j, 1]
-            j -= 1
-        pts[j + 1, 0] = pu
-        pts[j + 1, 1] = pv
+@nb.njit(cache=True, inline="always")
+def _ring_point(
+    ends: np.ndarray, axes: np.ndarray, radii: np.ndarray, ring: np.ndarray, e: int, k: int
+) -> tuple[float, float, float]:
+    """Point k of end ring e of a cone, in part coordinates (see :func:`_local_rings`)."""
+    lx = ends[e, 0] + radii[e, 0] * ring[k, 0] * axes[0, 0] + radii[e, 1] * ring[k, 1] * axes[1, 0]
+    ly = ends[e, 1] + radii[e, 0] * ring[k, 0] * axes[0, 1] + radii[e, 1] * ring[k, 1] * axes[1, 1]
+    lz = ends[e, 2] + radii[e, 0] * ring[k, 0] * axes[0, 2] + radii[e, 1] * ring[k, 1] * axes[1, 2]
+    return lx, ly, lz
 
 
 @nb.njit(cache=True)
-def _hull_of_sorted(pts: np.ndarray, m: int, hull: np.ndarray) -> int:
-    """Andrew's monotone chain over m points sorted by :func:`_sort_points`.
-
-    Writes the hull into ``hull`` (m + 1, 2) counter-clockwise in (u, v), first vertex repeated
-    at the end, and returns the number of distinct vertices (collinear points dropped).
-    """
-    n = 0
-    for i in range(m):
-        while (
-            n >= 2
-            and (
-                (hull[n - 1, 0] - hull[n - 2, 0]) * (pts[i, 1] - hull[n - 2, 1])
-                - (hull[n - 1, 1] - hull[n - 2, 1]) * (pts[i, 0] - hull[n - 2, 0])
-            )
-            <= 0.0
-        ):
-            n -= 1
-        hull[n, 0] = pts[i, 0]
-        hull[n, 1] = pts[i, 1]
-        n += 1
-    lower = n + 1
-    for i in range(m - 2, -1, -1):
-        while (
-            n >= lower
-            and (
-                (hull[n - 1, 0] - hull[n - 2, 0]) * (pts[i, 1] - hull[n - 2, 1])
-                - (hull[n - 1, 1] - hull[n - 2, 1]) * (pts[i, 0] - hull[n - 2, 0])
-            )
-            <= 0.0
-        ):
-            n -= 1
-        hull[n, 0] = pts[i, 0]
-        hull[n, 1] = pts[i, 1]
-        n += 1
-    return n - 1
-
-
-@nb.njit(cache=True)
-def _part_hull(
-    rot: np.ndarray,
-    org: np.ndarray,
-    ends: np.ndarray,
-    axes: np.ndarray,
-    radii: np.ndarray,
-    cam: np.ndarray,
-    f: float,
-    ring: np.ndarray,
-    pts: np.ndarray,
-    hull: np.ndarray,
-) -> tuple[int, float]:
-    """Convex hull of the projected end rings of one cone.
-
-    rot (3, 3), org (3,): part pose; ends (2, 3) proximal/distal and axes (2, 3) u/v in part
-    coordinates; radii (2, 2); ring (K, 2) unit-circle samples (already area-corrected);
-    pts (2K, 2) and hull (2K + 1, 2) scratch. Returns (number of hull vertices, mean depth);
-    0 vertices when any ring point is nearer than NEAR_MM.
-    """
-    k_ring = ring.shape[0]
-    depth_sum = 0.0
-    mt = np.empty(12)
-    _compose(rot, org, cam, mt)
-    for e in range(2):
-        for k in range(k_ring):
-            lx, ly, lz = _ring_point(ends, axes, radii, ring, e, k)
-            xc, yc, depth = _to_camera(mt, lx, ly, lz)
-            if depth < NEAR_MM:
-                return 0, depth
-            depth_sum += depth
-            i = e * k_ring + k
-            pts[i, 0], pts[i, 1] = _pixel(cam, xc, yc, depth, f)
-    m = 2 * k_ring
-    _sort_points(pts, m)
-    return _hull_of_sorted(pts, m, hull), depth_sum / m
+def _local_rings(
+    ends: np.ndarray, axes: np.ndarray, radii: np.ndarray, ring: np.ndarray
+) -> np.ndarray:
+    """Part-frame ring points of every cone, (P, 2K, 3): point ``e * K + k`` is sample k of end
+    ring e (ends (P, 2, 3), axes (P, 2, 3), radii (P, 2, 2), ring (K, 2))."""
+    n_parts, k_ring = ends.shape[0], ring.shape[0]
+    out = np.empty((n_parts, 2 * k_ring, 3))
+    for p in range(n_parts):
+        for e in range(2):
+            for k in range(k_ring):
+                i = e * k_ring + k
+                out[p, i, 0], out[p, i, 1], out[p, i, 2] = _ring_point(
+                    ends[p], axes[p], radii[p], ring, e, k
+                )
+    return out
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _polygon_spans(
-    hull: np.ndarray, n: int, h: int, w: int, c0: np.ndarray, c1: np.ndarray
-) -> tuple[int, int]:
-    """Pixel spans of a convex polygon in every image row it covers.
+def _project_rings(
+    mt: np.ndarray, local: np.ndarray, cam: np.ndarray, f: float, xyz: np.ndarray, pts: np.ndarray
+) -> tuple[float, float]:
+    """Project one cone's ring points (local (2K, 3), part frame) by the camera-from-part
+    transform mt (:func:`_compose`) into pts (2K, 2) pixels at 1/f; xyz (3, 2K) scratch.
 
-    hull (n + 1, 2) vertices (u, v) in order (either orientation, as
-    :func:`_hull_of_sorted` writes them); h, w the image size; c0, c1 (>= h,) int32, written
-    for the returned rows only. Returns ``(r0, r1)``: row r in ``r0..r1`` (clipped to the
-    image) holds the columns ``c0[r]..c1[r]`` whose pixel centre lies in the closed polygon
-    (none when ``c0[r] > c1[r]``); ``r0 > r1`` when the polygon is degenerate (n < 3) or off
-    the image.
-
-    From the topmost vertex the boundary runs down to the bottom on both sides; the two chains
-    are walked together, one edge of each per row, so the work is linear in rows plus vertices.
+    Returns ``(nearest depth, mean depth)``; when the nearest is below NEAR_MM, pts is not
+    written. The points go to the camera frame in one branch-free loop and are checked after.
     """
-    if n < 3:
-        return 0, -1
-    top = 0
-    vmax = hull[0, 1]
-    for i in range(1, n):
-        if hull[i, 1] < hull[top, 1]:
-            top = i
-        vmax = max(vmax, hull[i, 1])
-    # Clamped before the conversion, so far-off vertices cannot overflow an int.
-    r0 = max(int(np.ceil(max(hull[top, 1], -1.0))), 0)
+    m = local.shape[0]
+    near = np.inf
+    total = 0.0
+    for i in range(m):
+        xc, yc, zc = _to_camera(mt, local[i, 0], local[i, 1], local[i, 2])
+        xyz[0, i] = xc
+        xyz[1, i] = yc
+        xyz[2, i] = zc
+        near = min(near, zc)
+        total += zc
+    if near < NEAR_MM:
+        return near, total / m
+    for i in range(m):
+        pts[i, 0], pts[i, 1] = _pixel(cam, xyz[0, i], xyz[1, i], xyz[2, i], f)
+    return near, total / m
+
+
+@nb.njit(cache=True, inline="always")
+def _edge_rows(
+    u0: float, v0: float, u1: float, v1: float, r_lo: int, r_hi: int, lo: np.ndarray, hi: np.ndarray
+) -> None:
+    """Widen ``lo[r], hi[r]`` to the u where segment (u0, v0)-(u1, v1) meets row r, for its
+    rows inside ``r_lo..r_hi``."""
+    if v1 < v0:
+        u0, v0, u1, v1 = u1, v1, u0, v0
+    ra = max(int(np.ceil(max(v0, -1.0))), r_lo)
+    rb = min(int(np.floor(min(v1, float(r_hi + 1)))), r_hi)
+    if ra > rb:
+        return
+    if v1 == v0:
+        lo[ra] = min(lo[ra], u0, u1)
+        hi[ra] = max(hi[ra], u0, u1)
+        return
+    slope = (u1 - u0) / (v1 - v0)
+    for r in range(ra, rb + 1):
+        u = u0 + (r - v0) * slope
+        lo[r] = min(lo[r], u)
+        hi[r] = max(hi[r], u)
+
+
+@nb.njit(cache=True, inline="always")
+def _face_turn(pts: np.ndarray, k: int, i: int) -> float:
+    """Signed (doubled) area of side face i of the projected cone, ``(a_i, a_i+1, b_i+1, b_i)``
+    with a, b the two rings: the cross product of its diagonals (right for triangles too)."""
+    j = i + 1 if i + 1 < k else 0
+    du = pts[k + j, 0] - pts[i, 0]
+    dv = pts[k + j, 1] - pts[i, 1]
+    eu = pts[k + i, 0] - pts[j, 0]
+    ev = pts[k + i, 1] - pts[j, 1]
+    return du * ev - dv * eu
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _cone_spans(
+    pts: np.ndarray,
+    k: int,
+    h: int,
+    w: int,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    c0: np.ndarray,
+    c1: np.ndarray,
+) -> tuple[int, int]:
+    """Pixel spans, row by row, of the projection of one cone (the convex hull of its rings).
+
+    pts (2K, 2): ring 0 then ring 1 in pixels, sample k of both rings on one generator line;
+    h, w the image size; lo, hi (>= h,) float64 and c0, c1 (>= h,) int32 scratch, c0/c1 written
+    for the returned rows. Returns ``(r0, r1)``: row r in ``r0..r1`` (clipped to the image) holds
+    the columns ``c0[r]..c1[r]`` whose pixel centre lies inside (none when ``c0[r] > c1[r]``);
+    ``r0 > r1`` when nothing is in the image.
+
+    The sampled cone is a convex polyhedron whose side faces are planar trapezoids (both rings
+    are the same ellipse scaled, in parallel planes), so the outline of its image is made of its
+    own edges: ring edges, and the generator edges between a side face seen from the front and
+    one seen from the back (where the sign of :func:`_face_turn` changes). Every edge of the
+    polyhedron lies inside the image of the hull, so each row's span is the extent of the ring
+    edges and those generators in that row; no sorting, no hull.
+    """
+    m = 2 * k
+    vmin = np.inf
+    vmax = -np.inf
+    for i in range(m):
+        vmin = min(vmin, pts[i, 1])
+        vmax = max(vmax, pts[i, 1])
+    # Clamped before the conversion, so far-off points cannot overflow an int.
+    r0 = max(int(np.ceil(max(vmin, -1.0))), 0)
     r1 = min(int(np.floor(min(vmax, float(h)))), h - 1)
     if r0 > r1:
         return 0, -1
-    a = top
-    an = top + 1 if top + 1 < n else 0
-    b = top
-    bn = top - 1 if top > 0 else n - 1
     for r in range(r0, r1 + 1):
-        row = float(r)
-        while hull[an, 1] < row:
-            a = an
-            an = a + 1 if a + 1 < n else 0
-        while hull[bn, 1] < row:
-            b = bn
-            bn = b - 1 if b > 0 else n - 1
-        # Edge a -> an and edge b -> bn both have v[start] <= row <= v[end].
-        va, van = hull[a, 1], hull[an, 1]
-        if va == van:
-            lo = min(hull[a, 0], hull[an, 0])
-            hi = max(hull[a, 0], hull[an, 0])
-        else:
-            ua = hull[a, 0] + (row - va) / (van - va) * (hull[an, 0] - hull[a, 0])
-            lo = ua
-            hi = ua
-        vb, vbn = hull[b, 1], hull[bn, 1]
-        if vb == vbn:
-            lo = min(lo, hull[b, 0], hull[bn, 0])
-            hi = max(hi, hull[b, 0], hull[bn, 0])
-        else:
-            ub = hull[b, 0] + (row - vb) / (vbn - vb) * (hull[bn, 0] - hull[b, 0])
-            lo = min(lo, ub)
-            hi = max(hi, ub)
-        c0[r] = max(int(np.ceil(max(lo, -1.0))), 0)
-        c1[r] = min(int(np.floor(min(hi, float(w)))), w - 1)
+        lo[r] = np.inf
+        hi[r] = -np.inf
+    for e in range(2):
+        base = e * k
+        for i in range(k):
+            j = i + 1 if i + 1 < k else 0
+            _edge_rows(
+                pts[base + i, 0], pts[base + i, 1], pts[base + j, 0], pts[base + j, 1],
+                r0, r1, lo, hi,
+            )  # fmt: skip
+    prev = np.sign(_face_turn(pts, k, k - 1))
+    for i in range(k):
+        turn = np.sign(_face_turn(pts, k, i))
+        if turn != prev:
+            _edge_rows(pts[i, 0], pts[i, 1], pts[k + i, 0], pts[k + i, 1], r0, r1, lo, hi)
+        prev = turn
+    for r in range(r0, r1 + 1):
+        c0[r] = max(int(np.ceil(max(lo[r], -1.0))), 0)
+        c1[r] = min(int(np.floor(min(hi[r], float(w)))), w - 1)
     return r0, r1
-
-
-@nb.njit(cache=True)
-def _fill_hull(
-    hull: np.ndarray, n: int, img: np.ndarray, value: int, c0: np.ndarray, c1: np.ndarray
-) -> None:
-    """Set every pixel of ``img`` (h, w) whose centre lies in the convex polygon to ``value``
-    (c0, c1 (h,) int32 scratch for :func:`_polygon_spans`)."""
-    h, w = img.shape
-    r0, r1 = _polygon_spans(hull, n, h, w, c0, c1)
-    for r in range(r0, r1 + 1):
-        for c in range(c0[r], c1[r] + 1):
-            img[r, c] = value
 
 
 @nb.njit(cache=True, parallel=True)
@@ -276,26 +248,33 @@ def _rasterize(
     rot (N, P, 3, 3), org (N, P, 3); ends (P, 2, 3); axes (P, 2, 3); radii (P, 2, 2);
     out (N, h, w) uint8, zeroed by the caller. With ``labels`` false every covered pixel is 1;
     with ``labels`` true pixels get part index + 1, nearer parts (by mean ring depth) drawn last.
+    A part with a ring point nearer than NEAR_MM is not drawn.
     """
     n_states, n_parts = rot.shape[0], rot.shape[1]
-    m = 2 * ring.shape[0]
-    h = out.shape[1]
+    k = ring.shape[0]
+    h, w = out.shape[1], out.shape[2]
+    local = _local_rings(ends, axes, radii, ring)
     for s in nb.prange(n_states):
-        c0 = np.empty(h, dtype=np.int32)
-        c1 = np.empty(h, dtype=np.int32)
-        pts = np.empty((m, 2))
-        hulls = np.empty((n_parts, m + 1, 2))
-        counts = np.zeros(n_parts, dtype=np.int64)
+        mt = np.empty(12)
+        xyz = np.empty((3, 2 * k))
+        pts = np.empty((2 * k, 2))
+        lo = np.empty(h)
+        hi = np.empty(h)
+        c0 = np.empty((n_parts, h), dtype=np.int32)
+        c1 = np.empty((n_parts, h), dtype=np.int32)
+        rows = np.empty((n_parts, 2), dtype=np.int64)
         depths = np.empty(n_parts)
         for p in range(n_parts):
-            counts[p], depths[p] = _part_hull(
-                rot[s, p], org[s, p], ends[p], axes[p], radii[p], cam, f, ring, pts, hulls[p]
-            )
-        if labels:
-            order = np.argsort(-depths)
-            for i in range(n_parts):
-                p = order[i]
-                _fill_hull(hulls[p], counts[p], out[s], p + 1, c0, c1)
-        else:
-            for p in range(n_parts):
-                _fill_hull(hulls[p], counts[p], out[s], 1, c0, c1)
+            _compose(rot[s, p], org[s, p], cam, mt)
+            near, depths[p] = _project_rings(mt, local[p], cam, f, xyz, pts)
+            if near < NEAR_MM:
+                rows[p, 0], rows[p, 1] = 0, -1
+            else:
+                rows[p, 0], rows[p, 1] = _cone_spans(pts, k, h, w, lo, hi, c0[p], c1[p])
+        order = np.argsort(-depths) if labels else np.arange(n_parts)
+        for i in range(n_parts):
+            p = order[i]
+            value = p + 1 if labels else 1
+            for r in range(rows[p, 0], rows[p, 1] + 1):
+                for c in range(c0[p, r], c1[p, r] + 1):
+                    out[s, r, c] = value

@@ -11,10 +11,20 @@ end ellipses, and a pinhole camera maps the convex hull of a set onto the convex
 image. So each part is drawn as the convex hull of its two projected end rings. Each ring is
 sampled at ``K = 16`` points on an ellipse scaled by ``sqrt(2 pi / (K sin(2 pi / K)))`` (1.013),
 so that the inscribed 16-gon has the area of the ellipse; the points go through the full lens
-model including distortion (which bends straight contour lines slightly: the hull of the
-distorted samples is used). A pixel belongs to the part when its centre lies inside the hull.
-The error against the exact image is a ring of at most about 1% of the radius. A part with any
-ring point closer than 10 mm to the camera plane is not drawn.
+model including distortion (which bends straight contour lines slightly). A pixel belongs to
+the part when its centre lies inside. The error against the exact image is a ring of at most
+about 1% of the radius (``ring_points`` sets K; fewer points are cheaper and coarser). A part
+with any ring point closer than 10 mm to the camera plane is not drawn.
+
+Row spans without a hull
+------------------------
+The sampled cone is a convex polyhedron: two K-gons (the same ellipse scaled, in parallel
+planes) joined by K planar trapezoids. The outline of a convex polyhedron's image is made of
+its edges between a face seen from the front and one seen from the back. So each image row's
+span is the extent, in that row, of the ring edges and of the generator edges where the
+projected side faces change orientation: no sorting and no hull construction, work linear in
+the rows and ring points. Tests check the spans against Qhull's hull of the same projected
+points (equal but for a pixel where the lens model bends a ring).
 
 For part labels, the parts are painted far to near by the mean depth of their ring points (a
 painter's algorithm: exact for parts that do not overlap in depth, approximate where they do).
@@ -23,8 +33,6 @@ References
 ----------
 .. [1] L. Sigal, A. O. Balan and M. J. Black, "HumanEva: Synchronized video and motion capture
    dataset and baseline algorithm for evaluation of articulated human motion", IJCV 87, 2010.
-.. [2] A. M. Andrew, "Another efficient algorithm for convex hulls in two dimensions",
-   Information Processing Letters 9(5), 1979.
 """
 
 from __future__ import annotations
