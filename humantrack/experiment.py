@@ -43,14 +43,14 @@ from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.jobs import synthesize_default
 from humantrack.metrics import pose_error_3d
 from humantrack.record.rerun_sink import RerunSink
-from humantrack.render.rasterize import RING_POINTS, block_downsample
+from humantrack.render.rasterize import block_downsample
 from humantrack.runner import FramePacket, RunContext
 from humantrack.silhouette.chain import baseline_silhouette, improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.stages import sequence_backgrounds
 from humantrack.tracking.apf import APFConfig
 from humantrack.tracking.body_model import sigma_from_states
-from humantrack.tracking.tracker import BodyTracker, TrackerConfig
+from humantrack.tracking.tracker import TRACKER_RING_POINTS, BodyTracker, TrackerConfig
 
 __all__ = [
     "METHODS",
@@ -136,7 +136,7 @@ def track_clip(
     sigma: np.ndarray | None = None,
     first_silhouettes: list[np.ndarray] | None = None,
     fit_shape: bool = True,
-    ring_points: int = RING_POINTS,
+    ring_points: int = TRACKER_RING_POINTS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Track a clip from its first ground-truth state; returns states (T, D) and 3-D errors (T,).
 
@@ -208,7 +208,7 @@ def paper_experiment(
     log: Callable[[str], None] = print,
     sigma: str = "default",
     fit_shape: bool = True,
-    ring_points: int = RING_POINTS,
+    ring_points: int = TRACKER_RING_POINTS,
 ) -> ExperimentResult:
     """Run the three methods on the clips for every seed; write the outputs (module notes).
 

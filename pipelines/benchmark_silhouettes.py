@@ -29,24 +29,18 @@ from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.silhouette.shadow import hsv_of, shadow_mask_hsv
 from humantrack.stages import sequence_backgrounds
 
+STAGES = ("eq5", "eq6", "cleanup", "feature", "levelset", "final cleanup")
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--clip", default="walk")
-    parser.add_argument("--frames", type=int, default=40, help="frames timed (default: 40)")
-    parser.add_argument("--out", type=Path, help="CSV of the per-stage medians")
-    args = parser.parse_args()
 
-    (folder,) = synthesize_default(clips=[args.clip], record=False)
+def measure(clip: str, n_frames: int) -> tuple[dict[str, float], int]:
+    """Median seconds per view-frame of every stage (and ``"baseline"``) over the clip's first
+    ``n_frames`` frames, the first frame untimed (warm-up); and the number of samples."""
+    (folder,) = synthesize_default(clips=[clip], record=False)
     seq = Sequence(folder)
     config = SilhouetteConfig()
     backgrounds = sequence_backgrounds(seq, config)
-    frames = list(seq.frames(0, args.frames))
-    times: dict[str, list[float]] = {
-        k: [] for k in ("eq5", "eq6", "cleanup", "feature", "levelset", "final cleanup")
-    }
-    times["baseline"] = []
-    for rep, frame in enumerate(frames):
+    times: dict[str, list[float]] = {k: [] for k in (*STAGES, "baseline")}
+    for rep, frame in enumerate(seq.frames(0, n_frames)):
         for cam in seq.camera_names:
             image, bg = frame.images[cam], backgrounds[cam]
             t = [time.perf_counter()]
@@ -69,13 +63,24 @@ def main() -> int:
             for k, key in enumerate(times):
                 times[key].append(t[k + 1] - t[k])
     med = {k: statistics.median(v) for k, v in times.items()}
-    chain = sum(v for k, v in med.items() if k != "baseline")
+    med["improved chain"] = sum(med[k] for k in STAGES)
+    return med, len(times["eq5"])
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--clip", default="walk")
+    parser.add_argument("--frames", type=int, default=40, help="frames timed (default: 40)")
+    parser.add_argument("--out", type=Path, help="CSV of the per-stage medians")
+    args = parser.parse_args()
+    med, samples = measure(args.clip, args.frames)
     print(
         f"{os.cpu_count()} cores, numba threads {numba.get_num_threads()}; clip {args.clip}, "
-        f"{args.frames - 1} frames x {len(seq.camera_names)} views, 656 x 490, medians:"
+        f"{samples} view-frames, 656 x 490, medians:"
     )
-    for k, v in med.items():
-        print(f"  {k:<14} {1e3 * v:6.2f} ms")
+    for k in STAGES:
+        print(f"  {k:<14} {1e3 * med[k]:6.2f} ms")
+    chain = med["improved chain"]
     print(f"  improved chain {1e3 * chain:6.2f} ms per view-frame = {1 / chain:5.1f} view-frames/s")
     base = med["baseline"]
     print(f"  baseline       {1e3 * base:6.2f} ms = {1 / base:5.1f} view-frames/s")
@@ -84,10 +89,8 @@ def main() -> int:
         with args.out.open("w", newline="", encoding="utf-8") as f:
             out = csv.writer(f)
             out.writerow(["stage", "median_ms", "view_frames_per_s", "samples"])
-            rows = [*med.items(), ("improved chain", chain)]
-            for key, value in rows:
-                n = len(times.get(key, times["eq5"]))
-                out.writerow([key, f"{1e3 * value:.3f}", f"{1 / value:.1f}", n])
+            for key, value in med.items():
+                out.writerow([key, f"{1e3 * value:.3f}", f"{1 / value:.1f}", samples])
         print(f"wrote {args.out}")
     return 0
 

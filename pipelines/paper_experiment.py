@@ -35,7 +35,7 @@ def main() -> int:
         "--no-fit-shape", action="store_true", help="keep the stature-ratio radii (no fit)"
     )
     parser.add_argument(
-        "--ring-points", type=int, default=None, help="samples per cone end ring (default: 16)"
+        "--ring-points", type=int, default=None, help="samples per cone end ring (default: 8)"
     )
     args = parser.parse_args()
     extra = {} if args.ring_points is None else {"ring_points": args.ring_points}

@@ -103,3 +103,21 @@ def test_velocity_prediction_moves_the_start_by_the_last_change(walk):
     np.testing.assert_allclose(tracker.velocity, first - clip.states[0])
     with pytest.raises(ValueError, match="velocity_gain"):
         TrackerConfig(velocity_gain=-1.0)
+
+
+def test_ring_points_and_threads_are_checked_and_threads_do_not_change_results(walk):
+    from humantrack.errors import InputError
+
+    for bad in (2, 65, 8.0, True):
+        with pytest.raises(InputError, match="ring_points"):
+            TrackerConfig(ring_points=bad)
+    with pytest.raises(InputError, match="threads"):
+        TrackerConfig(threads="yes")
+    clip, cams, sils = walk
+    results = []
+    for threads in (True, False):
+        config = TrackerConfig(apf=APFConfig(layers=2, particles=80), threads=threads)
+        tracker = BodyTracker(clip.shape, cams, config, np.random.default_rng(3))
+        tracker.initialise(clip.states[0])
+        results.append(np.stack([tracker.step(s).state for s in sils[:3]]))
+    np.testing.assert_array_equal(results[0], results[1])  # threads split states, nothing else

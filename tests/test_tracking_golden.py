@@ -34,8 +34,9 @@ def test_paper_configuration_tracks_the_studio_jog_within_bound(jog):
         seq, sils["improved"], "equal", 0, APFConfig(), 4, None, sils["improved_first"][0]
     )
     assert states.shape == (FRAMES, 32) and np.all(np.isfinite(states))
-    # Measured (python, this machine): 49.2 mm for seed 0, 37-55 mm over seeds 0-5; the old
-    # Sigma without the radius fit gave about 80 mm, a lost track is well over 100.
+    # Measured (python, this machine; 8 ring points, the default): 45.9 mm for seed 0, 45-61 mm
+    # over seeds 0-5 (16 points: 38-54); the old Sigma without the radius fit gave about 80 mm,
+    # a lost track is well over 100.
     assert errors.mean() < 70.0, errors.round(1)
     again = track_clip(
         seq, sils["improved"], "equal", 0, APFConfig(), 4, None, sils["improved_first"][0]

@@ -27,7 +27,8 @@ def _pixel(cam: np.ndarray, xc: float, yc: float, zc: float, f: float) -> tuple[
     u = cam[0] * ad + cam[4] * bd + cam[2]
     v = cam[1] * bd + cam[3]
     half = 0.5 * (f - 1.0)
-    return (u - half) / f, (v - half) / f
+    inv = 1.0 / f  # exact for the scales 1, 2 and 4, so the same as dividing by f
+    return (u - half) * inv, (v - half) * inv
 
 
 @nb.njit(cache=True, inline="always")
@@ -191,10 +192,10 @@ def _cone_spans(
 
     The sampled cone is a convex polyhedron whose side faces are planar trapezoids (both rings
     are the same ellipse scaled, in parallel planes), so the outline of its image is made of its
-    own edges: ring edges, and the generator edges between a side face seen from the front and
-    one seen from the back (where the sign of :func:`_face_turn` changes). Every edge of the
-    polyhedron lies inside the image of the hull, so each row's span is the extent of the ring
-    edges and those generators in that row; no sorting, no hull.
+    own edges between a face seen from the front and one seen from the back (by the sign of the
+    face's projected area, :func:`_face_turn` for the sides): generators and ring edges. Every
+    edge of the polyhedron lies inside the image of the hull, so each row's span is the extent
+    of those edges in that row (an extra edge changes nothing); no sorting, no hull.
     """
     m = 2 * k
     vmin = np.inf
@@ -210,19 +211,27 @@ def _cone_spans(
     for r in range(r0, r1 + 1):
         lo[r] = np.inf
         hi[r] = -np.inf
-    for e in range(2):
-        base = e * k
-        for i in range(k):
-            j = i + 1 if i + 1 < k else 0
-            _edge_rows(
-                pts[base + i, 0], pts[base + i, 1], pts[base + j, 0], pts[base + j, 1],
-                r0, r1, lo, hi,
-            )  # fmt: skip
+    # A face is seen from the front or back by the sign of its projected area, its vertices in
+    # the surface's order: side face i is (a_i, a_i+1, b_i+1, b_i), so cap 0 runs against ring
+    # 0's sample order and cap 1 along ring 1's. An edge is outline where its faces differ.
+    area0 = 0.0
+    area1 = 0.0
+    for i in range(k):
+        j = i + 1 if i + 1 < k else 0
+        area0 += pts[i, 0] * pts[j, 1] - pts[j, 0] * pts[i, 1]
+        area1 += pts[k + i, 0] * pts[k + j, 1] - pts[k + j, 0] * pts[k + i, 1]
+    face0 = -np.sign(area0)
+    face1 = np.sign(area1)
     prev = np.sign(_face_turn(pts, k, k - 1))
     for i in range(k):
+        j = i + 1 if i + 1 < k else 0
         turn = np.sign(_face_turn(pts, k, i))
-        if turn != prev:
+        if turn != prev:  # generator i, between side faces i - 1 and i
             _edge_rows(pts[i, 0], pts[i, 1], pts[k + i, 0], pts[k + i, 1], r0, r1, lo, hi)
+        if turn != face0:  # ring 0's edge i, between side face i and cap 0
+            _edge_rows(pts[i, 0], pts[i, 1], pts[j, 0], pts[j, 1], r0, r1, lo, hi)
+        if turn != face1:  # ring 1's edge i, between side face i and cap 1
+            _edge_rows(pts[k + i, 0], pts[k + i, 1], pts[k + j, 0], pts[k + j, 1], r0, r1, lo, hi)
         prev = turn
     for r in range(r0, r1 + 1):
         c0[r] = max(int(np.ceil(max(lo[r], -1.0))), 0)

@@ -25,14 +25,16 @@ from humantrack.camera import Camera
 from humantrack.errors import InputError
 from humantrack.likelihood.edge import edge_map
 from humantrack.likelihood.fusion import view_weights
-from humantrack.render.rasterize import RING_POINTS, scaled_size
+from humantrack.render.rasterize import scaled_size
 from humantrack.tracking.apf import AnnealedParticleFilter, APFConfig, LayerCallback
 from humantrack.tracking.body_model import BodyTrackingModel, default_sigma
 from humantrack.tracking.shape_fit import ShapeFit, fit_radii
 
-__all__ = ["TrackerConfig", "FrameEstimate", "BodyTracker"]
+__all__ = ["TRACKER_RING_POINTS", "TrackerConfig", "FrameEstimate", "BodyTracker"]
 
 FUSIONS = ("equal", "adaptive")
+#: Samples per cone end ring in the tracker's silhouette cost (see ``TrackerConfig``).
+TRACKER_RING_POINTS = 8
 
 
 @dataclass(frozen=True)
@@ -68,9 +70,12 @@ class TrackerConfig:
         outlines (:mod:`humantrack.likelihood.edge`), in [0, 1]. 0 (the paper's experiment)
         turns it off; > 0 needs the frames' images. At most 10.
     ring_points : int
-        Samples on each end ring of a cone in the silhouette cost's model (3 to 64). Fewer are
-        faster (projection, sort and hull are linear in them); the polygon's area error is
-        measured in ``tests/test_likelihood_scanline.py`` and the 3-D error in the README.
+        Samples on each end ring of a cone in the silhouette cost's model (3 to 64; default
+        :data:`TRACKER_RING_POINTS` = 8, where the rasteriser's drawings use 16). A part's cost
+        grows with them. Measured on the studio clips (method 3 of the paper's experiment, 5
+        seeds, 1/4), 8 points were level with 16 or better on every clip (jog 63.7 against
+        68.2 mm, balance 66.0 against 82.9, walk 59.3 against 58.9) and faster; see the
+        README's performance section.
     threads : bool
         Score each layer's particles on all of Numba's threads (``NUMBA_NUM_THREADS``); False
         keeps the likelihood in the calling thread (for a machine busy with other work, where
@@ -85,7 +90,7 @@ class TrackerConfig:
     fit_shape: bool = True
     fit_scale: int = 2
     edge_weight: float = 0.0
-    ring_points: int = RING_POINTS
+    ring_points: int = TRACKER_RING_POINTS
     threads: bool = True
 
     def __post_init__(self) -> None:
