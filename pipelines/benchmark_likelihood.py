@@ -11,7 +11,13 @@ from humantrack.body.kinematics import forward_kinematics
 from humantrack.likelihood import _scanline
 from humantrack.likelihood.counting import multiview_counts, prepare_silhouettes
 from humantrack.likelihood.silhouette import overlap_counts
-from humantrack.render._kernels import _compose, _cone_spans, _local_rings, _project_rings
+from humantrack.render._kernels import (
+    _columns,
+    _compose,
+    _cone_extent,
+    _local_rings,
+    _project_rings,
+)
 from humantrack.render._reference import render_masks_reference
 from humantrack.render.rasterize import (
     _cone_arrays,
@@ -76,8 +82,9 @@ def likelihood_rows(clip: Clip, repeats: int, n: int = 200, n_numpy: int = 3) ->
 @nb.njit(cache=False, error_model="numpy")
 def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # noqa: ANN001
     """``_scanline._count_range`` for all states in one thread, stopped after ``stages`` steps
-    (1: compose and project; 2: and the cone spans; 3: and the bits and their counts, the
-    whole kernel). Mirrors the library's loop for timing only; stage 3 is checked against it."""
+    (1: compose and project; 2: and the cones' row extents; 3: and the columns, bits and their
+    counts, the whole kernel). Mirrors the library's loop for timing only; stage 3 is checked
+    against it."""
     n_parts, m = local.shape[0], local.shape[1]
     h_max, n_words = sil_bits.shape[1], sil_bits.shape[2]
     mt = np.empty(12)
@@ -85,8 +92,6 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
     pts = np.empty((m, 2))
     lo = np.empty(h_max)
     hi = np.empty(h_max)
-    c0 = np.empty(h_max, dtype=np.int32)
-    c1 = np.empty(h_max, dtype=np.int32)
     bits = np.zeros((h_max, n_words), dtype=np.uint64)
     wlo = np.full(h_max, n_words, dtype=np.int64)
     whi = np.full(h_max, -1, dtype=np.int64)
@@ -98,21 +103,22 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
             top, bottom = h, -1
             for p in range(n_parts):
                 _compose(rot[s, p], org[s, p], cam, mt)
-                near, _ = _project_rings(mt, local[p], cam, f, xyz, pts)
+                near, _, vmin, vmax = _project_rings(mt, local[p], cam, f, xyz, pts)
                 if near < 10.0:
                     continue
                 if stages == 1:
                     sink += pts[0, 0]
                     continue
-                r0, r1 = _cone_spans(pts, m // 2, h, w, lo, hi, c0, c1)
+                r0, r1 = _cone_extent(pts, m // 2, vmin, vmax, h, lo, hi)
                 if stages == 2:
-                    sink += r1 - r0
+                    sink += r1 - r0 + lo[r0]
                     continue
                 for r in range(r0, r1 + 1):
-                    if c0[r] <= c1[r]:
-                        _scanline._set_bits(bits[r], c0[r], c1[r])
-                        wlo[r] = min(wlo[r], c0[r] >> 6)
-                        whi[r] = max(whi[r], c1[r] >> 6)
+                    c0, c1 = _columns(lo[r], hi[r], w)
+                    if c0 <= c1:
+                        _scanline._set_bits(bits[r], c0, c1)
+                        wlo[r] = min(wlo[r], c0 >> 6)
+                        whi[r] = max(whi[r], c1 >> 6)
                 if r0 <= r1:
                     top, bottom = min(top, r0), max(bottom, r1)
             if stages == 3:
@@ -123,7 +129,8 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
 
 
 def kernel_split_rows(clip: Clip, repeats: int, n: int = 200) -> list[dict]:
-    """Microseconds per view-evaluation of each step of the counting kernel, in one thread,
+    """Microseconds per view-evaluation of each step of the counting kernel (projection, row
+    extents, columns + bits + counts), in one thread,
     for 200 particles in the rig's views (the tracker's layer)."""
     poses = forward_kinematics(clip.particles(n), clip.shape)
     rot, org = np.ascontiguousarray(poses.rotations), np.ascontiguousarray(poses.origins)
@@ -150,7 +157,7 @@ def kernel_split_rows(clip: Clip, repeats: int, n: int = 200) -> list[dict]:
                     "scale": scale,
                     "ring_points": points,
                     "projection_us": 1e6 * per_eval[0],
-                    "spans_us": 1e6 * (per_eval[1] - per_eval[0]),
+                    "extents_us": 1e6 * (per_eval[1] - per_eval[0]),
                     "bits_counting_us": 1e6 * (per_eval[2] - per_eval[1]),
                     "total_us": 1e6 * per_eval[2],
                 }

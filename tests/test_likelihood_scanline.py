@@ -197,26 +197,28 @@ def test_kernels_match_py_func(scene) -> None:
         for p in range(15):
             pts, xyz = np.zeros((m, 2)), np.empty((3, m))
             render_kernels._compose.py_func(few.rotations[s, p], few.origins[s, p], cam, mt)
-            near, depth = render_kernels._project_rings.py_func(mt, local[p], cam, 4.0, xyz, pts)
+            got = render_kernels._project_rings.py_func(mt, local[p], cam, 4.0, xyz, pts)
             pts_jit = np.zeros_like(pts)
-            assert (near, depth) == render_kernels._project_rings(
-                mt, local[p], cam, 4.0, xyz, pts_jit
-            )
+            assert got == render_kernels._project_rings(mt, local[p], cam, 4.0, xyz, pts_jit)
             np.testing.assert_array_equal(pts, pts_jit)
+            near, _, vmin, vmax = got
             if near < render_kernels.NEAR_MM:
                 continue
+            assert (vmin, vmax) == (pts[:, 1].min(), pts[:, 1].max())
             lo, hi = np.empty(h), np.empty(h)
-            c0, c1 = np.zeros(h, np.int32), np.zeros(h, np.int32)
-            r0, r1 = render_kernels._cone_spans.py_func(pts, m // 2, h, w, lo, hi, c0, c1)
-            c0j, c1j = np.zeros(h, np.int32), np.zeros(h, np.int32)
-            assert (r0, r1) == render_kernels._cone_spans(pts, m // 2, h, w, lo, hi, c0j, c1j)
-            np.testing.assert_array_equal(c0[r0 : r1 + 1], c0j[r0 : r1 + 1])
-            np.testing.assert_array_equal(c1[r0 : r1 + 1], c1j[r0 : r1 + 1])
+            r0, r1 = render_kernels._cone_extent.py_func(pts, m // 2, vmin, vmax, h, lo, hi)
+            lo_j, hi_j = np.empty(h), np.empty(h)
+            assert (r0, r1) == render_kernels._cone_extent(pts, m // 2, vmin, vmax, h, lo_j, hi_j)
+            np.testing.assert_array_equal(lo[r0 : r1 + 1], lo_j[r0 : r1 + 1])
+            np.testing.assert_array_equal(hi[r0 : r1 + 1], hi_j[r0 : r1 + 1])
             for r in range(r0, r1 + 1):
-                if c0[r] <= c1[r]:
-                    _scanline._set_bits.py_func(bits[r], int(c0[r]), int(c1[r]))
-                    wlo[r] = min(wlo[r], c0[r] >> 6)
-                    whi[r] = max(whi[r], c1[r] >> 6)
+                c0, c1 = render_kernels._columns.py_func(lo[r], hi[r], w)
+                assert (c0, c1) == render_kernels._columns(lo[r], hi[r], w)
+                assert (c0, c1) == (max(np.ceil(lo[r]), 0), min(np.floor(hi[r]), w - 1))
+                if c0 <= c1:
+                    _scanline._set_bits.py_func(bits[r], c0, c1)
+                    wlo[r] = min(wlo[r], c0 >> 6)
+                    whi[r] = max(whi[r], c1 >> 6)
             if r0 <= r1:
                 top, bottom = min(top, r0), max(bottom, r1)
         union = np.unpackbits(bits.view(np.uint8), axis=1, bitorder="little")[:, :w] > 0
@@ -242,11 +244,12 @@ def _hull_pixels(pts: np.ndarray, h: int, w: int) -> np.ndarray | None:
 
 def _span_pixels(pts: np.ndarray, k: int, h: int, w: int) -> np.ndarray:
     lo, hi = np.empty(h), np.empty(h)
-    c0, c1 = np.zeros(h, np.int32), np.zeros(h, np.int32)
-    r0, r1 = render_kernels._cone_spans(pts, k, h, w, lo, hi, c0, c1)
+    vmin, vmax = pts[:, 1].min(), pts[:, 1].max()
+    r0, r1 = render_kernels._cone_extent(pts, k, vmin, vmax, h, lo, hi)
     out = np.zeros((h, w), bool)
     for r in range(r0, r1 + 1):
-        out[r, c0[r] : c1[r] + 1] = True
+        c0, c1 = render_kernels._columns(lo[r], hi[r], w)
+        out[r, c0 : c1 + 1] = True
     return out
 
 
@@ -271,7 +274,7 @@ def test_cone_spans_equal_the_hull_of_the_ring_points(k: int) -> None:
         org = rng.normal([0.0, 0.0, 900.0], 600.0)
         local = render_kernels._local_rings(ends, axes, radii, ring)[0]
         render_kernels._compose(rot, org, cam, mt)
-        near, _ = render_kernels._project_rings(mt, local, cam, 4.0, xyz, pts)
+        near = render_kernels._project_rings(mt, local, cam, 4.0, xyz, pts)[0]
         if near < render_kernels.NEAR_MM:
             continue
         got = _span_pixels(pts, k, h, w)

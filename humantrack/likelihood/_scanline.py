@@ -4,7 +4,7 @@
 The counts ``|M|`` and ``|M and S|`` of a model mask ``M`` against a silhouette ``S`` are found
 without drawing ``M`` pixel by pixel, from the rasteriser's own pieces
 (:mod:`humantrack.render._kernels`: the composed camera-from-part transform, the lens model and
-each cone's row spans from its outline edges, ``_cone_spans``), so the counts equal those of
+each cone's row extents from its outline edges, ``_cone_extent``), so the counts equal those of
 the drawn masks exactly. Each part's spans are OR-ed into a row-wise bit mask (64 columns per
 word), and the union is counted word by word: ``|M|`` as the bits set, ``|M and S|`` as the
 bits set in the AND with the silhouette packed the same way. Only the touched words are counted
@@ -24,8 +24,9 @@ import numpy as np
 
 from humantrack.render._kernels import (
     NEAR_MM,
+    _columns,
     _compose,
-    _cone_spans,
+    _cone_extent,
     _local_rings,
     _project_rings,
 )
@@ -124,8 +125,6 @@ def _count_range(
     pts = np.empty((m, 2))
     lo = np.empty(h_max)
     hi = np.empty(h_max)
-    c0 = np.empty(h_max, dtype=np.int32)
-    c1 = np.empty(h_max, dtype=np.int32)
     bits = np.zeros((h_max, n_words), dtype=np.uint64)
     wlo = np.full(h_max, n_words, dtype=np.int64)
     whi = np.full(h_max, -1, dtype=np.int64)
@@ -138,15 +137,16 @@ def _count_range(
             bottom = -1
             for p in range(n_parts):
                 _compose(rot[s, p], org[s, p], cam, mt)
-                near, _ = _project_rings(mt, local[p], cam, f, xyz, pts)
+                near, _, vmin, vmax = _project_rings(mt, local[p], cam, f, xyz, pts)
                 if near < NEAR_MM:
                     continue
-                r0, r1 = _cone_spans(pts, m // 2, h, w, lo, hi, c0, c1)
+                r0, r1 = _cone_extent(pts, m // 2, vmin, vmax, h, lo, hi)
                 for r in range(r0, r1 + 1):
-                    if c0[r] <= c1[r]:
-                        _set_bits(bits[r], c0[r], c1[r])
-                        wlo[r] = min(wlo[r], c0[r] >> 6)
-                        whi[r] = max(whi[r], c1[r] >> 6)
+                    c0, c1 = _columns(lo[r], hi[r], w)
+                    if c0 <= c1:
+                        _set_bits(bits[r], c0, c1)
+                        wlo[r] = min(wlo[r], c0 >> 6)
+                        whi[r] = max(whi[r], c1 >> 6)
                 if r0 <= r1:
                     top = min(top, r0)
                     bottom = max(bottom, r1)

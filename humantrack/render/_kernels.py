@@ -112,12 +112,13 @@ def _local_rings(
 @nb.njit(cache=True, error_model="numpy")
 def _project_rings(
     mt: np.ndarray, local: np.ndarray, cam: np.ndarray, f: float, xyz: np.ndarray, pts: np.ndarray
-) -> tuple[float, float]:
+) -> tuple[float, float, float, float]:
     """Project one cone's ring points (local (2K, 3), part frame) by the camera-from-part
     transform mt (:func:`_compose`) into pts (2K, 2) pixels at 1/f; xyz (3, 2K) scratch.
 
-    Returns ``(nearest depth, mean depth)``; when the nearest is below NEAR_MM, pts is not
-    written. The points go to the camera frame in one branch-free loop and are checked after.
+    Returns ``(nearest depth, mean depth, v_min, v_max)``, v the pixel rows of the points;
+    when the nearest is below NEAR_MM, pts is not written (and v_min > v_max). The points go to
+    the camera frame in one branch-free loop and are checked after.
     """
     m = local.shape[0]
     near = np.inf
@@ -130,10 +131,16 @@ def _project_rings(
         near = min(near, zc)
         total += zc
     if near < NEAR_MM:
-        return near, total / m
+        return near, total / m, np.inf, -np.inf
+    vmin = np.inf
+    vmax = -np.inf
     for i in range(m):
-        pts[i, 0], pts[i, 1] = _pixel(cam, xyz[0, i], xyz[1, i], xyz[2, i], f)
-    return near, total / m
+        u, v = _pixel(cam, xyz[0, i], xyz[1, i], xyz[2, i], f)
+        pts[i, 0] = u
+        pts[i, 1] = v
+        vmin = min(vmin, v)
+        vmax = max(vmax, v)
+    return near, total / m, vmin, vmax
 
 
 @nb.njit(cache=True, inline="always")
@@ -171,24 +178,26 @@ def _face_turn(pts: np.ndarray, k: int, i: int) -> float:
     return du * ev - dv * eu
 
 
+@nb.njit(cache=True, inline="always")
+def _columns(lo: float, hi: float, w: int) -> tuple[int, int]:
+    """Columns ``c0..c1`` (clipped to ``0..w-1``; none when c0 > c1) whose pixel centres lie in
+    ``[lo, hi]``; clamped before the conversion, so far-off values cannot overflow an int."""
+    c0 = max(int(np.ceil(max(lo, -1.0))), 0)
+    c1 = min(int(np.floor(min(hi, float(w)))), w - 1)
+    return c0, c1
+
+
 @nb.njit(cache=True, error_model="numpy")
-def _cone_spans(
-    pts: np.ndarray,
-    k: int,
-    h: int,
-    w: int,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    c0: np.ndarray,
-    c1: np.ndarray,
+def _cone_extent(
+    pts: np.ndarray, k: int, vmin: float, vmax: float, h: int, lo: np.ndarray, hi: np.ndarray
 ) -> tuple[int, int]:
-    """Pixel spans, row by row, of the projection of one cone (the convex hull of its rings).
+    """Row by row, the extent in u of the projection of one cone (the hull of its rings).
 
     pts (2K, 2): ring 0 then ring 1 in pixels, sample k of both rings on one generator line;
-    h, w the image size; lo, hi (>= h,) float64 and c0, c1 (>= h,) int32 scratch, c0/c1 written
-    for the returned rows. Returns ``(r0, r1)``: row r in ``r0..r1`` (clipped to the image) holds
-    the columns ``c0[r]..c1[r]`` whose pixel centre lies inside (none when ``c0[r] > c1[r]``);
-    ``r0 > r1`` when nothing is in the image.
+    vmin, vmax their smallest and largest v (:func:`_project_rings`); h the image height; lo,
+    hi (>= h,) float64, written for the returned rows. Returns ``(r0, r1)``: row r in
+    ``r0..r1`` (clipped to the image) meets the projection in u from ``lo[r]`` to ``hi[r]``
+    (the pixel columns are :func:`_columns` of them); ``r0 > r1`` when no row is in the image.
 
     The sampled cone is a convex polyhedron whose side faces are planar trapezoids (both rings
     are the same ellipse scaled, in parallel planes), so the outline of its image is made of its
@@ -197,12 +206,6 @@ def _cone_spans(
     edge of the polyhedron lies inside the image of the hull, so each row's span is the extent
     of those edges in that row (an extra edge changes nothing); no sorting, no hull.
     """
-    m = 2 * k
-    vmin = np.inf
-    vmax = -np.inf
-    for i in range(m):
-        vmin = min(vmin, pts[i, 1])
-        vmax = max(vmax, pts[i, 1])
     # Clamped before the conversion, so far-off points cannot overflow an int.
     r0 = max(int(np.ceil(max(vmin, -1.0))), 0)
     r1 = min(int(np.floor(min(vmax, float(h)))), h - 1)
@@ -233,9 +236,6 @@ def _cone_spans(
         if turn != face1:  # ring 1's edge i, between side face i and cap 1
             _edge_rows(pts[k + i, 0], pts[k + i, 1], pts[k + j, 0], pts[k + j, 1], r0, r1, lo, hi)
         prev = turn
-    for r in range(r0, r1 + 1):
-        c0[r] = max(int(np.ceil(max(lo[r], -1.0))), 0)
-        c1[r] = min(int(np.floor(min(hi[r], float(w)))), w - 1)
     return r0, r1
 
 
@@ -267,23 +267,22 @@ def _rasterize(
         mt = np.empty(12)
         xyz = np.empty((3, 2 * k))
         pts = np.empty((2 * k, 2))
-        lo = np.empty(h)
-        hi = np.empty(h)
-        c0 = np.empty((n_parts, h), dtype=np.int32)
-        c1 = np.empty((n_parts, h), dtype=np.int32)
+        lo = np.empty((n_parts, h))
+        hi = np.empty((n_parts, h))
         rows = np.empty((n_parts, 2), dtype=np.int64)
         depths = np.empty(n_parts)
         for p in range(n_parts):
             _compose(rot[s, p], org[s, p], cam, mt)
-            near, depths[p] = _project_rings(mt, local[p], cam, f, xyz, pts)
+            near, depths[p], vmin, vmax = _project_rings(mt, local[p], cam, f, xyz, pts)
             if near < NEAR_MM:
                 rows[p, 0], rows[p, 1] = 0, -1
             else:
-                rows[p, 0], rows[p, 1] = _cone_spans(pts, k, h, w, lo, hi, c0[p], c1[p])
+                rows[p, 0], rows[p, 1] = _cone_extent(pts, k, vmin, vmax, h, lo[p], hi[p])
         order = np.argsort(-depths) if labels else np.arange(n_parts)
         for i in range(n_parts):
             p = order[i]
             value = p + 1 if labels else 1
             for r in range(rows[p, 0], rows[p, 1] + 1):
-                for c in range(c0[p, r], c1[p, r] + 1):
+                c0, c1 = _columns(lo[p, r], hi[p, r], w)
+                for c in range(c0, c1 + 1):
                     out[s, r, c] = value
