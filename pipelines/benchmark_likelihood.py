@@ -85,11 +85,11 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
     (1: compose and project; 2: and the cones' row extents; 3: and the columns, bits and their
     counts, the whole kernel). Mirrors the library's loop for timing only; stage 3 is checked
     against it."""
-    n_parts, m = local.shape[0], local.shape[1]
+    n_parts, m = local.shape[0], local.shape[2]
     h_max, n_words = sil_bits.shape[1], sil_bits.shape[2]
     mt = np.empty(12)
     xyz = np.empty((3, m))
-    pts = np.empty((m, 2))
+    pts = np.empty((2, m))
     lo = np.empty(h_max)
     hi = np.empty(h_max)
     bits = np.zeros((h_max, n_words), dtype=np.uint64)
@@ -103,11 +103,11 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
             top, bottom = h, -1
             for p in range(n_parts):
                 _compose(rot[s, p], org[s, p], cam, mt)
-                near, _, vmin, vmax = _project_rings(mt, local[p], cam, f, xyz, pts)
+                near, vmin, vmax = _project_rings(mt, local[p], cam, f, xyz, pts)
                 if near < 10.0:
                     continue
                 if stages == 1:
-                    sink += pts[0, 0]
+                    sink += pts[0, 0] + vmin
                     continue
                 r0, r1 = _cone_extent(pts, m // 2, vmin, vmax, h, lo, hi)
                 if stages == 2:

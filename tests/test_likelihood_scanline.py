@@ -185,7 +185,7 @@ def test_kernels_match_py_func(scene) -> None:
     np.testing.assert_array_equal(
         render_kernels._local_rings.py_func(ends, axes, radii, ring), local
     )
-    m = local.shape[1]
+    m = local.shape[2]
     cam = args[5][1]
     sil = row_bits(smalls[1])
     h, w = smalls[1].shape
@@ -195,16 +195,16 @@ def test_kernels_match_py_func(scene) -> None:
         wlo, whi = np.full(h, sil.shape[1], np.int64), np.full(h, -1, np.int64)
         top, bottom = h, -1
         for p in range(15):
-            pts, xyz = np.zeros((m, 2)), np.empty((3, m))
+            pts, xyz = np.zeros((2, m)), np.empty((3, m))
             render_kernels._compose.py_func(few.rotations[s, p], few.origins[s, p], cam, mt)
             got = render_kernels._project_rings.py_func(mt, local[p], cam, 4.0, xyz, pts)
             pts_jit = np.zeros_like(pts)
             assert got == render_kernels._project_rings(mt, local[p], cam, 4.0, xyz, pts_jit)
             np.testing.assert_array_equal(pts, pts_jit)
-            near, _, vmin, vmax = got
+            near, vmin, vmax = got
             if near < render_kernels.NEAR_MM:
                 continue
-            assert (vmin, vmax) == (pts[:, 1].min(), pts[:, 1].max())
+            assert (vmin, vmax) == (pts[1].min(), pts[1].max())
             lo, hi = np.empty(h), np.empty(h)
             r0, r1 = render_kernels._cone_extent.py_func(pts, m // 2, vmin, vmax, h, lo, hi)
             lo_j, hi_j = np.empty(h), np.empty(h)
@@ -230,10 +230,10 @@ def test_kernels_match_py_func(scene) -> None:
 
 
 def _hull_pixels(pts: np.ndarray, h: int, w: int) -> np.ndarray | None:
-    """Independent: pixel centres inside the Qhull hull of the points, by half-plane tests
-    over the image (None when the points are collinear)."""
+    """Independent: pixel centres inside the Qhull hull of the points (2, n), by half-plane
+    tests over the image (None when the points are collinear)."""
     try:
-        hull = ConvexHull(pts)
+        hull = ConvexHull(pts.T)
     except QhullError:
         return None
     rows, cols = np.mgrid[0:h, 0:w]
@@ -244,7 +244,7 @@ def _hull_pixels(pts: np.ndarray, h: int, w: int) -> np.ndarray | None:
 
 def _span_pixels(pts: np.ndarray, k: int, h: int, w: int) -> np.ndarray:
     lo, hi = np.empty(h), np.empty(h)
-    vmin, vmax = pts[:, 1].min(), pts[:, 1].max()
+    vmin, vmax = pts[1].min(), pts[1].max()
     r0, r1 = render_kernels._cone_extent(pts, k, vmin, vmax, h, lo, hi)
     out = np.zeros((h, w), bool)
     for r in range(r0, r1 + 1):
@@ -262,7 +262,7 @@ def test_cone_spans_equal_the_hull_of_the_ring_points(k: int) -> None:
     ring = ring_samples(k)
     axes = np.array([[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
     h, w = 122, 164
-    mt, xyz, pts = np.empty(12), np.empty((3, 2 * k)), np.empty((2 * k, 2))
+    mt, xyz, pts = np.empty(12), np.empty((3, 2 * k)), np.empty((2, 2 * k))
     compared = 0
     for trial in range(300):
         ends = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, rng.choice([0.0, 300.0, 800.0])]]])

@@ -24,7 +24,7 @@ import numpy as np
 
 from humantrack.body import _kernels
 from humantrack.body.layout import DOFS, MARKER_NAMES, N_DOF, N_PARTS, PARENTS, PART_NAMES
-from humantrack.body.shape import BodyShape
+from humantrack.body.shape import BodyShape, cached_cone_table
 
 __all__ = [
     "PartPoses",
@@ -109,7 +109,7 @@ def forward_kinematics(states: np.ndarray, shape: BodyShape) -> PartPoses:
     n = x.shape[0]
     rot = np.empty((n, N_PARTS, 3, 3))
     org = np.empty((n, N_PARTS, 3))
-    offsets = np.ascontiguousarray(shape.cone_table().offsets)
+    offsets = np.ascontiguousarray(cached_cone_table(shape).offsets)
     kernel = (
         _kernels._forward_kinematics if n >= _PARALLEL_MIN else _kernels._forward_kinematics_serial
     )

@@ -24,6 +24,7 @@ subject's stature and takes lengths from motion capture.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -236,3 +237,25 @@ class BodyShape:
         radii[:, :, 0] = self.radii
         radii[:, :, 1] = self.radii * self.depth_ratio[:, None]
         return ConeTable(offsets, proximal, distal, u, v, radii)
+
+
+def _shape_key(shape: BodyShape) -> tuple:
+    """Every field of a shape as hashable values (arrays as bytes): equal keys, equal tables."""
+    values = (getattr(shape, f.name) for f in dataclasses.fields(shape))
+    return tuple(v.tobytes() if isinstance(v, np.ndarray) else v for v in values)
+
+
+def cached_cone_table(shape: BodyShape) -> ConeTable:
+    """:meth:`BodyShape.cone_table`, kept on the shape object with the key of its fields.
+
+    For the kernels' wrappers, which need the table thousands of times per frame of a track
+    (building it takes longer than scoring a few particles); arrays of the shape changed in
+    place change the key, so the table is rebuilt. The arrays are shared: do not modify them.
+    """
+    key = _shape_key(shape)
+    cached = shape.__dict__.get("_cone_table_cache")
+    if cached is not None and cached[0] == key:
+        return cached[1]
+    table = shape.cone_table()
+    object.__setattr__(shape, "_cone_table_cache", (key, table))
+    return table

@@ -117,12 +117,12 @@ def _count_range(
 ) -> None:
     """Counts of states ``start..stop - 1`` in every view into ``out`` (see
     :func:`_multiview_counts`)."""
-    n_parts, m = local.shape[0], local.shape[1]
+    n_parts, m = local.shape[0], local.shape[2]
     n_views = cams.shape[0]
     h_max, n_words = sil_bits.shape[1], sil_bits.shape[2]
     mt = np.empty(12)
     xyz = np.empty((3, m))
-    pts = np.empty((m, 2))
+    pts = np.empty((2, m))
     lo = np.empty(h_max)
     hi = np.empty(h_max)
     bits = np.zeros((h_max, n_words), dtype=np.uint64)
@@ -137,7 +137,7 @@ def _count_range(
             bottom = -1
             for p in range(n_parts):
                 _compose(rot[s, p], org[s, p], cam, mt)
-                near, _, vmin, vmax = _project_rings(mt, local[p], cam, f, xyz, pts)
+                near, vmin, vmax = _project_rings(mt, local[p], cam, f, xyz, pts)
                 if near < NEAR_MM:
                     continue
                 r0, r1 = _cone_extent(pts, m // 2, vmin, vmax, h, lo, hi)

@@ -95,15 +95,16 @@ def _ring_point(
 def _local_rings(
     ends: np.ndarray, axes: np.ndarray, radii: np.ndarray, ring: np.ndarray
 ) -> np.ndarray:
-    """Part-frame ring points of every cone, (P, 2K, 3): point ``e * K + k`` is sample k of end
-    ring e (ends (P, 2, 3), axes (P, 2, 3), radii (P, 2, 2), ring (K, 2))."""
+    """Part-frame ring points of every cone, (P, 3, 2K) (coordinates first, so the projection
+    loop reads them contiguously): point ``e * K + k`` is sample k of end ring e (ends
+    (P, 2, 3), axes (P, 2, 3), radii (P, 2, 2), ring (K, 2))."""
     n_parts, k_ring = ends.shape[0], ring.shape[0]
-    out = np.empty((n_parts, 2 * k_ring, 3))
+    out = np.empty((n_parts, 3, 2 * k_ring))
     for p in range(n_parts):
         for e in range(2):
             for k in range(k_ring):
                 i = e * k_ring + k
-                out[p, i, 0], out[p, i, 1], out[p, i, 2] = _ring_point(
+                out[p, 0, i], out[p, 1, i], out[p, 2, i] = _ring_point(
                     ends[p], axes[p], radii[p], ring, e, k
                 )
     return out
@@ -112,35 +113,36 @@ def _local_rings(
 @nb.njit(cache=True, error_model="numpy")
 def _project_rings(
     mt: np.ndarray, local: np.ndarray, cam: np.ndarray, f: float, xyz: np.ndarray, pts: np.ndarray
-) -> tuple[float, float, float, float]:
-    """Project one cone's ring points (local (2K, 3), part frame) by the camera-from-part
-    transform mt (:func:`_compose`) into pts (2K, 2) pixels at 1/f; xyz (3, 2K) scratch.
+) -> tuple[float, float, float]:
+    """Project one cone's ring points (local (3, 2K), part frame) by the camera-from-part
+    transform mt (:func:`_compose`) into pts (2, 2K), pixel u and v at 1/f; xyz (3, 2K)
+    receives the camera-frame points.
 
-    Returns ``(nearest depth, mean depth, v_min, v_max)``, v the pixel rows of the points;
-    when the nearest is below NEAR_MM, pts is not written (and v_min > v_max). The points go to
-    the camera frame in one branch-free loop and are checked after.
+    Returns ``(nearest depth, v_min, v_max)``; when the nearest is below NEAR_MM, pts is not
+    written (and v_min > v_max). Each step is its own branch-free loop over contiguous rows,
+    which the compiler vectorises (about twice as fast as one loop over (2K, 3) points).
     """
-    m = local.shape[0]
-    near = np.inf
-    total = 0.0
+    m = local.shape[1]
     for i in range(m):
-        xc, yc, zc = _to_camera(mt, local[i, 0], local[i, 1], local[i, 2])
-        xyz[0, i] = xc
-        xyz[1, i] = yc
-        xyz[2, i] = zc
-        near = min(near, zc)
-        total += zc
+        lx = local[0, i]
+        ly = local[1, i]
+        lz = local[2, i]
+        xyz[0, i] = mt[0] * lx + mt[1] * ly + mt[2] * lz + mt[9]
+        xyz[1, i] = mt[3] * lx + mt[4] * ly + mt[5] * lz + mt[10]
+        xyz[2, i] = mt[6] * lx + mt[7] * ly + mt[8] * lz + mt[11]
+    near = np.inf
+    for i in range(m):
+        near = min(near, xyz[2, i])
     if near < NEAR_MM:
-        return near, total / m, np.inf, -np.inf
+        return near, np.inf, -np.inf
+    for i in range(m):
+        pts[0, i], pts[1, i] = _pixel(cam, xyz[0, i], xyz[1, i], xyz[2, i], f)
     vmin = np.inf
     vmax = -np.inf
     for i in range(m):
-        u, v = _pixel(cam, xyz[0, i], xyz[1, i], xyz[2, i], f)
-        pts[i, 0] = u
-        pts[i, 1] = v
-        vmin = min(vmin, v)
-        vmax = max(vmax, v)
-    return near, total / m, vmin, vmax
+        vmin = min(vmin, pts[1, i])
+        vmax = max(vmax, pts[1, i])
+    return near, vmin, vmax
 
 
 @nb.njit(cache=True, inline="always")
@@ -171,10 +173,10 @@ def _face_turn(pts: np.ndarray, k: int, i: int) -> float:
     """Signed (doubled) area of side face i of the projected cone, ``(a_i, a_i+1, b_i+1, b_i)``
     with a, b the two rings: the cross product of its diagonals (right for triangles too)."""
     j = i + 1 if i + 1 < k else 0
-    du = pts[k + j, 0] - pts[i, 0]
-    dv = pts[k + j, 1] - pts[i, 1]
-    eu = pts[k + i, 0] - pts[j, 0]
-    ev = pts[k + i, 1] - pts[j, 1]
+    du = pts[0, k + j] - pts[0, i]
+    dv = pts[1, k + j] - pts[1, i]
+    eu = pts[0, k + i] - pts[0, j]
+    ev = pts[1, k + i] - pts[1, j]
     return du * ev - dv * eu
 
 
@@ -193,7 +195,7 @@ def _cone_extent(
 ) -> tuple[int, int]:
     """Row by row, the extent in u of the projection of one cone (the hull of its rings).
 
-    pts (2K, 2): ring 0 then ring 1 in pixels, sample k of both rings on one generator line;
+    pts (2, 2K): u and v of ring 0 then ring 1, sample k of both rings on one generator line;
     vmin, vmax their smallest and largest v (:func:`_project_rings`); h the image height; lo,
     hi (>= h,) float64, written for the returned rows. Returns ``(r0, r1)``: row r in
     ``r0..r1`` (clipped to the image) meets the projection in u from ``lo[r]`` to ``hi[r]``
@@ -221,8 +223,8 @@ def _cone_extent(
     area1 = 0.0
     for i in range(k):
         j = i + 1 if i + 1 < k else 0
-        area0 += pts[i, 0] * pts[j, 1] - pts[j, 0] * pts[i, 1]
-        area1 += pts[k + i, 0] * pts[k + j, 1] - pts[k + j, 0] * pts[k + i, 1]
+        area0 += pts[0, i] * pts[1, j] - pts[0, j] * pts[1, i]
+        area1 += pts[0, k + i] * pts[1, k + j] - pts[0, k + j] * pts[1, k + i]
     face0 = -np.sign(area0)
     face1 = np.sign(area1)
     prev = np.sign(_face_turn(pts, k, k - 1))
@@ -230,11 +232,11 @@ def _cone_extent(
         j = i + 1 if i + 1 < k else 0
         turn = np.sign(_face_turn(pts, k, i))
         if turn != prev:  # generator i, between side faces i - 1 and i
-            _edge_rows(pts[i, 0], pts[i, 1], pts[k + i, 0], pts[k + i, 1], r0, r1, lo, hi)
+            _edge_rows(pts[0, i], pts[1, i], pts[0, k + i], pts[1, k + i], r0, r1, lo, hi)
         if turn != face0:  # ring 0's edge i, between side face i and cap 0
-            _edge_rows(pts[i, 0], pts[i, 1], pts[j, 0], pts[j, 1], r0, r1, lo, hi)
+            _edge_rows(pts[0, i], pts[1, i], pts[0, j], pts[1, j], r0, r1, lo, hi)
         if turn != face1:  # ring 1's edge i, between side face i and cap 1
-            _edge_rows(pts[k + i, 0], pts[k + i, 1], pts[k + j, 0], pts[k + j, 1], r0, r1, lo, hi)
+            _edge_rows(pts[0, k + i], pts[1, k + i], pts[0, k + j], pts[1, k + j], r0, r1, lo, hi)
         prev = turn
     return r0, r1
 
@@ -266,14 +268,15 @@ def _rasterize(
     for s in nb.prange(n_states):
         mt = np.empty(12)
         xyz = np.empty((3, 2 * k))
-        pts = np.empty((2 * k, 2))
+        pts = np.empty((2, 2 * k))
         lo = np.empty((n_parts, h))
         hi = np.empty((n_parts, h))
         rows = np.empty((n_parts, 2), dtype=np.int64)
         depths = np.empty(n_parts)
         for p in range(n_parts):
             _compose(rot[s, p], org[s, p], cam, mt)
-            near, depths[p], vmin, vmax = _project_rings(mt, local[p], cam, f, xyz, pts)
+            near, vmin, vmax = _project_rings(mt, local[p], cam, f, xyz, pts)
+            depths[p] = xyz[2].mean()
             if near < NEAR_MM:
                 rows[p, 0], rows[p, 1] = 0, -1
             else:

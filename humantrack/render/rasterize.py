@@ -37,13 +37,11 @@ References
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from humantrack.body.kinematics import PartPoses, forward_kinematics
 from humantrack.body.layout import N_PARTS
-from humantrack.body.shape import BodyShape
+from humantrack.body.shape import BodyShape, cached_cone_table
 from humantrack.camera import Camera
 from humantrack.render import _kernels
 
@@ -109,27 +107,18 @@ def block_downsample(mask: np.ndarray, scale: int) -> np.ndarray:
     return 2 * count.astype(np.uint16) >= scale * scale
 
 
-def _shape_key(shape: BodyShape) -> tuple:
-    """Every field of a shape as hashable values (arrays as bytes): equal keys, equal cones."""
-    values = (getattr(shape, f.name) for f in dataclasses.fields(shape))
-    return tuple(v.tobytes() if isinstance(v, np.ndarray) else v for v in values)
-
-
 def _cone_arrays(shape: BodyShape) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(ends, axes, radii)`` of the shape's cones for the kernels, kept on the shape object
-    with the key of its fields (a tracker scores one shape thousands of times per frame, and
-    building the cone table takes longer than the key; arrays changed in place change the key).
-    """
-    key = _shape_key(shape)
-    cached = shape.__dict__.get("_kernel_cones")
-    if cached is not None and cached[0] == key:
-        return cached[1]
-    table = shape.cone_table()
+    """``(ends, axes, radii)`` of the shape's cones for the kernels (from the shape's cached
+    cone table, :func:`~humantrack.body.shape.cached_cone_table`; shared, read only)."""
+    table = cached_cone_table(shape)
+    cached = table.__dict__.get("_kernel_arrays")
+    if cached is not None:
+        return cached
     ends = np.ascontiguousarray(np.stack([table.proximal, table.distal], axis=1))
     axes = np.ascontiguousarray(np.stack([table.u, table.v], axis=1))
-    cones = (ends, axes, np.ascontiguousarray(table.radii))
-    object.__setattr__(shape, "_kernel_cones", (key, cones))
-    return cones
+    arrays = (ends, axes, np.ascontiguousarray(table.radii))
+    object.__setattr__(table, "_kernel_arrays", arrays)
+    return arrays
 
 
 def rasterize_cones(
