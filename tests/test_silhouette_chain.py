@@ -7,8 +7,8 @@ import dataclasses
 import cv2
 import numpy as np
 import pytest
+from levelset_helpers import assert_same_as_whole_image
 from test_cleanup import cv2_remove
-from test_levelset import assert_same_as_whole_image
 from test_runner_and_recording import rrd_entities
 
 from humantrack.camera import humaneva_like_rig
