@@ -12,9 +12,13 @@ coordinates.
 
 import os
 
-# Idle OpenMP threads of Numba's parallel kernels sleep instead of spinning: on a machine whose
-# cores are shared (2 cores here, other jobs running), spinning threads made the level set about
-# 20 times slower. Set before Numba starts its threads; a value the user set is kept.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# Idle OpenMP threads of Numba's parallel kernels spin for a bounded while (GNU OpenMP's
+# GOMP_SPINCOUNT iterations, well under a millisecond) before they sleep. The tracker calls its
+# threaded likelihood once per annealing layer, about a millisecond apart: with threads that
+# slept at once (OMP_WAIT_POLICY=PASSIVE, the setting here until the level set, which called
+# threaded kernels thousands of times per frame, became serial) it ran at 34-39 frames/s at 1/2,
+# with this spin at 48-49, the same as spinning without end (pipelines/benchmark.py --only
+# tracker, 2 runs each). Set before Numba starts its threads; values the user set are kept.
+os.environ.setdefault("GOMP_SPINCOUNT", "300000")
 
 __version__ = "0.1.0"

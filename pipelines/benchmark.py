@@ -104,7 +104,7 @@ def main() -> int:
             lambda: tracker_rows(clip, repeats),
         ),
         "scaling": (
-            "5. time per frame at 1/2 against particles and views (16 ring points, all threads)",
+            "5. time per frame at 1/2 against particles and views (8 ring points, all threads)",
             lambda: scaling_rows(
                 clip,
                 repeats,

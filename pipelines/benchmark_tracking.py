@@ -17,7 +17,7 @@ from humantrack.body.kinematics import markers
 from humantrack.metrics import pose_error_3d
 from humantrack.render.rasterize import block_downsample
 from humantrack.tracking.apf import APFConfig
-from humantrack.tracking.tracker import BodyTracker, TrackerConfig
+from humantrack.tracking.tracker import TRACKER_RING_POINTS, BodyTracker, TrackerConfig
 
 #: Wrapped library functions whose time is reported: (column, module, name).
 _TIMED = (
@@ -36,7 +36,7 @@ def track_timed(
     particles: int = 200,
     layers: int = 5,
     views: int = 4,
-    ring_points: int = 16,
+    ring_points: int = TRACKER_RING_POINTS,
     threads: bool = True,
     seed: int = 0,
     full_size: bool = True,
