@@ -116,7 +116,7 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
                 for r in range(r0, r1 + 1):
                     c0, c1 = _columns(lo[r], hi[r], w)
                     if c0 <= c1:
-                        _scanline._set_bits(bits[r], c0, c1)
+                        _scanline._set_bits(bits, r, c0, c1)
                         wlo[r] = min(wlo[r], c0 >> 6)
                         whi[r] = max(whi[r], c1 >> 6)
                 if r0 <= r1:

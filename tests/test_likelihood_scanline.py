@@ -216,7 +216,7 @@ def test_kernels_match_py_func(scene) -> None:
                 assert (c0, c1) == render_kernels._columns(lo[r], hi[r], w)
                 assert (c0, c1) == (max(np.ceil(lo[r]), 0), min(np.floor(hi[r]), w - 1))
                 if c0 <= c1:
-                    _scanline._set_bits.py_func(bits[r], c0, c1)
+                    _scanline._set_bits.py_func(bits, r, c0, c1)
                     wlo[r] = min(wlo[r], c0 >> 6)
                     whi[r] = max(whi[r], c1 >> 6)
             if r0 <= r1:
@@ -298,18 +298,20 @@ def test_bit_helpers_match_numpy() -> None:
         for _ in range(200):
             first = int(rng.integers(0, 64 * n_words))
             last = int(rng.integers(first, 64 * n_words))
-            row = np.zeros(n_words, np.uint64)
-            row[0] = np.uint64(1)  # bits already set stay set
-            _scanline._set_bits(row, first, last)
+            rows = np.zeros((2, n_words), np.uint64)
+            rows[1, 0] = np.uint64(1)  # bits already set stay set
+            _scanline._set_bits(rows, 1, first, last)
+            assert not rows[0].any()
+            row = rows[1]
             cols = np.unpackbits(row.view(np.uint8), bitorder="little") > 0
             want = np.zeros(64 * n_words, bool)
             want[first : last + 1] = True
             want[0] = True
             np.testing.assert_array_equal(cols, want)
-            py_row = np.zeros(n_words, np.uint64)
-            py_row[0] = np.uint64(1)
-            _scanline._set_bits.py_func(py_row, first, last)
-            np.testing.assert_array_equal(py_row, row)
+            py_rows = np.zeros((2, n_words), np.uint64)
+            py_rows[1, 0] = np.uint64(1)
+            _scanline._set_bits.py_func(py_rows, 1, first, last)
+            np.testing.assert_array_equal(py_rows[1], row)
     s = rng.random((5, 130)) < 0.5
     bits = row_bits(s)
     assert bits.shape == (5, 3) and bits.dtype == np.uint64

@@ -58,19 +58,20 @@ def _popcount(x: np.uint64) -> int:
 
 
 @nb.njit(cache=True, inline="always")
-def _set_bits(row: np.ndarray, first: int, last: int) -> None:
-    """Set bits ``first..last`` (columns, first <= last) of a packed row (W64,) uint64."""
+def _set_bits(bits: np.ndarray, r: int, first: int, last: int) -> None:
+    """Set bits ``first..last`` (columns, first <= last) of packed row r of bits (h, W64) uint64
+    (the 2-D array and a row index: a row view per call costs more than the bits)."""
     w0 = first >> 6
     w1 = last >> 6
     low = _ALL << np.uint64(first & 63)
     high = _ALL >> np.uint64(63 - (last & 63))
     if w0 == w1:
-        row[w0] |= low & high
+        bits[r, w0] |= low & high
         return
-    row[w0] |= low
+    bits[r, w0] |= low
     for j in range(w0 + 1, w1):
-        row[j] = _ALL
-    row[w1] |= high
+        bits[r, j] = _ALL
+    bits[r, w1] |= high
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -144,7 +145,7 @@ def _count_range(
                 for r in range(r0, r1 + 1):
                     c0, c1 = _columns(lo[r], hi[r], w)
                     if c0 <= c1:
-                        _set_bits(bits[r], c0, c1)
+                        _set_bits(bits, r, c0, c1)
                         wlo[r] = min(wlo[r], c0 >> 6)
                         whi[r] = max(whi[r], c1 >> 6)
                 if r0 <= r1:

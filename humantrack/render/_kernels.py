@@ -110,7 +110,7 @@ def _local_rings(
     return out
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _project_rings(
     mt: np.ndarray, local: np.ndarray, cam: np.ndarray, f: float, xyz: np.ndarray, pts: np.ndarray
 ) -> tuple[float, float, float]:
