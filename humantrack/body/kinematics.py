@@ -65,10 +65,12 @@ def _dof_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 _PARENTS, _PART_DOFS, _DOF_AXES = _dof_tables()
-#: Batches smaller than this run the single-threaded kernel: waking threads costs more than it
-#: saves (a threaded call waited 6-12 ms for its second thread on a loaded 2-core machine, while
-#: 200 states take well under a millisecond in one thread).
-_PARALLEL_MIN = 4096
+#: Batches smaller than this run the single-threaded kernel. With threads that slept at once
+#: (OMP_WAIT_POLICY=PASSIVE) a threaded call waited 6-12 ms for its second thread on a loaded
+#: 2-core machine, so this was 4096; with the brief spin set in ``humantrack/__init__.py`` the
+#: tracker's kinematics of 200 states took 0.70-0.86 ms a frame threaded against 1.25-1.29 in one
+#: thread (``pipelines/benchmark.py --only tracker``, two runs each).
+_PARALLEL_MIN = 128
 
 
 def as_states(states: np.ndarray, name: str = "states") -> np.ndarray:

@@ -129,11 +129,12 @@ def _count_range(
     bits = np.zeros((h_max, n_words), dtype=np.uint64)
     wlo = np.full(h_max, n_words, dtype=np.int64)
     whi = np.full(h_max, -1, dtype=np.int64)
-    for s in range(start, stop):
-        for k in range(n_views):
-            cam = cams[k]
-            h = sizes[k, 0]
-            w = sizes[k, 1]
+    # Views outside, states inside: one view's silhouette bits stay in the nearest cache.
+    for k in range(n_views):
+        cam = cams[k]
+        h = sizes[k, 0]
+        w = sizes[k, 1]
+        for s in range(start, stop):
             top = h
             bottom = -1
             for p in range(n_parts):
