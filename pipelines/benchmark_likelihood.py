@@ -96,10 +96,10 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
     wlo = np.full(h_max, n_words, dtype=np.int64)
     whi = np.full(h_max, -1, dtype=np.int64)
     sink = 0.0
-    for s in range(rot.shape[0]):
-        for k in range(cams.shape[0]):
-            cam = cams[k]
-            h, w = sizes[k, 0], sizes[k, 1]
+    for k in range(cams.shape[0]):
+        cam = cams[k]
+        h, w = sizes[k, 0], sizes[k, 1]
+        for s in range(rot.shape[0]):
             top, bottom = h, -1
             for p in range(n_parts):
                 _compose(rot[s, p], org[s, p], cam, mt)
