@@ -41,8 +41,9 @@ References
 .. [1] L. Sigal, A. O. Balan and M. J. Black, "HumanEva: Synchronized video and motion capture
    dataset and baseline algorithm for evaluation of articulated human motion", IJCV 87(1-2),
    pp. 4-27, 2010, section 5.2.
-.. [2] C. Liu et al., "View adaptive fusion of likelihoods for annealed particle filter based
-   human motion tracking" (``docs/paper.md``), section 2.3.
+.. [2] Z. Liu, K. T. Ng, S. C. Chan and X.-W. Song, "A new multi-view articulated human motion
+   tracking algorithm with improved silhouette extraction and view adaptive fusion"
+   (``docs/paper.md``), section 2.3.
 """
 
 from __future__ import annotations
