@@ -28,7 +28,7 @@ References
 .. [1] L. Sigal, A. O. Balan and M. J. Black, "HumanEva: Synchronized video and motion capture
    dataset and baseline algorithm for evaluation of articulated human motion", IJCV 87, 2010
    (toolbox ``BackgroundSubtraction.m``).
-.. [2] Y. Liu et al., "A new multi-view articulated human motion tracking algorithm with
+.. [2] Z. Liu et al., "A new multi-view articulated human motion tracking algorithm with
    improved silhouette extraction and view adaptive fusion", section 2.2, eq. 5.
 .. [3] P. J. Rousseeuw and C. Croux, "Alternatives to the median absolute deviation", JASA
    88(424), 1993 (the 1.4826 factor making the MAD a consistent estimate of sigma).

@@ -17,7 +17,7 @@ References
 ----------
 .. [1] L. Sigal, A. O. Balan and M. J. Black, "HumanEva", IJCV 87, 2010 (toolbox
    ``BackgroundSubtraction.m``).
-.. [2] Y. Liu et al., "A new multi-view articulated human motion tracking algorithm with
+.. [2] Z. Liu et al., "A new multi-view articulated human motion tracking algorithm with
    improved silhouette extraction and view adaptive fusion", section 2.2 and Fig. 1.
 """
 

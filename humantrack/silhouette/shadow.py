@@ -22,7 +22,7 @@ Conventions
 
 References
 ----------
-.. [1] Y. Liu et al., "A new multi-view articulated human motion tracking algorithm with
+.. [1] Z. Liu et al., "A new multi-view articulated human motion tracking algorithm with
    improved silhouette extraction and view adaptive fusion", section 2.2, eq. 6.
 .. [2] R. Cucchiara, C. Grana, M. Piccardi and A. Prati, "Detecting moving objects, ghosts and
    shadows in video streams", IEEE TPAMI 25(10), 2003.
