@@ -20,6 +20,7 @@ from humantrack.likelihood import (
     view_costs,
     view_weights,
 )
+from humantrack.render import _kernels as render_kernels
 from humantrack.render.rasterize import block_downsample as _block_downsample
 from humantrack.render.rasterize import render_masks
 from humantrack.stages import block_downsample
@@ -187,6 +188,13 @@ def test_block_downsample_matches_stages() -> None:
         np.testing.assert_array_equal(
             _block_downsample(mask, scale), blocks.mean(axis=(1, 3)) >= 0.5
         )
+        if scale > 1:  # the kernels' Python bodies give the same
+            kernel = {2: render_kernels._downsample_2, 4: render_kernels._downsample_4}[scale]
+            out = np.empty((h, w), np.uint8)
+            kernel.py_func(mask.view(np.uint8), out)
+            np.testing.assert_array_equal(out.view(bool), blocks.mean(axis=(1, 3)) >= 0.5)
+    with pytest.raises(ValueError, match="scale"):
+        _block_downsample(mask, 3)
 
 
 # --- fusion --------------------------------------------------------------------------------------

@@ -179,14 +179,17 @@ def silhouette_costs(
     return _costs_from_counts(counts, s_area, w_m2i, w_i2m)
 
 
-def _costs_from_counts(counts: np.ndarray, s_area: int, w_m2i: float, w_i2m: float) -> np.ndarray:
-    m_area = counts[:, 0].astype(np.float64)
-    inter = counts[:, 1].astype(np.float64)
+def _costs_from_counts(
+    counts: np.ndarray, s_area: int | np.ndarray, w_m2i: float, w_i2m: float
+) -> np.ndarray:
+    """Costs from counts (..., 2) (``|M|``, ``|M and S|``) and ``|S|`` (broadcast against
+    counts[..., 0]: an int for one view, (K,) for counts (N, K, 2))."""
+    m_area = counts[..., 0].astype(np.float64)
+    inter = counts[..., 1].astype(np.float64)
+    s_area = np.broadcast_to(np.asarray(s_area, dtype=np.float64), m_area.shape)
     # |M| = 0 -> term1 = 1; |S| = 0 -> term2 = 0 (module docstring).
-    term1 = np.ones_like(m_area)
-    visible = m_area > 0
-    term1[visible] = (m_area[visible] - inter[visible]) / m_area[visible]
-    term2 = (s_area - inter) / s_area if s_area > 0 else np.zeros_like(m_area)
+    term1 = np.divide(m_area - inter, m_area, out=np.ones_like(m_area), where=m_area > 0)
+    term2 = np.divide(s_area - inter, s_area, out=np.zeros_like(m_area), where=s_area > 0)
     return w_m2i * term1 + w_i2m * term2
 
 
@@ -253,13 +256,7 @@ def view_costs(
     poses = forward_kinematics(states, shape)  # once for every view
     if method == "scanline" and cameras:
         counts = multiview_counts(poses, shape, cameras, prepared, ring_points, parallel)
-        return np.stack(
-            [
-                _costs_from_counts(counts[:, k], sil.area, w_m2i, w_i2m)
-                for k, sil in enumerate(prepared)
-            ],
-            axis=1,
-        ).reshape(states.shape[0], len(cameras))
+        return _costs_from_counts(counts, prepared.areas, w_m2i, w_i2m)
     out = np.empty((states.shape[0], len(cameras)), dtype=np.float64)
     for k, (camera, sil) in enumerate(zip(cameras, prepared, strict=True)):
         model = rasterize_poses(poses, shape, camera, scale, ring_points=ring_points)

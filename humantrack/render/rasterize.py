@@ -95,16 +95,16 @@ def block_downsample(mask: np.ndarray, scale: int) -> np.ndarray:
     """Down-sample a boolean (H, W) mask by ``scale`` with the rasteriser's convention: pixel
     (r, c) covers the full-resolution block ``[scale*r, scale*r + scale) x [scale*c, ...)`` and
     is set when at least half of that block is. Returns ``(H // scale, W // scale)``."""
+    if scale not in VALID_SCALES:
+        raise ValueError(f"scale: expected one of {VALID_SCALES}, got {scale!r}")
     if scale == 1:
         return mask
     h, w = mask.shape[0] // scale, mask.shape[1] // scale
+    out = np.empty((h, w), dtype=np.uint8)
     cells = np.ascontiguousarray(mask, dtype=bool).view(np.uint8)
-    # Block sums by strided adds (a reshape-and-reduce over small axes is ten times slower).
-    count = np.zeros((h, w), dtype=np.uint8)
-    for i in range(scale):
-        for j in range(scale):
-            count += cells[i : h * scale : scale, j : w * scale : scale]
-    return 2 * count.astype(np.uint16) >= scale * scale
+    kernel = _kernels._downsample_2 if scale == 2 else _kernels._downsample_4
+    kernel(cells, out)
+    return out.view(bool)
 
 
 def _cone_arrays(shape: BodyShape) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
