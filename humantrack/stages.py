@@ -16,7 +16,7 @@ from humantrack.camera import Camera
 from humantrack.io.retarget import RetargetResult
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.metrics import pose_error_2d, pose_error_3d, segmentation_scores
-from humantrack.render.rasterize import block_downsample, render_labels
+from humantrack.render.rasterize import RING_POINTS, block_downsample, render_labels
 from humantrack.runner import FramePacket
 from humantrack.silhouette.chain import ViewBackground, baseline_silhouette, improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
@@ -88,6 +88,8 @@ class ModelRenderStage:
     out_key : str
         Where the labels go (``"model_labels"``; with another key, e.g. ``"est_labels"``, no
         pixel counts are added).
+    ring_points : int
+        Samples per cone end ring (the tracker's setting, to draw what it scored).
     """
 
     def __init__(
@@ -97,7 +99,9 @@ class ModelRenderStage:
         scale: int = 2,
         state_key: str = "gt_state",
         out_key: str = "model_labels",
+        ring_points: int = RING_POINTS,
     ) -> None:
+        self.ring_points = ring_points
         self.shape = shape
         self.cameras = list(cameras)
         self.scale = scale
@@ -109,7 +113,9 @@ class ModelRenderStage:
         labels = {}
         scalars = packet.data.setdefault("scalars", {})
         for cam in self.cameras:
-            labels[cam.name] = render_labels(state, self.shape, cam, self.scale)[0]
+            labels[cam.name] = render_labels(state, self.shape, cam, self.scale, self.ring_points)[
+                0
+            ]
             if self.out_key == "model_labels":
                 scalars[f"model_pixels/{cam.name}"] = float(np.count_nonzero(labels[cam.name]))
         packet.data[self.out_key] = labels

@@ -313,7 +313,12 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
     recording = None
     if record:
         outline = ModelRenderStage(
-            tracker.shape, seq.cameras, out_cfg.outline_scale, "est_state", "est_labels"
+            tracker.shape,
+            seq.cameras,
+            out_cfg.outline_scale,
+            "est_state",
+            "est_labels",
+            ring_points=config.tracker.ring_points,
         )
         stages.append(outline)
         if recorder is None:

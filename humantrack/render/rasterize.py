@@ -233,7 +233,11 @@ def rasterize_poses(
 
 
 def render_masks(
-    states: np.ndarray, shape: BodyShape, camera: Camera, scale: int = 1
+    states: np.ndarray,
+    shape: BodyShape,
+    camera: Camera,
+    scale: int = 1,
+    ring_points: int = RING_POINTS,
 ) -> np.ndarray:
     """Binary model masks of a batch of states in one view.
 
@@ -245,19 +249,28 @@ def render_masks(
     camera : Camera
     scale : {1, 2, 4}
         Down-sampling factor (see :func:`rasterize_poses`).
+    ring_points : int
+        Samples on each end ring (see :func:`rasterize_cones`).
 
     Returns
     -------
     (N, H // scale, W // scale) bool ndarray
     """
-    return rasterize_poses(forward_kinematics(states, shape), shape, camera, scale, labels=False)
+    poses = forward_kinematics(states, shape)
+    return rasterize_poses(poses, shape, camera, scale, labels=False, ring_points=ring_points)
 
 
 def render_labels(
-    states: np.ndarray, shape: BodyShape, camera: Camera, scale: int = 1
+    states: np.ndarray,
+    shape: BodyShape,
+    camera: Camera,
+    scale: int = 1,
+    ring_points: int = RING_POINTS,
 ) -> np.ndarray:
     """Part-label images of a batch of states in one view, (N, H // scale, W // scale) uint8.
 
-    0 is background and part p (in :data:`~humantrack.body.layout.PART_NAMES` order) is p + 1.
+    0 is background and part p (in :data:`~humantrack.body.layout.PART_NAMES` order) is p + 1;
+    ``ring_points`` as in :func:`rasterize_cones`.
     """
-    return rasterize_poses(forward_kinematics(states, shape), shape, camera, scale, labels=True)
+    poses = forward_kinematics(states, shape)
+    return rasterize_poses(poses, shape, camera, scale, labels=True, ring_points=ring_points)
