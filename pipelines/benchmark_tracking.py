@@ -6,6 +6,7 @@ from __future__ import annotations
 import resource
 import statistics
 import time
+from contextlib import ExitStack
 
 import numpy as np
 from benchmark_common import Clip, replaced, timer
@@ -28,6 +29,11 @@ _TIMED = (
     ("diffuse", apf_module, "_diffuse"),
     ("beta", apf_module, "find_beta"),
 )
+#: The columns that do not overlap (``likelihood`` includes ``kinematics``); ``other`` is the
+#: frame's time outside them.
+_TIMED_DISJOINT = ("likelihood", "prepare", "resample", "diffuse", "beta")
+#: Columns shown in milliseconds.
+MS_KEYS = ("s_per_frame", *(name for name, _, _ in _TIMED), "other")
 
 
 def track_timed(
@@ -64,22 +70,17 @@ def track_timed(
     tracker = BodyTracker(clip.shape, cameras, config, np.random.default_rng(seed))
     tracker.initialise(clip.states[0])
     buckets = {name: [0.0] for name, _, _ in _TIMED}
-    patches = [
-        replaced(module, attr, timer(getattr(module, attr), buckets[name]))
-        for name, module, attr in _TIMED
-    ]
-    for p in patches:
-        p.__enter__()
-    try:
+    with ExitStack() as patches:
+        for name, module, attr in _TIMED:
+            patches.enter_context(
+                replaced(module, attr, timer(getattr(module, attr), buckets[name]))
+            )
         tracker.step(frames[0])  # warm-up, untimed
         for b in buckets.values():
             b[0] = 0.0
         t0 = time.perf_counter()
         estimates = [tracker.step(silhouettes).state for silhouettes in frames[1:]]
         total = time.perf_counter() - t0
-    finally:
-        for p in reversed(patches):
-            p.__exit__(None, None, None)
     n = len(frames) - 1
     error = pose_error_3d(markers(np.array(estimates), clip.shape), clip.joints[1 : n + 1])
     out = {"s_per_frame": total / n}
@@ -87,12 +88,6 @@ def track_timed(
     out["other"] = total / n - sum(out[c] for c in _TIMED_DISJOINT)
     out["mean_error_mm"] = float(error.mean())
     return out
-
-
-_TIMED_DISJOINT = ("likelihood", "prepare", "resample", "diffuse", "beta")
-#: Columns shown in milliseconds.
-MS_KEYS = ("s_per_frame", "kinematics", "likelihood", "prepare", "resample", "diffuse", "beta")
-MS_KEYS = (*MS_KEYS, "other")
 
 
 def median_runs(repeats: int, **kwargs) -> dict:

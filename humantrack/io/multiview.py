@@ -17,7 +17,7 @@ import numpy as np
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
 from humantrack.errors import SequenceError
-from humantrack.io.sequence import FrameSource, MultiViewFrame, SequenceInfo, stream_frames
+from humantrack.io.sequence import FrameSource, SequenceInfo, StreamedViews
 
 __all__ = ["ClippedSource", "ForeignSequence", "check_frame_counts", "check_sizes"]
 
@@ -132,7 +132,7 @@ def check_frame_counts(counts: Mapping[str, int], paths: Mapping[str, Path]) -> 
     return common
 
 
-class ForeignSequence:
+class ForeignSequence(StreamedViews):
     """A multi-view sequence read from another layout, with the interface of ``Sequence``.
 
     Parameters
@@ -165,18 +165,6 @@ class ForeignSequence:
         self.sources = dict(sources)
         self._backgrounds = dict(backgrounds or {})
         self._truth = truth
-
-    @property
-    def n_frames(self) -> int:
-        return self.info.n_frames
-
-    @property
-    def camera_names(self) -> tuple[str, ...]:
-        return self.info.cameras
-
-    def frames(self, start: int = 0, stop: int | None = None) -> Iterator[MultiViewFrame]:
-        """Stream synchronised frames ``start`` to ``stop`` (exclusive)."""
-        return stream_frames(self.sources, self.camera_names, start, stop)
 
     def background(self, camera: str) -> Source | None:
         """The background plates of ``camera``, or None."""

@@ -353,7 +353,28 @@ def stream_frames(
             it.close()
 
 
-class Sequence:
+class StreamedViews:
+    """What every multi-view sequence reader shares: ``info`` (:class:`SequenceInfo`) and
+    ``sources`` (camera name -> :class:`FrameSource`-like) set by the subclass, and from them
+    the frame count, camera names and the synchronised frame stream."""
+
+    info: SequenceInfo
+    sources: dict
+
+    @property
+    def n_frames(self) -> int:
+        return self.info.n_frames
+
+    @property
+    def camera_names(self) -> tuple[str, ...]:
+        return self.info.cameras
+
+    def frames(self, start: int = 0, stop: int | None = None) -> Iterator[MultiViewFrame]:
+        """Stream synchronised frames ``start`` to ``stop`` (exclusive)."""
+        return stream_frames(self.sources, self.camera_names, start, stop)
+
+
+class Sequence(StreamedViews):
     """An opened, checked sequence folder.
 
     Attributes
@@ -416,18 +437,6 @@ class Sequence:
             )
         for src in self.sources.values():
             src.check_readable()
-
-    @property
-    def n_frames(self) -> int:
-        return self.info.n_frames
-
-    @property
-    def camera_names(self) -> tuple[str, ...]:
-        return self.info.cameras
-
-    def frames(self, start: int = 0, stop: int | None = None) -> Iterator[MultiViewFrame]:
-        """Stream synchronised frames ``start`` to ``stop`` (exclusive)."""
-        return stream_frames(self.sources, self.camera_names, start, stop)
 
     def background(self, camera: str) -> FrameSource | None:
         """The background plates of ``camera``, or None when the sequence has none.

@@ -133,6 +133,31 @@ class PreparedViews(list):
             self.bits[k, : v.bits.shape[0], : v.bits.shape[1]] = v.bits
 
 
+def per_camera(
+    cameras: Sequence[Camera],
+    items: Mapping[str, object] | Sequence[object],
+    name: str,
+    one: str,
+    many: str,
+) -> list:
+    """One entry per camera, in camera order, from a mapping by camera name or a sequence.
+
+    ``name`` is the argument's name and ``one``/``many`` what an entry is called, for the
+    messages: a missing camera, or a sequence of the wrong length, raises ValueError.
+    """
+    if isinstance(items, Mapping):
+        missing = [c.name for c in cameras if c.name not in items]
+        if missing:
+            raise ValueError(f"{name}: no {one} for camera(s) {missing}; got {sorted(items)}")
+        return [items[c.name] for c in cameras]
+    entries = list(items)
+    if len(entries) != len(cameras):
+        raise ValueError(
+            f"{name}: expected {len(cameras)} {many} (one per camera), got {len(entries)}"
+        )
+    return entries
+
+
 def _scaled_silhouette(camera: Camera, mask: np.ndarray, scale: int) -> np.ndarray:
     """The silhouette of ``camera`` at 1/scale, checked; the message names the camera."""
     small = scaled_size(camera, scale)
@@ -193,19 +218,7 @@ def prepare_silhouettes(
         )
     ):
         return silhouettes
-    if isinstance(silhouettes, Mapping):
-        missing = [c.name for c in cameras if c.name not in silhouettes]
-        if missing:
-            raise ValueError(
-                f"silhouettes: no silhouette for camera(s) {missing}; got {sorted(silhouettes)}"
-            )
-        masks = [silhouettes[c.name] for c in cameras]
-    else:
-        masks = list(silhouettes)
-        if len(masks) != len(cameras):
-            raise ValueError(
-                f"silhouettes: expected {len(cameras)} masks (one per camera), got {len(masks)}"
-            )
+    masks = per_camera(cameras, silhouettes, "silhouettes", "silhouette", "masks")
     out = []
     for camera, mask in zip(cameras, masks, strict=True):
         if isinstance(mask, PreparedSilhouette):
@@ -356,7 +369,6 @@ def pose_overlap_counts(
     ValueError
         On a wrong shape or dtype; the message names the argument.
     """
-    rot, org = _check_poses(poses)
     small = scaled_size(camera, scale)
     silhouette = np.asarray(silhouette)
     if silhouette.dtype != np.bool_ or silhouette.shape != small:
@@ -364,9 +376,5 @@ def pose_overlap_counts(
             f"silhouette: expected a {small} bool mask (1/{scale} of camera {camera.name!r}), "
             f"got {silhouette.dtype} {silhouette.shape}"
         )
-    view = PreparedSilhouette(silhouette, row_bits(silhouette), int(silhouette.sum()), scale)
-    views = PreparedViews([view], scale)
-    if int(ring_points) < 3:
-        raise ValueError(f"ring_points: expected at least 3, got {ring_points!r}")
-    cones = _cone_arrays(shape)
-    return _count(rot, org, cones, [camera], views, int(ring_points), None)[:, 0]
+    views = prepare_silhouettes([camera], [silhouette], scale)
+    return multiview_counts(poses, shape, [camera], views, ring_points)[:, 0]

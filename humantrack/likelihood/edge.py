@@ -78,6 +78,7 @@ from humantrack.body.kinematics import forward_kinematics
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
 from humantrack.likelihood import _edge_kernels
+from humantrack.likelihood.counting import per_camera
 from humantrack.render.rasterize import _cone_arrays, camera_parameters, scaled_size
 
 __all__ = [
@@ -271,17 +272,7 @@ def edge_costs(
     if samples_per_side < 1:
         raise ValueError(f"samples_per_side: expected an integer >= 1, got {samples_per_side}")
     cameras = list(cameras)
-    if isinstance(edge_maps, Mapping):
-        missing = [c.name for c in cameras if c.name not in edge_maps]
-        if missing:
-            raise ValueError(f"edge_maps: no map for camera(s) {missing}; got {sorted(edge_maps)}")
-        maps = [edge_maps[c.name] for c in cameras]
-    else:
-        maps = list(edge_maps)
-        if len(maps) != len(cameras):
-            raise ValueError(
-                f"edge_maps: expected {len(cameras)} maps (one per camera), got {len(maps)}"
-            )
+    maps = per_camera(cameras, edge_maps, "edge_maps", "map", "maps")
     maps = [_checked_edge_map(c, m, scale) for c, m in zip(cameras, maps, strict=True)]
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
     poses = forward_kinematics(states, shape)

@@ -124,12 +124,7 @@ def _project_rings(
     """
     m = local.shape[1]
     for i in range(m):
-        lx = local[0, i]
-        ly = local[1, i]
-        lz = local[2, i]
-        xyz[0, i] = mt[0] * lx + mt[1] * ly + mt[2] * lz + mt[9]
-        xyz[1, i] = mt[3] * lx + mt[4] * ly + mt[5] * lz + mt[10]
-        xyz[2, i] = mt[6] * lx + mt[7] * ly + mt[8] * lz + mt[11]
+        xyz[0, i], xyz[1, i], xyz[2, i] = _to_camera(mt, local[0, i], local[1, i], local[2, i])
     near = np.inf
     for i in range(m):
         near = min(near, xyz[2, i])
@@ -299,11 +294,12 @@ def _rasterize(
         lo = np.empty((n_parts, h))
         hi = np.empty((n_parts, h))
         rows = np.empty((n_parts, 2), dtype=np.int64)
-        depths = np.empty(n_parts)
+        depths = np.zeros(n_parts)
         for p in range(n_parts):
             _compose(rot[s, p], org[s, p], cam, mt)
             near, vmin, vmax = _project_rings(mt, local[p], cam, f, xyz, pts)
-            depths[p] = xyz[2].mean()
+            if labels:
+                depths[p] = xyz[2].mean()
             if near < NEAR_MM:
                 rows[p, 0], rows[p, 1] = 0, -1
             else:
