@@ -88,8 +88,7 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
     n_parts, m = local.shape[0], local.shape[2]
     h_max, n_words = sil_bits.shape[1], sil_bits.shape[2]
     mt = np.empty(12)
-    xyz = np.empty((3, m))
-    pts = np.empty((2, m))
+    pts = np.empty((3, m))
     lo = np.empty(h_max)
     hi = np.empty(h_max)
     bits = np.zeros((h_max, n_words), dtype=np.uint64)
@@ -103,7 +102,7 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
             top, bottom = h, -1
             for p in range(n_parts):
                 _compose(rot[s, p], org[s, p], cam, mt)
-                near, vmin, vmax = _project_rings(mt, local[p], cam, f, xyz, pts)
+                near, vmin, vmax = _project_rings(mt, local[p], cam, f, pts)
                 if near < 10.0:
                     continue
                 if stages == 1:

@@ -260,3 +260,41 @@ def test_beta_kernel_matches_py_func_and_numpy_reference(seed):
         assert got[0] == pytest.approx(ref[0], abs=2e-5)
         assert got[1] == pytest.approx(ref[1], rel=1e-9, abs=1e-4)
         assert find_beta(ll, target, 0.0, 1000.0, 1e-5) == got
+
+
+@pytest.mark.parametrize("max_redraws", [0, 3, 20])
+def test_diffusion_kernel_matches_py_func_and_numpy_path(max_redraws):
+    """The compiled diffusion within limits draws what the NumPy loop draws, in its order: the
+    same states to the bit, the same clipped count, and the generator left in the same state."""
+    from humantrack.tracking import _apf_kernels
+    from humantrack.tracking.apf import _diffuse
+
+    d = 6
+    lower = np.array([-1.0, -np.inf, 0.0, -0.5, -2.0, 0.0])
+    upper = np.array([1.0, np.inf, 0.3, 0.5, 2.0, 0.05])
+    std = np.array([0.4, 1.0, 0.2, 0.3, 0.0, 0.1])
+    parents = np.random.default_rng(9).uniform(-0.3, 0.3, (150, d))
+    parents[:, 2] = 0.05  # near a limit: many redraws
+    parents[:, 5] = 0.0
+
+    def accept_all(states):
+        return np.ones(len(states), dtype=bool)
+
+    rngs = [np.random.default_rng(11) for _ in range(3)]
+    x_kernel, ok_kernel, clipped_kernel = _diffuse(
+        parents, std, lower, upper, None, rngs[0], max_redraws
+    )
+    x_numpy, ok_numpy, clipped_numpy = _diffuse(
+        parents, std, lower, upper, accept_all, rngs[1], max_redraws
+    )
+    x_py = np.empty_like(parents)
+    clipped_py = _apf_kernels._diffuse_within_limits.py_func(
+        parents, std, lower, upper, rngs[2], max_redraws, x_py
+    )
+    np.testing.assert_array_equal(x_kernel, x_numpy)
+    np.testing.assert_array_equal(x_kernel, x_py)
+    assert clipped_kernel == clipped_numpy == clipped_py
+    assert clipped_kernel > 0  # the clipping branch is exercised too
+    assert ok_kernel.all() and ok_numpy.all()
+    assert np.all((x_kernel >= lower) & (x_kernel <= upper))
+    assert rngs[0].random() == rngs[1].random() == rngs[2].random()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull, QhullError
@@ -195,11 +196,11 @@ def test_kernels_match_py_func(scene) -> None:
         wlo, whi = np.full(h, sil.shape[1], np.int64), np.full(h, -1, np.int64)
         top, bottom = h, -1
         for p in range(15):
-            pts, xyz = np.zeros((2, m)), np.empty((3, m))
+            pts = np.zeros((3, m))
             render_kernels._compose.py_func(few.rotations[s, p], few.origins[s, p], cam, mt)
-            got = render_kernels._project_rings.py_func(mt, local[p], cam, 4.0, xyz, pts)
+            got = render_kernels._project_rings.py_func(mt, local[p], cam, 4.0, pts)
             pts_jit = np.zeros_like(pts)
-            assert got == render_kernels._project_rings(mt, local[p], cam, 4.0, xyz, pts_jit)
+            assert got == render_kernels._project_rings(mt, local[p], cam, 4.0, pts_jit)
             np.testing.assert_array_equal(pts, pts_jit)
             near, vmin, vmax = got
             if near < render_kernels.NEAR_MM:
@@ -262,7 +263,7 @@ def test_cone_spans_equal_the_hull_of_the_ring_points(k: int) -> None:
     ring = ring_samples(k)
     axes = np.array([[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
     h, w = 122, 164
-    mt, xyz, pts = np.empty(12), np.empty((3, 2 * k)), np.empty((2, 2 * k))
+    mt, pts = np.empty(12), np.empty((3, 2 * k))
     compared = 0
     for trial in range(300):
         ends = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, rng.choice([0.0, 300.0, 800.0])]]])
@@ -274,11 +275,11 @@ def test_cone_spans_equal_the_hull_of_the_ring_points(k: int) -> None:
         org = rng.normal([0.0, 0.0, 900.0], 600.0)
         local = render_kernels._local_rings(ends, axes, radii, ring)[0]
         render_kernels._compose(rot, org, cam, mt)
-        near = render_kernels._project_rings(mt, local, cam, 4.0, xyz, pts)[0]
+        near = render_kernels._project_rings(mt, local, cam, 4.0, pts)[0]
         if near < render_kernels.NEAR_MM:
             continue
         got = _span_pixels(pts, k, h, w)
-        ref = _hull_pixels(pts, h, w)
+        ref = _hull_pixels(pts[:2], h, w)
         if ref is None:
             assert got.sum() <= h  # a segment: at most a pixel centre per row
             continue
@@ -288,12 +289,23 @@ def test_cone_spans_equal_the_hull_of_the_ring_points(k: int) -> None:
     assert compared > 200
 
 
+@nb.njit(cache=False)
+def _popcounts(words: np.ndarray) -> np.ndarray:
+    out = np.empty(words.size, np.int64)
+    for i in range(words.size):
+        out[i] = _scanline._popcount(words[i])
+    return out
+
+
 def test_bit_helpers_match_numpy() -> None:
     rng = np.random.default_rng(3)
-    for _ in range(300):
-        x = np.uint64(rng.integers(0, 2**63)) * np.uint64(2) + np.uint64(rng.integers(0, 2))
-        expected = bin(int(x)).count("1")
-        assert _scanline._popcount.py_func(x) == expected
+    words = rng.integers(0, 2**63, 300, dtype=np.uint64) * np.uint64(2)
+    words += rng.integers(0, 2, 300, dtype=np.uint64)
+    words[:3] = [0, 2**64 - 1, 2**63]
+    counted = _popcounts(words)  # compiled: LLVM's ctpop
+    for x, got in zip(words, counted, strict=True):
+        expected = int(np.unpackbits(np.array([x]).view(np.uint8)).sum())
+        assert got == expected == _scanline._popcount(x)  # and the Python body
     for n_words in (1, 3):
         for _ in range(200):
             first = int(rng.integers(0, 64 * n_words))
@@ -322,7 +334,8 @@ def test_bit_helpers_match_numpy() -> None:
 
 
 def test_composed_projection_matches_numpy_camera(scene) -> None:
-    """The composed camera-from-part transform and the lens model against Camera.project."""
+    """The composed camera-from-part transform and the lens model against Camera.project, and
+    the fused projection loop against the per-point lens function, to the bit."""
     shape, cameras, _, poses, _ = scene
     rng = np.random.default_rng(2)
     cam = cameras[0]
@@ -331,12 +344,19 @@ def test_composed_projection_matches_numpy_camera(scene) -> None:
     for s, p in zip(rng.integers(0, 4, 10), rng.integers(0, 15, 10), strict=True):
         rot, org = poses.rotations[s, p], poses.origins[s, p]
         render_kernels._compose(rot, org, packed, mt)
-        local = rng.normal(0.0, 100.0, 3)
-        xc, yc, zc = render_kernels._to_camera.py_func(mt, *local)
-        world = rot @ local + org
-        np.testing.assert_allclose([xc, yc, zc], cam.R @ world + cam.t, rtol=0, atol=1e-9)
-        u, v = render_kernels._pixel.py_func(packed, xc, yc, zc, 1.0)
-        np.testing.assert_allclose([u, v], cam.project(world[None])[0], rtol=0, atol=1e-6)
+        local = rng.normal(0.0, 100.0, (3, 6))
+        world = (rot @ local).T + org
+        for f in (1.0, 4.0):
+            pts = np.empty((3, 6))
+            render_kernels._project_rings(mt, local, packed, f, pts)
+            camera_frame = world @ cam.R.T + cam.t
+            np.testing.assert_allclose(pts[2], camera_frame[:, 2], rtol=0, atol=1e-9)
+            pixels = (cam.project(world) - 0.5 * (f - 1.0)) / f
+            np.testing.assert_allclose(pts[:2].T, pixels, rtol=0, atol=1e-6)
+            for i in range(6):
+                xc, yc, zc = mt[:9].reshape(3, 3) @ local[:, i] + mt[9:]
+                u, v = render_kernels._pixel.py_func(packed, xc, yc, zc, f)
+                assert abs(u - pts[0, i]) < 1e-9 and abs(v - pts[1, i]) < 1e-9
 
 
 @pytest.mark.parametrize("scale", SCALES)

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
+from numba import types
+from numba.extending import intrinsic, overload
 
 from humantrack.render._kernels import (
     NEAR_MM,
@@ -31,30 +33,37 @@ from humantrack.render._kernels import (
     _project_rings,
 )
 
-_ONE = np.uint64(1)
 _ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
-_M1 = np.uint64(0x5555555555555555)
-_M2 = np.uint64(0x3333333333333333)
-_M4 = np.uint64(0x0F0F0F0F0F0F0F0F)
-_S1 = np.uint64(1)
-_S2 = np.uint64(2)
-_S4 = np.uint64(4)
-_S8 = np.uint64(8)
-_S16 = np.uint64(16)
-_S32 = np.uint64(32)
-_LOW7 = np.uint64(0x7F)
 
 
-@nb.njit(cache=True, inline="always")
 def _popcount(x: np.uint64) -> int:
-    """Number of set bits of a uint64 (the shift-and-add reduction, no multiply)."""
-    x = x - ((x >> _S1) & _M1)
-    x = (x & _M2) + ((x >> _S2) & _M2)
-    x = (x + (x >> _S4)) & _M4
-    x = x + (x >> _S8)
-    x = x + (x >> _S16)
-    x = x + (x >> _S32)
-    return int(x & _LOW7)
+    """Number of set bits of a uint64.
+
+    In Python (the ``py_func`` of the kernels that call it) this counts the binary digits; in
+    compiled code it is LLVM's ``ctpop`` (:func:`_ctpop`), one ``popcnt`` instruction on x86-64
+    where a shift-and-add reduction takes a dozen.
+    """
+    return bin(int(x)).count("1")
+
+
+@intrinsic
+def _ctpop(typingctx, x):  # noqa: ANN001, ANN202 (Numba's intrinsic protocol)
+    """LLVM's population count of a 64-bit integer, for compiled code only."""
+    if not (isinstance(x, types.Integer) and x.bitwidth == 64):
+        return None
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        return builder.ctpop(args[0])
+
+    return types.uint64(x), codegen
+
+
+@overload(_popcount, inline="always")
+def _popcount_compiled(x):  # noqa: ANN001, ANN202
+    def impl(x):  # noqa: ANN001, ANN202
+        return int(_ctpop(x))
+
+    return impl
 
 
 @nb.njit(cache=True, inline="always")
@@ -122,8 +131,7 @@ def _count_range(
     n_views = cams.shape[0]
     h_max, n_words = sil_bits.shape[1], sil_bits.shape[2]
     mt = np.empty(12)
-    xyz = np.empty((3, m))
-    pts = np.empty((2, m))
+    pts = np.empty((3, m))
     lo = np.empty(h_max)
     hi = np.empty(h_max)
     bits = np.zeros((h_max, n_words), dtype=np.uint64)
@@ -139,7 +147,7 @@ def _count_range(
             bottom = -1
             for p in range(n_parts):
                 _compose(rot[s, p], org[s, p], cam, mt)
-                near, vmin, vmax = _project_rings(mt, local[p], cam, f, xyz, pts)
+                near, vmin, vmax = _project_rings(mt, local[p], cam, f, pts)
                 if near < NEAR_MM:
                     continue
                 r0, r1 = _cone_extent(pts, m // 2, vmin, vmax, h, lo, hi)

@@ -1,5 +1,6 @@
-"""Numba kernel of the annealing exponent's bisection (private; the checked wrapper is
-:func:`humantrack.tracking.apf.find_beta`)."""
+"""Numba kernels of the annealed particle filter (private; the checked wrappers are
+:func:`humantrack.tracking.apf.find_beta` for the annealing exponent's bisection and
+``apf._diffuse`` for the diffusion within the limits)."""
 
 from __future__ import annotations
 
@@ -45,3 +46,59 @@ def _bisect_beta(
             hi = mid
     beta = 0.5 * (lo + hi)
     return beta, _survival(shifted, beta)
+
+
+@nb.njit(cache=True, inline="always")
+def _outside(x: np.ndarray, i: int, lower: np.ndarray, upper: np.ndarray) -> bool:
+    """Whether state i of x (N, D) leaves the limits in some dimension (NaN does not)."""
+    for j in range(x.shape[1]):
+        if x[i, j] < lower[j] or x[i, j] > upper[j]:
+            return True
+    return False
+
+
+@nb.njit(cache=True)
+def _diffuse_within_limits(
+    parents: np.ndarray,
+    std: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    rng: np.random.Generator,
+    max_redraws: int,
+    x: np.ndarray,
+) -> int:
+    """Eq. 2 diffusion with the limits' rejection, for a model without ``valid``: the draws of
+    :func:`humantrack.tracking.apf._diffuse` in its order, so the states are the same to the bit
+    and ``rng`` ends in the same state.
+
+    parents (N, D), std (D,), lower and upper (D,); x (N, D) receives the states. Noise for all
+    states, row by row; then up to ``max_redraws`` rounds, each redrawing (in row order) every
+    state still outside the limits; the states still outside after that are clipped to them.
+    Returns how many were clipped.
+    """
+    n, d = parents.shape
+    for i in range(n):
+        for j in range(d):
+            x[i, j] = parents[i, j] + rng.standard_normal() * std[j]
+    bad = np.empty(n, dtype=np.bool_)
+    n_bad = 0
+    for i in range(n):
+        bad[i] = _outside(x, i, lower, upper)
+        n_bad += bad[i]
+    for _ in range(max_redraws):
+        if n_bad == 0:
+            break
+        for i in range(n):
+            if bad[i]:
+                for j in range(d):
+                    x[i, j] = parents[i, j] + rng.standard_normal() * std[j]
+        n_bad = 0
+        for i in range(n):
+            if bad[i]:
+                bad[i] = _outside(x, i, lower, upper)
+                n_bad += bad[i]
+    if n_bad:
+        for i in range(n):
+            for j in range(d):
+                x[i, j] = min(max(x[i, j], lower[j]), upper[j])
+    return n_bad

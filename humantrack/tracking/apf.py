@@ -390,8 +390,16 @@ def _diffuse(
     """Eq. 2 diffusion with rejection.
 
     Returns states (N, D), which of them pass (N,) bool, and how many were still rejected after
-    ``max_redraws`` and so clipped to the limits.
+    ``max_redraws`` and so clipped to the limits. Without ``valid`` the whole loop runs in one
+    Numba kernel (``_apf_kernels._diffuse_within_limits``, the same draws in the same order, so
+    the same states to the bit); with it, here in NumPy.
     """
+    if valid is None:
+        x = np.empty_like(parents)
+        n_clipped = _apf_kernels._diffuse_within_limits(
+            parents, std, lower, upper, rng, max_redraws, x
+        )
+        return x, np.ones(x.shape[0], dtype=bool), int(n_clipped)
     x = parents + rng.standard_normal(parents.shape) * std
     bad = _rejected(x, lower, upper, valid)
     for _ in range(max_redraws):
