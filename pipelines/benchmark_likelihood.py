@@ -89,8 +89,8 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
     h_max, n_words = sil_bits.shape[1], sil_bits.shape[2]
     mt = np.empty(12)
     pts = np.empty((3, m))
-    lo = np.empty(h_max)
-    hi = np.empty(h_max)
+    lo = np.full(h_max, np.inf)
+    hi = np.full(h_max, -np.inf)
     bits = np.zeros((h_max, n_words), dtype=np.uint64)
     wlo = np.full(h_max, n_words, dtype=np.int64)
     whi = np.full(h_max, -1, dtype=np.int64)
@@ -109,11 +109,16 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
                     sink += pts[0, 0] + vmin
                     continue
                 r0, r1 = _cone_extent(pts, m // 2, vmin, vmax, h, lo, hi)
-                if stages == 2:
-                    sink += r1 - r0 + lo[r0]
+                if stages == 2:  # read and reset the rows, as the column loop does
+                    for r in range(r0, r1 + 1):
+                        sink += hi[r] - lo[r]
+                        lo[r] = np.inf
+                        hi[r] = -np.inf
                     continue
                 for r in range(r0, r1 + 1):
                     c0, c1 = _columns(lo[r], hi[r], w)
+                    lo[r] = np.inf
+                    hi[r] = -np.inf
                     if c0 <= c1:
                         _scanline._set_bits(bits, r, c0, c1)
                         wlo[r] = min(wlo[r], c0 >> 6)

@@ -206,12 +206,15 @@ def test_kernels_match_py_func(scene) -> None:
             if near < render_kernels.NEAR_MM:
                 continue
             assert (vmin, vmax) == (pts[1].min(), pts[1].max())
-            lo, hi = np.empty(h), np.empty(h)
+            lo, hi = np.full(h, np.inf), np.full(h, -np.inf)
             r0, r1 = render_kernels._cone_extent.py_func(pts, m // 2, vmin, vmax, h, lo, hi)
-            lo_j, hi_j = np.empty(h), np.empty(h)
+            lo_j, hi_j = np.full(h, np.inf), np.full(h, -np.inf)
             assert (r0, r1) == render_kernels._cone_extent(pts, m // 2, vmin, vmax, h, lo_j, hi_j)
             np.testing.assert_array_equal(lo[r0 : r1 + 1], lo_j[r0 : r1 + 1])
             np.testing.assert_array_equal(hi[r0 : r1 + 1], hi_j[r0 : r1 + 1])
+            outside = np.ones(h, bool)
+            outside[r0 : r1 + 1] = False  # rows it does not return stay as they came
+            assert (lo_j[outside] == np.inf).all() and (hi_j[outside] == -np.inf).all()
             for r in range(r0, r1 + 1):
                 c0, c1 = render_kernels._columns.py_func(lo[r], hi[r], w)
                 assert (c0, c1) == render_kernels._columns(lo[r], hi[r], w)
@@ -244,7 +247,7 @@ def _hull_pixels(pts: np.ndarray, h: int, w: int) -> np.ndarray | None:
 
 
 def _span_pixels(pts: np.ndarray, k: int, h: int, w: int) -> np.ndarray:
-    lo, hi = np.empty(h), np.empty(h)
+    lo, hi = np.full(h, np.inf), np.full(h, -np.inf)
     vmin, vmax = pts[1].min(), pts[1].max()
     r0, r1 = render_kernels._cone_extent(pts, k, vmin, vmax, h, lo, hi)
     out = np.zeros((h, w), bool)

@@ -132,8 +132,8 @@ def _count_range(
     h_max, n_words = sil_bits.shape[1], sil_bits.shape[2]
     mt = np.empty(12)
     pts = np.empty((3, m))
-    lo = np.empty(h_max)
-    hi = np.empty(h_max)
+    lo = np.full(h_max, np.inf)  # kept at +-inf between parts (_cone_extent)
+    hi = np.full(h_max, -np.inf)
     bits = np.zeros((h_max, n_words), dtype=np.uint64)
     wlo = np.full(h_max, n_words, dtype=np.int64)
     whi = np.full(h_max, -1, dtype=np.int64)
@@ -153,6 +153,8 @@ def _count_range(
                 r0, r1 = _cone_extent(pts, m // 2, vmin, vmax, h, lo, hi)
                 for r in range(r0, r1 + 1):
                     c0, c1 = _columns(lo[r], hi[r], w)
+                    lo[r] = np.inf
+                    hi[r] = -np.inf
                     if c0 <= c1:
                         _set_bits(bits, r, c0, c1)
                         wlo[r] = min(wlo[r], c0 >> 6)

@@ -210,9 +210,12 @@ def _cone_extent(
 
     pts (>= 2, 2K): u and v of ring 0 then ring 1, sample k of both rings on one generator line;
     vmin, vmax their smallest and largest v (:func:`_project_rings`); h the image height; lo,
-    hi (>= h,) float64, written for the returned rows. Returns ``(r0, r1)``: row r in
-    ``r0..r1`` (clipped to the image) meets the projection in u from ``lo[r]`` to ``hi[r]``
-    (the pixel columns are :func:`_columns` of them); ``r0 > r1`` when no row is in the image.
+    hi (>= h,) float64, +inf and -inf on entry (the caller puts back the returned rows when it
+    has read them: resetting them in its own row loop is cheaper than a loop here, which the
+    compiler turns into scatter stores; 0.45 us per view-evaluation at 1/2). Returns
+    ``(r0, r1)``: row r in ``r0..r1`` (clipped to the image) meets the projection in u from
+    ``lo[r]`` to ``hi[r]`` (the pixel columns are :func:`_columns` of them); ``r0 > r1`` when no
+    row is in the image, and then lo and hi are untouched.
 
     The sampled cone is a convex polyhedron whose side faces are planar trapezoids (both rings
     are the same ellipse scaled, in parallel planes), so the outline of its image is made of its
@@ -226,9 +229,6 @@ def _cone_extent(
     r1 = min(int(np.floor(min(vmax, float(h)))), h - 1)
     if r0 > r1:
         return 0, -1
-    for r in range(r0, r1 + 1):
-        lo[r] = np.inf
-        hi[r] = -np.inf
     # A face is seen from the front or back by the sign of its projected area, its vertices in
     # the surface's order: side face i is (a_i, a_i+1, b_i+1, b_i), so cap 0 runs against ring
     # 0's sample order and cap 1 along ring 1's. An edge is outline where its faces differ.
@@ -308,8 +308,8 @@ def _rasterize(
     for s in nb.prange(n_states):
         mt = np.empty(12)
         pts = np.empty((3, 2 * k))
-        lo = np.empty((n_parts, h))
-        hi = np.empty((n_parts, h))
+        lo = np.full((n_parts, h), np.inf)
+        hi = np.full((n_parts, h), -np.inf)
         rows = np.empty((n_parts, 2), dtype=np.int64)
         depths = np.zeros(n_parts)
         for p in range(n_parts):
