@@ -91,6 +91,9 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
     pts = np.empty((3, m))
     lo = np.full(h_max, np.inf)
     hi = np.full(h_max, -np.inf)
+    first = np.empty(m, dtype=np.int64)
+    last = np.empty(m, dtype=np.int64)
+    turns = np.empty(m // 2)
     bits = np.zeros((h_max, n_words), dtype=np.uint64)
     wlo = np.full(h_max, n_words, dtype=np.int64)
     whi = np.full(h_max, -1, dtype=np.int64)
@@ -108,7 +111,7 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
                 if stages == 1:
                     sink += pts[0, 0] + vmin
                     continue
-                r0, r1 = _cone_extent(pts, m // 2, vmin, vmax, h, lo, hi)
+                r0, r1 = _cone_extent(pts, m // 2, vmin, vmax, h, lo, hi, first, last, turns)
                 if stages == 2:  # read and reset the rows, as the column loop does
                     for r in range(r0, r1 + 1):
                         sink += hi[r] - lo[r]

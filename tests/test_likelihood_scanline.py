@@ -207,9 +207,11 @@ def test_kernels_match_py_func(scene) -> None:
                 continue
             assert (vmin, vmax) == (pts[1].min(), pts[1].max())
             lo, hi = np.full(h, np.inf), np.full(h, -np.inf)
-            r0, r1 = render_kernels._cone_extent.py_func(pts, m // 2, vmin, vmax, h, lo, hi)
+            work = (np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m // 2))
+            r0, r1 = render_kernels._cone_extent.py_func(pts, m // 2, vmin, vmax, h, lo, hi, *work)
             lo_j, hi_j = np.full(h, np.inf), np.full(h, -np.inf)
-            assert (r0, r1) == render_kernels._cone_extent(pts, m // 2, vmin, vmax, h, lo_j, hi_j)
+            got_j = render_kernels._cone_extent(pts, m // 2, vmin, vmax, h, lo_j, hi_j, *work)
+            assert (r0, r1) == got_j
             np.testing.assert_array_equal(lo[r0 : r1 + 1], lo_j[r0 : r1 + 1])
             np.testing.assert_array_equal(hi[r0 : r1 + 1], hi_j[r0 : r1 + 1])
             outside = np.ones(h, bool)
@@ -249,7 +251,8 @@ def _hull_pixels(pts: np.ndarray, h: int, w: int) -> np.ndarray | None:
 def _span_pixels(pts: np.ndarray, k: int, h: int, w: int) -> np.ndarray:
     lo, hi = np.full(h, np.inf), np.full(h, -np.inf)
     vmin, vmax = pts[1].min(), pts[1].max()
-    r0, r1 = render_kernels._cone_extent(pts, k, vmin, vmax, h, lo, hi)
+    work = (np.empty(2 * k, np.int64), np.empty(2 * k, np.int64), np.empty(k))
+    r0, r1 = render_kernels._cone_extent(pts, k, vmin, vmax, h, lo, hi, *work)
     out = np.zeros((h, w), bool)
     for r in range(r0, r1 + 1):
         c0, c1 = render_kernels._columns(lo[r], hi[r], w)

@@ -132,6 +132,9 @@ def _count_range(
     h_max, n_words = sil_bits.shape[1], sil_bits.shape[2]
     mt = np.empty(12)
     pts = np.empty((3, m))
+    first = np.empty(m, dtype=np.int64)
+    last = np.empty(m, dtype=np.int64)
+    turns = np.empty(m // 2)
     lo = np.full(h_max, np.inf)  # kept at +-inf between parts (_cone_extent)
     hi = np.full(h_max, -np.inf)
     bits = np.zeros((h_max, n_words), dtype=np.uint64)
@@ -150,7 +153,7 @@ def _count_range(
                 near, vmin, vmax = _project_rings(mt, local[p], cam, f, pts)
                 if near < NEAR_MM:
                     continue
-                r0, r1 = _cone_extent(pts, m // 2, vmin, vmax, h, lo, hi)
+                r0, r1 = _cone_extent(pts, m // 2, vmin, vmax, h, lo, hi, first, last, turns)
                 for r in range(r0, r1 + 1):
                     c0, c1 = _columns(lo[r], hi[r], w)
                     lo[r] = np.inf

@@ -160,14 +160,25 @@ def _project_rings(
 
 @nb.njit(cache=True, inline="always")
 def _edge_rows(
-    u0: float, v0: float, u1: float, v1: float, r_lo: int, r_hi: int, lo: np.ndarray, hi: np.ndarray
+    pts: np.ndarray,
+    a: int,
+    b: int,
+    first: np.ndarray,
+    last: np.ndarray,
+    r_lo: int,
+    r_hi: int,
+    lo: np.ndarray,
+    hi: np.ndarray,
 ) -> None:
-    """Widen ``lo[r], hi[r]`` to the u where segment (u0, v0)-(u1, v1) meets row r, for its
-    rows inside ``r_lo..r_hi``."""
+    """Widen ``lo[r], hi[r]`` to the u where the segment from point a to point b of pts
+    (>= 2, 2K) meets row r, for its rows inside ``r_lo..r_hi``; ``first[i]`` and ``last[i]``
+    are the ceiling and floor of point i's v, clamped (:func:`_cone_extent`)."""
+    u0, v0, u1, v1 = pts[0, a], pts[1, a], pts[0, b], pts[1, b]
     if v1 < v0:
         u0, v0, u1, v1 = u1, v1, u0, v0
-    ra = max(int(np.ceil(max(v0, -1.0))), r_lo)
-    rb = min(int(np.floor(min(v1, float(r_hi + 1)))), r_hi)
+        a, b = b, a
+    ra = max(first[a], r_lo)
+    rb = min(last[b], r_hi)
     if ra > rb:
         return
     if v1 == v0:
@@ -204,7 +215,16 @@ def _columns(lo: float, hi: float, w: int) -> tuple[int, int]:
 
 @nb.njit(cache=True, error_model="numpy")
 def _cone_extent(
-    pts: np.ndarray, k: int, vmin: float, vmax: float, h: int, lo: np.ndarray, hi: np.ndarray
+    pts: np.ndarray,
+    k: int,
+    vmin: float,
+    vmax: float,
+    h: int,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    first: np.ndarray,
+    last: np.ndarray,
+    turns: np.ndarray,
 ) -> tuple[int, int]:
     """Row by row, the extent in u of the projection of one cone (the hull of its rings).
 
@@ -212,10 +232,13 @@ def _cone_extent(
     vmin, vmax their smallest and largest v (:func:`_project_rings`); h the image height; lo,
     hi (>= h,) float64, +inf and -inf on entry (the caller puts back the returned rows when it
     has read them: resetting them in its own row loop is cheaper than a loop here, which the
-    compiler turns into scatter stores; 0.45 us per view-evaluation at 1/2). Returns
-    ``(r0, r1)``: row r in ``r0..r1`` (clipped to the image) meets the projection in u from
-    ``lo[r]`` to ``hi[r]`` (the pixel columns are :func:`_columns` of them); ``r0 > r1`` when no
-    row is in the image, and then lo and hi are untouched.
+    compiler turns into scatter stores; 0.45 us per view-evaluation at 1/2); first, last (2K,)
+    int64 and turns (K,) float64, work space (three arrays: the two rows of one 2-D array cost
+    0.9 us per view-evaluation more, presumably as the compiler cannot tell them apart).
+
+    Returns ``(r0, r1)``: row r in ``r0..r1`` (clipped to the image) meets the projection in u
+    from ``lo[r]`` to ``hi[r]`` (the pixel columns are :func:`_columns` of them); ``r0 > r1``
+    when no row is in the image, and then lo and hi are untouched.
 
     The sampled cone is a convex polyhedron whose side faces are planar trapezoids (both rings
     are the same ellipse scaled, in parallel planes), so the outline of its image is made of its
@@ -223,33 +246,49 @@ def _cone_extent(
     face's projected area, :func:`_face_turn` for the sides): generators and ring edges. Every
     edge of the polyhedron lies inside the image of the hull, so each row's span is the extent
     of those edges in that row (an extra edge changes nothing); no sorting, no hull.
+
+    The points' first and last rows and the side faces' signs are found first, each in a
+    branch-free loop of its own, then read by each edge (0.3 us less per view-evaluation at 1/2
+    than finding them edge by edge; the same numbers).
     """
     # Clamped before the conversion, so far-off points cannot overflow an int.
     r0 = max(int(np.ceil(max(vmin, -1.0))), 0)
     r1 = min(int(np.floor(min(vmax, float(h)))), h - 1)
     if r0 > r1:
         return 0, -1
+    bound = float(h)
+    for i in range(2 * k):
+        first[i] = int(np.ceil(max(pts[1, i], -1.0)))
+        last[i] = int(np.floor(min(pts[1, i], bound)))
     # A face is seen from the front or back by the sign of its projected area, its vertices in
     # the surface's order: side face i is (a_i, a_i+1, b_i+1, b_i), so cap 0 runs against ring
     # 0's sample order and cap 1 along ring 1's. An edge is outline where its faces differ.
     area0 = 0.0
     area1 = 0.0
-    for i in range(k):
-        j = i + 1 if i + 1 < k else 0
-        area0 += pts[0, i] * pts[1, j] - pts[0, j] * pts[1, i]
-        area1 += pts[0, k + i] * pts[1, k + j] - pts[0, k + j] * pts[1, k + i]
+    for i in range(k - 1):
+        area0 += pts[0, i] * pts[1, i + 1] - pts[0, i + 1] * pts[1, i]
+        area1 += pts[0, k + i] * pts[1, k + i + 1] - pts[0, k + i + 1] * pts[1, k + i]
+    area0 += pts[0, k - 1] * pts[1, 0] - pts[0, 0] * pts[1, k - 1]
+    area1 += pts[0, 2 * k - 1] * pts[1, k] - pts[0, k] * pts[1, 2 * k - 1]
+    for i in range(k - 1):
+        du = pts[0, k + i + 1] - pts[0, i]
+        dv = pts[1, k + i + 1] - pts[1, i]
+        eu = pts[0, k + i] - pts[0, i + 1]
+        ev = pts[1, k + i] - pts[1, i + 1]
+        turns[i] = np.sign(du * ev - dv * eu)  # _face_turn(pts, k, i), inline
+    turns[k - 1] = np.sign(_face_turn(pts, k, k - 1))
     face0 = -np.sign(area0)
     face1 = np.sign(area1)
-    prev = np.sign(_face_turn(pts, k, k - 1))
+    prev = turns[k - 1]
     for i in range(k):
         j = i + 1 if i + 1 < k else 0
-        turn = np.sign(_face_turn(pts, k, i))
+        turn = turns[i]
         if turn != prev:  # generator i, between side faces i - 1 and i
-            _edge_rows(pts[0, i], pts[1, i], pts[0, k + i], pts[1, k + i], r0, r1, lo, hi)
+            _edge_rows(pts, i, k + i, first, last, r0, r1, lo, hi)
         if turn != face0:  # ring 0's edge i, between side face i and cap 0
-            _edge_rows(pts[0, i], pts[1, i], pts[0, j], pts[1, j], r0, r1, lo, hi)
+            _edge_rows(pts, i, j, first, last, r0, r1, lo, hi)
         if turn != face1:  # ring 1's edge i, between side face i and cap 1
-            _edge_rows(pts[0, k + i], pts[1, k + i], pts[0, k + j], pts[1, k + j], r0, r1, lo, hi)
+            _edge_rows(pts, k + i, k + j, first, last, r0, r1, lo, hi)
         prev = turn
     return r0, r1
 
@@ -310,6 +349,9 @@ def _rasterize(
         pts = np.empty((3, 2 * k))
         lo = np.full((n_parts, h), np.inf)
         hi = np.full((n_parts, h), -np.inf)
+        first = np.empty(2 * k, dtype=np.int64)
+        last = np.empty(2 * k, dtype=np.int64)
+        turns = np.empty(k)
         rows = np.empty((n_parts, 2), dtype=np.int64)
         depths = np.zeros(n_parts)
         for p in range(n_parts):
@@ -320,7 +362,9 @@ def _rasterize(
             if near < NEAR_MM:
                 rows[p, 0], rows[p, 1] = 0, -1
             else:
-                rows[p, 0], rows[p, 1] = _cone_extent(pts, k, vmin, vmax, h, lo[p], hi[p])
+                rows[p, 0], rows[p, 1] = _cone_extent(
+                    pts, k, vmin, vmax, h, lo[p], hi[p], first, last, turns
+                )
         order = np.argsort(-depths) if labels else np.arange(n_parts)
         for i in range(n_parts):
             p = order[i]
