@@ -58,6 +58,34 @@ def test_kernel_matches_py_func_and_numpy(density: float) -> None:
     np.testing.assert_array_equal(overlap_counts(m, s), ref)
 
 
+def _numpy_costs(counts: np.ndarray, s_area: np.ndarray, w_m2i: float, w_i2m: float):
+    """Independent NumPy form of the costs from counts (N, K, 2) and |S| (K,)."""
+    m_area = counts[..., 0].astype(np.float64)
+    inter = counts[..., 1].astype(np.float64)
+    s_area = np.broadcast_to(s_area.astype(np.float64), m_area.shape)
+    term1 = np.divide(m_area - inter, m_area, out=np.ones_like(m_area), where=m_area > 0)
+    term2 = np.divide(s_area - inter, s_area, out=np.zeros_like(m_area), where=s_area > 0)
+    return w_m2i * term1 + w_i2m * term2
+
+
+def test_cost_kernel_matches_py_func_and_numpy() -> None:
+    """The costs from counts, to the bit, with empty models and an empty silhouette."""
+    rng = np.random.default_rng(4)
+    s_area = np.array([500, 0, 37, 1200], dtype=np.int64)
+    m_area = rng.integers(0, 900, (60, 4))
+    m_area[:5] = 0
+    inter = np.minimum(m_area, s_area) * rng.random((60, 4))
+    counts = np.ascontiguousarray(np.stack([m_area, inter.astype(np.int64)], axis=2))
+    for w in [(0.5, 0.5), (1.0, 0.0), (0.2, 0.8)]:
+        got = np.empty((60, 4))
+        _kernels._bidirectional_costs(counts, s_area, *w, got)
+        py = np.empty((60, 4))
+        _kernels._bidirectional_costs.py_func(counts, s_area, *w, py)
+        np.testing.assert_array_equal(got, py)
+        np.testing.assert_array_equal(got, _numpy_costs(counts, s_area, *w))
+        assert np.all(got[:5, 1] == w[0])  # empty model, empty silhouette: term1 = 1, term2 = 0
+
+
 def test_costs_match_numpy_reference_random() -> None:
     rng = np.random.default_rng(2)
     m = rng.random((40, 31, 37)) < rng.random((40, 1, 1))

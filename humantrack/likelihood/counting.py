@@ -25,6 +25,7 @@ References
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -239,6 +240,13 @@ def prepare_silhouettes(
     return PreparedViews(out, scale)
 
 
+@functools.lru_cache(maxsize=8)
+def _ring_table(ring_points: int) -> np.ndarray:
+    """:func:`~humantrack.render.rasterize.ring_samples`, made once per ring size (the kernels
+    only read it; building it took 9 us of every call)."""
+    return ring_samples(ring_points)
+
+
 def _check_poses(poses: PartPoses) -> tuple[np.ndarray, np.ndarray]:
     rot = np.ascontiguousarray(poses.rotations, dtype=np.float64)
     org = np.ascontiguousarray(poses.origins, dtype=np.float64)
@@ -323,7 +331,7 @@ def _count(
     if n == 0 or not cameras:
         return out
     cams = np.stack([camera_parameters(c) for c in cameras])
-    args = (rot, org, *cones, cams, float(views.scale), ring_samples(ring_points))
+    args = (rot, org, *cones, cams, float(views.scale), _ring_table(ring_points))
     if parallel is None:
         parallel = n * len(cameras) >= PARALLEL_MIN and nb.get_num_threads() > 1
     if parallel:

@@ -83,8 +83,14 @@ def fuse_weighted(costs: np.ndarray, theta: np.ndarray) -> np.ndarray:
     k = c.shape[1]
     if t.shape != (k,):
         raise ValueError(f"theta: expected shape ({k},) (one weight per view), got {t.shape}")
-    if not np.all(np.isfinite(t)) or np.any(t < 0) or not np.isclose(t.sum(), 1.0, atol=1e-9):
+    total = float(t.sum())
+    if not np.isfinite(total) or t.min() < 0 or abs(total - 1.0) > 1e-9 + 1e-5:  # np.isclose
         raise ValueError(f"theta: expected non-negative weights summing to 1, got {t}")
+    return _fuse(c, t)
+
+
+def _fuse(c: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Eq. 9 on checked costs (N, K, L) and weights (K,): the one arithmetic of both rules."""
     per_view = c.sum(axis=2) / c.shape[2]  # (1/|L|) sum_l
     return per_view @ t
 
@@ -104,7 +110,7 @@ def fuse_equal(costs: np.ndarray) -> np.ndarray:
         ``fuse_weighted(costs, equal_weights(K))``.
     """
     c = _check_costs(costs)
-    return fuse_weighted(c, equal_weights(c.shape[1]))
+    return _fuse(c, equal_weights(c.shape[1]))
 
 
 def view_weights(estimate_costs: np.ndarray) -> np.ndarray:

@@ -182,15 +182,17 @@ def silhouette_costs(
 def _costs_from_counts(
     counts: np.ndarray, s_area: int | np.ndarray, w_m2i: float, w_i2m: float
 ) -> np.ndarray:
-    """Costs from counts (..., 2) (``|M|``, ``|M and S|``) and ``|S|`` (broadcast against
-    counts[..., 0]: an int for one view, (K,) for counts (N, K, 2))."""
-    m_area = counts[..., 0].astype(np.float64)
-    inter = counts[..., 1].astype(np.float64)
-    s_area = np.broadcast_to(np.asarray(s_area, dtype=np.float64), m_area.shape)
-    # |M| = 0 -> term1 = 1; |S| = 0 -> term2 = 0 (module docstring).
-    term1 = np.divide(m_area - inter, m_area, out=np.ones_like(m_area), where=m_area > 0)
-    term2 = np.divide(s_area - inter, s_area, out=np.zeros_like(m_area), where=s_area > 0)
-    return w_m2i * term1 + w_i2m * term2
+    """Costs from counts (N, 2) or (N, K, 2) (``|M|``, ``|M and S|``) and ``|S|`` (an int for
+    one view, (K,) for K views): (N,) or (N, K), by the kernel
+    ``_kernels._bidirectional_costs``."""
+    c = np.ascontiguousarray(counts, dtype=np.int64)
+    single = c.ndim == 2
+    if single:
+        c = c[:, None, :]
+    s = np.ascontiguousarray(np.broadcast_to(np.asarray(s_area, dtype=np.int64), c.shape[1:2]))
+    out = np.empty(c.shape[:2])
+    _kernels._bidirectional_costs(c, s, float(w_m2i), float(w_i2m), out)
+    return out[:, 0] if single else out
 
 
 def view_costs(
