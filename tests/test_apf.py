@@ -297,4 +297,5 @@ def test_diffusion_kernel_matches_py_func_and_numpy_path(max_redraws):
     assert clipped_kernel > 0  # the clipping branch is exercised too
     assert ok_kernel.all() and ok_numpy.all()
     assert np.all((x_kernel >= lower) & (x_kernel <= upper))
-    assert rngs[0].random() == rngs[1].random() == rngs[2].random()
+    assert rngs[0].bit_generator.state == rngs[1].bit_generator.state
+    assert rngs[0].bit_generator.state == rngs[2].bit_generator.state

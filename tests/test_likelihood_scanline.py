@@ -220,7 +220,8 @@ def test_kernels_match_py_func(scene) -> None:
             for r in range(r0, r1 + 1):
                 c0, c1 = render_kernels._columns.py_func(lo[r], hi[r], w)
                 assert (c0, c1) == render_kernels._columns(lo[r], hi[r], w)
-                assert (c0, c1) == (max(np.ceil(lo[r]), 0), min(np.floor(hi[r]), w - 1))
+                ref = (max(np.ceil(lo[r]), 0), min(np.floor(hi[r]), w - 1))
+                assert (c0, c1) == ref if ref[0] <= ref[1] else c0 > c1  # the same, or none
                 if c0 <= c1:
                     _scanline._set_bits.py_func(bits, r, c0, c1)
                     wlo[r] = min(wlo[r], c0 >> 6)
@@ -295,6 +296,31 @@ def test_cone_spans_equal_the_hull_of_the_ring_points(k: int) -> None:
     assert compared > 200
 
 
+def test_far_off_points_cannot_overflow_the_row_and_column_bounds() -> None:
+    """A cone whose far ring projects to v ~ 1e25 (a point near the camera plane, off-axis,
+    through the lens polynomial): the near ring's rows keep their narrow spans, and far-off
+    column bounds give no columns or the whole row, never a wrapped integer."""
+    k, h, w = 4, 40, 60
+    pts = np.zeros((3, 2 * k))
+    angle = np.arange(k) * np.pi / 2
+    pts[0, :k], pts[1, :k] = 30.0 + 2.0 * np.cos(angle), 10.0 + 2.0 * np.sin(angle)
+    pts[0, k:], pts[1, k:] = 30.0 + 2.0 * np.cos(angle), 1e25 * (1.0 + 1e-3 * np.sin(angle))
+    lo, hi = np.full(h, np.inf), np.full(h, -np.inf)
+    work = (np.empty(2 * k, np.int64), np.empty(2 * k, np.int64), np.empty(k))
+    for kernel in (render_kernels._cone_extent, render_kernels._cone_extent.py_func):
+        lo[:], hi[:] = np.inf, -np.inf
+        r0, r1 = kernel(pts, k, pts[1].min(), pts[1].max(), h, lo, hi, *work)
+        assert (r0, r1) == (8, h - 1)
+        assert np.all(lo[r0 : r1 + 1] >= 27.9) and np.all(hi[r0 : r1 + 1] <= 32.1)
+    for kernel in (render_kernels._columns, render_kernels._columns.py_func):
+        assert kernel(1e25, 2e25, w) == (w, w - 1)  # right of the image: none
+        c0, c1 = kernel(-1e25, -1e24, w)
+        assert c0 > c1  # left of the image: none
+        assert kernel(-1e25, 1e25, w) == (0, w - 1)
+        c0, c1 = kernel(np.inf, -np.inf, w)  # a row no edge met
+        assert c0 > c1
+
+
 @nb.njit(cache=False)
 def _popcounts(words: np.ndarray) -> np.ndarray:
     out = np.empty(words.size, np.int64)
@@ -360,9 +386,14 @@ def test_composed_projection_matches_numpy_camera(scene) -> None:
             pixels = (cam.project(world) - 0.5 * (f - 1.0)) / f
             np.testing.assert_allclose(pts[:2].T, pixels, rtol=0, atol=1e-6)
             for i in range(6):
-                xc, yc, zc = mt[:9].reshape(3, 3) @ local[:, i] + mt[9:]
-                u, v = render_kernels._pixel.py_func(packed, xc, yc, zc, f)
-                assert abs(u - pts[0, i]) < 1e-9 and abs(v - pts[1, i]) < 1e-9
+                # The camera frame point term by term in the loop's order, then the per-point
+                # lens function in Python: the fused loop must give the same bits.
+                lx, ly, lz = local[:, i]
+                xc = mt[0] * lx + mt[1] * ly + mt[2] * lz + mt[9]
+                yc = mt[3] * lx + mt[4] * ly + mt[5] * lz + mt[10]
+                zc = mt[6] * lx + mt[7] * ly + mt[8] * lz + mt[11]
+                assert render_kernels._pixel.py_func(packed, xc, yc, zc, f) == tuple(pts[:2, i])
+                assert zc == pts[2, i]
 
 
 @pytest.mark.parametrize("scale", SCALES)

@@ -47,21 +47,22 @@ def _popcount(x: np.uint64) -> int:
 
 
 @intrinsic
-def _ctpop(typingctx, x):  # noqa: ANN001, ANN202 (Numba's intrinsic protocol)
-    """LLVM's population count of a 64-bit integer, for compiled code only."""
-    if not (isinstance(x, types.Integer) and x.bitwidth == 64):
+def _ctpop(typingctx, x):
+    """LLVM's population count of a uint64, as an int64 (the counts' type), for compiled code
+    only; a signed or narrower argument does not type."""
+    if not (isinstance(x, types.Integer) and x.bitwidth == 64 and not x.signed):
         return None
 
-    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
-        return builder.ctpop(args[0])
+    def codegen(context, builder, signature, args):
+        return builder.ctpop(args[0])  # i64 either way: the signature only names the sign
 
-    return types.uint64(x), codegen
+    return types.int64(x), codegen
 
 
 @overload(_popcount, inline="always")
-def _popcount_compiled(x):  # noqa: ANN001, ANN202
-    def impl(x):  # noqa: ANN001, ANN202
-        return int(_ctpop(x))
+def _popcount_compiled(x):
+    def impl(x):
+        return _ctpop(x)
 
     return impl
 

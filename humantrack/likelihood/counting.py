@@ -242,8 +242,9 @@ def prepare_silhouettes(
 
 @functools.lru_cache(maxsize=8)
 def _ring_table(ring_points: int) -> np.ndarray:
-    """:func:`~humantrack.render.rasterize.ring_samples`, made once per ring size (the kernels
-    only read it; building it took 9 us of every call)."""
+    """:func:`~humantrack.render.rasterize.ring_samples`, made once per ring size (building it
+    took 9 us of every call). Shared by every call: the kernels only read it; do not modify it
+    (a read-only array would make Numba compile the kernels once more for that type)."""
     return ring_samples(ring_points)
 
 

@@ -83,8 +83,7 @@ def fuse_weighted(costs: np.ndarray, theta: np.ndarray) -> np.ndarray:
     k = c.shape[1]
     if t.shape != (k,):
         raise ValueError(f"theta: expected shape ({k},) (one weight per view), got {t.shape}")
-    total = float(t.sum())
-    if not np.isfinite(total) or t.min() < 0 or abs(total - 1.0) > 1e-9 + 1e-5:  # np.isclose
+    if not np.all(np.isfinite(t)) or np.any(t < 0) or not np.isclose(t.sum(), 1.0, atol=1e-9):
         raise ValueError(f"theta: expected non-negative weights summing to 1, got {t}")
     return _fuse(c, t)
 

@@ -207,9 +207,11 @@ def _face_turn(pts: np.ndarray, k: int, i: int) -> float:
 @nb.njit(cache=True, inline="always")
 def _columns(lo: float, hi: float, w: int) -> tuple[int, int]:
     """Columns ``c0..c1`` (clipped to ``0..w-1``; none when c0 > c1) whose pixel centres lie in
-    ``[lo, hi]``; clamped before the conversion, so far-off values cannot overflow an int."""
-    c0 = max(int(np.ceil(max(lo, -1.0))), 0)
-    c1 = min(int(np.floor(min(hi, float(w)))), w - 1)
+    ``[lo, hi]``; clamped to ``[-1, w]`` on both sides before the conversion, so no value
+    (far-off, or the +-inf of a row no edge met) can overflow an int."""
+    bound = float(w)
+    c0 = max(int(np.ceil(min(max(lo, -1.0), bound))), 0)
+    c1 = min(int(np.floor(max(min(hi, bound), -1.0))), w - 1)
     return c0, c1
 
 
@@ -251,15 +253,16 @@ def _cone_extent(
     branch-free loop of its own, then read by each edge (0.3 us less per view-evaluation at 1/2
     than finding them edge by edge; the same numbers).
     """
-    # Clamped before the conversion, so far-off points cannot overflow an int.
-    r0 = max(int(np.ceil(max(vmin, -1.0))), 0)
-    r1 = min(int(np.floor(min(vmax, float(h)))), h - 1)
+    # Clamped to [-1, h] before the conversion, so far-off points cannot overflow an int.
+    bound = float(h)
+    r0 = max(int(np.ceil(min(max(vmin, -1.0), bound))), 0)
+    r1 = min(int(np.floor(max(min(vmax, bound), -1.0))), h - 1)
     if r0 > r1:
         return 0, -1
-    bound = float(h)
     for i in range(2 * k):
-        first[i] = int(np.ceil(max(pts[1, i], -1.0)))
-        last[i] = int(np.floor(min(pts[1, i], bound)))
+        v = min(max(pts[1, i], -1.0), bound)
+        first[i] = int(np.ceil(v))
+        last[i] = int(np.floor(v))
     # A face is seen from the front or back by the sign of its projected area, its vertices in
     # the surface's order: side face i is (a_i, a_i+1, b_i+1, b_i), so cap 0 runs against ring
     # 0's sample order and cap 1 along ring 1's. An edge is outline where its faces differ.
