@@ -12,9 +12,9 @@ from humantrack.likelihood import _scanline
 from humantrack.likelihood.counting import multiview_counts, prepare_silhouettes
 from humantrack.likelihood.silhouette import overlap_counts
 from humantrack.render._kernels import (
-    _columns,
     _compose,
     _cone_extent,
+    _index_span,
     _local_rings,
     _project_rings,
 )
@@ -119,7 +119,7 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
                         hi[r] = -np.inf
                     continue
                 for r in range(r0, r1 + 1):
-                    c0, c1 = _columns(lo[r], hi[r], w)
+                    c0, c1 = _index_span(lo[r], hi[r], w)
                     lo[r] = np.inf
                     hi[r] = -np.inf
                     if c0 <= c1:

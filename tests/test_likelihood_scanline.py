@@ -218,8 +218,8 @@ def test_kernels_match_py_func(scene) -> None:
             outside[r0 : r1 + 1] = False  # rows it does not return stay as they came
             assert (lo_j[outside] == np.inf).all() and (hi_j[outside] == -np.inf).all()
             for r in range(r0, r1 + 1):
-                c0, c1 = render_kernels._columns.py_func(lo[r], hi[r], w)
-                assert (c0, c1) == render_kernels._columns(lo[r], hi[r], w)
+                c0, c1 = render_kernels._index_span.py_func(lo[r], hi[r], w)
+                assert (c0, c1) == render_kernels._index_span(lo[r], hi[r], w)
                 ref = (max(np.ceil(lo[r]), 0), min(np.floor(hi[r]), w - 1))
                 assert (c0, c1) == ref if ref[0] <= ref[1] else c0 > c1  # the same, or none
                 if c0 <= c1:
@@ -256,7 +256,7 @@ def _span_pixels(pts: np.ndarray, k: int, h: int, w: int) -> np.ndarray:
     r0, r1 = render_kernels._cone_extent(pts, k, vmin, vmax, h, lo, hi, *work)
     out = np.zeros((h, w), bool)
     for r in range(r0, r1 + 1):
-        c0, c1 = render_kernels._columns(lo[r], hi[r], w)
+        c0, c1 = render_kernels._index_span(lo[r], hi[r], w)
         out[r, c0 : c1 + 1] = True
     return out
 
@@ -312,7 +312,7 @@ def test_far_off_points_cannot_overflow_the_row_and_column_bounds() -> None:
         r0, r1 = kernel(pts, k, pts[1].min(), pts[1].max(), h, lo, hi, *work)
         assert (r0, r1) == (8, h - 1)
         assert np.all(lo[r0 : r1 + 1] >= 27.9) and np.all(hi[r0 : r1 + 1] <= 32.1)
-    for kernel in (render_kernels._columns, render_kernels._columns.py_func):
+    for kernel in (render_kernels._index_span, render_kernels._index_span.py_func):
         assert kernel(1e25, 2e25, w) == (w, w - 1)  # right of the image: none
         c0, c1 = kernel(-1e25, -1e24, w)
         assert c0 > c1  # left of the image: none

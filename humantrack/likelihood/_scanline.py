@@ -26,9 +26,9 @@ from numba.extending import intrinsic, overload
 
 from humantrack.render._kernels import (
     NEAR_MM,
-    _columns,
     _compose,
     _cone_extent,
+    _index_span,
     _local_rings,
     _project_rings,
 )
@@ -156,7 +156,7 @@ def _count_range(
                     continue
                 r0, r1 = _cone_extent(pts, m // 2, vmin, vmax, h, lo, hi, first, last, turns)
                 for r in range(r0, r1 + 1):
-                    c0, c1 = _columns(lo[r], hi[r], w)
+                    c0, c1 = _index_span(lo[r], hi[r], w)
                     lo[r] = np.inf
                     hi[r] = -np.inf
                     if c0 <= c1:

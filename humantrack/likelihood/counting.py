@@ -25,7 +25,6 @@ References
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -40,9 +39,9 @@ from humantrack.likelihood import _scanline
 from humantrack.render.rasterize import (
     RING_POINTS,
     _cone_arrays,
+    _ring_table,
     block_downsample,
     camera_parameters,
-    ring_samples,
     scaled_size,
 )
 
@@ -238,14 +237,6 @@ def prepare_silhouettes(
         small = _scaled_silhouette(camera, mask, scale)
         out.append(PreparedSilhouette(small, row_bits(small), int(np.count_nonzero(small)), scale))
     return PreparedViews(out, scale)
-
-
-@functools.lru_cache(maxsize=8)
-def _ring_table(ring_points: int) -> np.ndarray:
-    """:func:`~humantrack.render.rasterize.ring_samples`, made once per ring size (building it
-    took 9 us of every call). Shared by every call: the kernels only read it; do not modify it
-    (a read-only array would make Numba compile the kernels once more for that type)."""
-    return ring_samples(ring_points)
 
 
 def _check_poses(poses: PartPoses) -> tuple[np.ndarray, np.ndarray]:

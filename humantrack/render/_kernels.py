@@ -28,15 +28,21 @@ def _distort(
 
 
 @nb.njit(cache=True, inline="always")
+def _intrinsics(
+    ad: float, bd: float, fx: float, fy: float, cx: float, cy: float, skew: float, f: float
+) -> tuple[float, float]:
+    """Pixel (u, v) of the image scaled by 1/f from distorted normalised coordinates (ad, bd)."""
+    half = 0.5 * (f - 1.0)
+    inv = 1.0 / f  # exact for the scales 1, 2 and 4, so the same as dividing by f
+    return (fx * ad + skew * bd + cx - half) * inv, (fy * bd + cy - half) * inv
+
+
+@nb.njit(cache=True, inline="always")
 def _pixel(cam: np.ndarray, xc: float, yc: float, zc: float, f: float) -> tuple[float, float]:
     """Lens distortion and intrinsics of a camera-frame point (zc > 0): pixel (u, v) of the image
     scaled by 1/f."""
     ad, bd = _distort(xc / zc, yc / zc, cam[5], cam[6], cam[9], cam[7], cam[8])
-    u = cam[0] * ad + cam[4] * bd + cam[2]
-    v = cam[1] * bd + cam[3]
-    half = 0.5 * (f - 1.0)
-    inv = 1.0 / f  # exact for the scales 1, 2 and 4, so the same as dividing by f
-    return (u - half) * inv, (v - half) * inv
+    return _intrinsics(ad, bd, cam[0], cam[1], cam[2], cam[3], cam[4], f)
 
 
 @nb.njit(cache=True, inline="always")
@@ -119,8 +125,8 @@ def _project_rings(
 
     Returns ``(nearest depth, v_min, v_max)``; when the nearest is below NEAR_MM, u and v are
     not meaningful (and v_min > v_max is returned). The transform and the camera's parameters
-    are read into locals first and the points go through one branch-free loop (the operations
-    of :func:`_pixel`, in its order, so the same pixels to the bit): with nothing to reload
+    are read into locals first and the points go through one branch-free loop (:func:`_pixel`'s
+    :func:`_distort` and :func:`_intrinsics`, so the same pixels to the bit): with nothing to reload
     after each store, the compiler vectorises it (0.3 us less per view-evaluation at 1/2 than
     reading the camera's array in the loop).
     """
@@ -129,8 +135,6 @@ def _project_rings(
     m6, m7, m8, m9, m10, m11 = mt[6], mt[7], mt[8], mt[9], mt[10], mt[11]
     fx, fy, cx, cy, skew = cam[0], cam[1], cam[2], cam[3], cam[4]
     k1, k2, p1, p2, k3 = cam[5], cam[6], cam[7], cam[8], cam[9]
-    half = 0.5 * (f - 1.0)
-    inv = 1.0 / f
     for i in range(m):
         lx, ly, lz = local[0, i], local[1, i], local[2, i]
         zc = m6 * lx + m7 * ly + m8 * lz + m11
@@ -143,8 +147,7 @@ def _project_rings(
             p1,
             p2,
         )
-        pts[0, i] = (fx * ad + skew * bd + cx - half) * inv
-        pts[1, i] = (fy * bd + cy - half) * inv
+        pts[0, i], pts[1, i] = _intrinsics(ad, bd, fx, fy, cx, cy, skew, f)
         pts[2, i] = zc
     near = np.inf
     vmin = np.inf
@@ -193,10 +196,17 @@ def _edge_rows(
 
 
 @nb.njit(cache=True, inline="always")
-def _face_turn(pts: np.ndarray, k: int, i: int) -> float:
-    """Signed (doubled) area of side face i of the projected cone, ``(a_i, a_i+1, b_i+1, b_i)``
-    with a, b the two rings: the cross product of its diagonals (right for triangles too)."""
-    j = i + 1 if i + 1 < k else 0
+def _cross(pts: np.ndarray, a: int, b: int) -> float:
+    """``u_a v_b - u_b v_a`` of points a and b of pts: a term of the shoelace (doubled signed)
+    area of a ring."""
+    return pts[0, a] * pts[1, b] - pts[0, b] * pts[1, a]
+
+
+@nb.njit(cache=True, inline="always")
+def _face_turn(pts: np.ndarray, k: int, i: int, j: int) -> float:
+    """Signed (doubled) area of side face i of the projected cone, ``(a_i, a_j, b_j, b_i)``
+    with a, b the two rings and j = i + 1 (0 for the last): the cross product of its diagonals
+    (right for triangles too). j is passed so that a loop over i < K - 1 has no branch."""
     du = pts[0, k + j] - pts[0, i]
     dv = pts[1, k + j] - pts[1, i]
     eu = pts[0, k + i] - pts[0, j]
@@ -205,14 +215,15 @@ def _face_turn(pts: np.ndarray, k: int, i: int) -> float:
 
 
 @nb.njit(cache=True, inline="always")
-def _columns(lo: float, hi: float, w: int) -> tuple[int, int]:
-    """Columns ``c0..c1`` (clipped to ``0..w-1``; none when c0 > c1) whose pixel centres lie in
-    ``[lo, hi]``; clamped to ``[-1, w]`` on both sides before the conversion, so no value
-    (far-off, or the +-inf of a row no edge met) can overflow an int."""
-    bound = float(w)
-    c0 = max(int(np.ceil(min(max(lo, -1.0), bound))), 0)
-    c1 = min(int(np.floor(max(min(hi, bound), -1.0))), w - 1)
-    return c0, c1
+def _index_span(lo: float, hi: float, n: int) -> tuple[int, int]:
+    """Indices ``i0..i1`` (clipped to ``0..n-1``; none when i0 > i1) of the pixels whose centres
+    lie in ``[lo, hi]``: the columns of a row's span, or the rows of a cone. Clamped to
+    ``[-1, n]`` on both sides before the conversion, so no value (far-off, or the +-inf of a
+    row no edge met) can overflow an int."""
+    bound = float(n)
+    i0 = max(int(np.ceil(min(max(lo, -1.0), bound))), 0)
+    i1 = min(int(np.floor(max(min(hi, bound), -1.0))), n - 1)
+    return i0, i1
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -239,7 +250,7 @@ def _cone_extent(
     0.9 us per view-evaluation more, presumably as the compiler cannot tell them apart).
 
     Returns ``(r0, r1)``: row r in ``r0..r1`` (clipped to the image) meets the projection in u
-    from ``lo[r]`` to ``hi[r]`` (the pixel columns are :func:`_columns` of them); ``r0 > r1``
+    from ``lo[r]`` to ``hi[r]`` (the pixel columns are :func:`_index_span` of them); ``r0 > r1``
     when no row is in the image, and then lo and hi are untouched.
 
     The sampled cone is a convex polyhedron whose side faces are planar trapezoids (both rings
@@ -253,12 +264,10 @@ def _cone_extent(
     branch-free loop of its own, then read by each edge (0.3 us less per view-evaluation at 1/2
     than finding them edge by edge; the same numbers).
     """
-    # Clamped to [-1, h] before the conversion, so far-off points cannot overflow an int.
-    bound = float(h)
-    r0 = max(int(np.ceil(min(max(vmin, -1.0), bound))), 0)
-    r1 = min(int(np.floor(max(min(vmax, bound), -1.0))), h - 1)
+    r0, r1 = _index_span(vmin, vmax, h)
     if r0 > r1:
         return 0, -1
+    bound = float(h)  # clamped before the conversion, so far-off points cannot overflow an int
     for i in range(2 * k):
         v = min(max(pts[1, i], -1.0), bound)
         first[i] = int(np.ceil(v))
@@ -269,17 +278,13 @@ def _cone_extent(
     area0 = 0.0
     area1 = 0.0
     for i in range(k - 1):
-        area0 += pts[0, i] * pts[1, i + 1] - pts[0, i + 1] * pts[1, i]
-        area1 += pts[0, k + i] * pts[1, k + i + 1] - pts[0, k + i + 1] * pts[1, k + i]
-    area0 += pts[0, k - 1] * pts[1, 0] - pts[0, 0] * pts[1, k - 1]
-    area1 += pts[0, 2 * k - 1] * pts[1, k] - pts[0, k] * pts[1, 2 * k - 1]
+        area0 += _cross(pts, i, i + 1)
+        area1 += _cross(pts, k + i, k + i + 1)
+    area0 += _cross(pts, k - 1, 0)
+    area1 += _cross(pts, 2 * k - 1, k)
     for i in range(k - 1):
-        du = pts[0, k + i + 1] - pts[0, i]
-        dv = pts[1, k + i + 1] - pts[1, i]
-        eu = pts[0, k + i] - pts[0, i + 1]
-        ev = pts[1, k + i] - pts[1, i + 1]
-        turns[i] = np.sign(du * ev - dv * eu)  # _face_turn(pts, k, i), inline
-    turns[k - 1] = np.sign(_face_turn(pts, k, k - 1))
+        turns[i] = np.sign(_face_turn(pts, k, i, i + 1))
+    turns[k - 1] = np.sign(_face_turn(pts, k, k - 1, 0))
     face0 = -np.sign(area0)
     face1 = np.sign(area1)
     prev = turns[k - 1]
@@ -373,6 +378,6 @@ def _rasterize(
             p = order[i]
             value = p + 1 if labels else 1
             for r in range(rows[p, 0], rows[p, 1] + 1):
-                c0, c1 = _columns(lo[p, r], hi[p, r], w)
+                c0, c1 = _index_span(lo[p, r], hi[p, r], w)
                 for c in range(c0, c1 + 1):
                     out[s, r, c] = value

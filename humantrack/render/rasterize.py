@@ -37,6 +37,8 @@ References
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from humantrack.body.kinematics import PartPoses, forward_kinematics
@@ -72,6 +74,14 @@ def ring_samples(k: int = RING_POINTS) -> np.ndarray:
     phi = 2.0 * np.pi * np.arange(k) / k
     gain = np.sqrt(2.0 * np.pi / (k * np.sin(2.0 * np.pi / k)))
     return np.ascontiguousarray(np.stack([np.cos(phi), np.sin(phi)], axis=1) * gain)
+
+
+@functools.lru_cache(maxsize=8)
+def _ring_table(ring_points: int) -> np.ndarray:
+    """:func:`ring_samples`, made once per ring size for the kernels' wrappers (building it took
+    9 us of every call). Shared by every call: the kernels only read it; do not modify it (a
+    read-only array would make Numba compile the kernels once more for that type)."""
+    return ring_samples(ring_points)
 
 
 def camera_parameters(camera: Camera) -> np.ndarray:
@@ -187,7 +197,7 @@ def rasterize_cones(
         np.ascontiguousarray(radii, dtype=np.float64),
         camera_parameters(camera),
         float(scale),
-        ring_samples(int(ring_points)),
+        _ring_table(int(ring_points)),
         bool(labels),
         out,
     )

@@ -77,15 +77,9 @@ def _diffuse_within_limits(
     Returns how many were clipped.
     """
     n, d = parents.shape
-    for i in range(n):
-        for j in range(d):
-            x[i, j] = parents[i, j] + rng.standard_normal() * std[j]
-    bad = np.empty(n, dtype=np.bool_)
-    n_bad = 0
-    for i in range(n):
-        bad[i] = _outside(x, i, lower, upper)
-        n_bad += bad[i]
-    for _ in range(max_redraws):
+    bad = np.ones(n, dtype=np.bool_)  # the first round draws for every state
+    n_bad = n
+    for _ in range(max_redraws + 1):
         if n_bad == 0:
             break
         for i in range(n):
