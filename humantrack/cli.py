@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from humantrack import __version__
+from humantrack._jit import tune_openmp
 from humantrack.errors import HumantrackError
 from humantrack.progress import Progress
 
@@ -580,6 +581,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    tune_openmp()
     try:
         commands = {
             "demo": _demo,

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from humantrack._jit import tune_openmp
 from humantrack.body.kinematics import markers
 from humantrack.experiment import clip_silhouettes, track_clip
 from humantrack.fileio import atomic_write_text
@@ -146,4 +147,5 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
+    tune_openmp()
     raise SystemExit(main())

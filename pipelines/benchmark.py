@@ -40,6 +40,8 @@ from benchmark_common import Clip, machine_line, print_table, write_csv
 from benchmark_likelihood import kernel_split_rows, kinematics_rows, likelihood_rows
 from benchmark_tracking import MS_KEYS, length_rows, scaling_rows, tracker_rows
 
+from humantrack._jit import tune_openmp
+
 
 def _sibling(name: str):  # noqa: ANN202
     path = Path(__file__).with_name(f"{name}.py")
@@ -151,4 +153,5 @@ def main() -> int:
 
 
 if __name__ == "__main__":
+    tune_openmp()
     raise SystemExit(main())

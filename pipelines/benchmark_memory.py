@@ -23,6 +23,7 @@ import cv2
 import numpy as np
 import pandas as pd
 
+from humantrack._jit import tune_openmp
 from humantrack.io.sequence import Sequence
 from humantrack.jobs import synthesize_default
 
@@ -135,4 +136,5 @@ def main() -> int:
 
 
 if __name__ == "__main__":
+    tune_openmp()
     raise SystemExit(main())

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numba
 
+from humantrack._jit import tune_openmp
 from humantrack.io.sequence import Sequence
 from humantrack.jobs import synthesize_default
 from humantrack.silhouette.background import foreground
@@ -96,4 +97,5 @@ def main() -> int:
 
 
 if __name__ == "__main__":
+    tune_openmp()
     raise SystemExit(main())

@@ -23,6 +23,7 @@ import cv2
 import numba
 import numpy as np
 
+from humantrack._jit import tune_openmp
 from humantrack.camera import humaneva_like_rig
 from humantrack.datasets import cmu_clip_paths
 from humantrack.io.acclaim import load_cmu_clip
@@ -106,4 +107,5 @@ def main() -> int:
 
 
 if __name__ == "__main__":
+    tune_openmp()
     raise SystemExit(main())

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from humantrack._jit import tune_openmp
 from humantrack.experiment import paper_experiment
 from humantrack.tracking.apf import APFConfig
 
@@ -56,4 +57,5 @@ def main() -> int:
 
 
 if __name__ == "__main__":
+    tune_openmp()
     raise SystemExit(main())

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from humantrack._jit import tune_openmp
 from humantrack.config import load_config, parse_override
 from humantrack.progress import Progress
 from humantrack.track_job import run_track
@@ -41,4 +42,5 @@ def main() -> int:
 
 
 if __name__ == "__main__":
+    tune_openmp()
     raise SystemExit(main())

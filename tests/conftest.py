@@ -13,8 +13,13 @@ CLIPS = {"walk": "02_01", "jog": "02_03", "balance": "02_04"}
 
 @pytest.fixture(scope="session", autouse=True)
 def _private_cache(tmp_path_factory):
-    """Keep every test's rendered sequences out of the user's cache."""
+    """Keep every test's rendered sequences out of the user's cache. The compiled kernels stay
+    in the user's Numba cache (found before the override), so a second session reuses them."""
     import os
+
+    from humantrack._jit import numba_cache_dir
+
+    numba_cache_dir()
 
     old = os.environ.get("HUMANTRACK_CACHE")
     os.environ["HUMANTRACK_CACHE"] = str(tmp_path_factory.mktemp("cache"))

@@ -8,8 +8,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from humantrack._jit import kernel
 
-@nb.njit(cache=True, inline="always")
+
+@kernel(inline="always")
 def _axis_angle(ax: float, ay: float, az: float, q: float, out: np.ndarray) -> None:
     """Rotation matrix about the unit axis (ax, ay, az) by q radians, into ``out`` (3, 3)."""
     c = np.cos(q)
@@ -26,7 +28,7 @@ def _axis_angle(ax: float, ay: float, az: float, q: float, out: np.ndarray) -> N
     out[2, 2] = c + az * az * k
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _fk_state(
     n: int,
     states: np.ndarray,
@@ -84,7 +86,7 @@ def _fk_state(
                     )
 
 
-@nb.njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _forward_kinematics(
     states: np.ndarray,
     parents: np.ndarray,
@@ -106,7 +108,7 @@ def _forward_kinematics(
 
 # A separate function, not ``njit(_forward_kinematics.py_func)``: two dispatchers of one Python
 # function share Numba's cache entry, so the "serial" one could load the threaded machine code.
-@nb.njit(cache=True)
+@kernel
 def _forward_kinematics_serial(
     states: np.ndarray,
     parents: np.ndarray,

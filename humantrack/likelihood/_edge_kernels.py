@@ -15,6 +15,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from humantrack._jit import kernel
 from humantrack.render._kernels import NEAR_MM, _project_local
 
 #: Parts whose projected axis is shorter than this (pixels at the edge map's scale) give no
@@ -22,7 +23,7 @@ from humantrack.render._kernels import NEAR_MM, _project_local
 MIN_AXIS_PX = 1.0
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _bilinear(edge: np.ndarray, u: float, v: float) -> float:
     """Edge map at (u, v) (column, row; pixel centres at integers), bilinear; 0 outside
     ``[0, w - 1] x [0, h - 1]`` (no edge off the image)."""
@@ -38,7 +39,7 @@ def _bilinear(edge: np.ndarray, u: float, v: float) -> float:
     return (1.0 - b) * top + b * bottom
 
 
-@nb.njit(cache=True)
+@kernel
 def _part_sides(
     rot: np.ndarray,
     org: np.ndarray,
@@ -98,7 +99,7 @@ def _part_sides(
     return 1
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def _edge_range(
     rot: np.ndarray,
     org: np.ndarray,
@@ -138,7 +139,7 @@ def _edge_range(
         out[i] = total / count if count > 0 else 1.0
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def _edge_costs_serial(
     rot: np.ndarray,
     org: np.ndarray,
@@ -161,7 +162,7 @@ def _edge_costs_serial(
     _edge_range(rot, org, ends, axes, radii, cam, f, edge, n_samples, 0, rot.shape[0], out)
 
 
-@nb.njit(cache=True, parallel=True, nogil=True)
+@kernel(parallel=True, nogil=True)
 def _edge_costs_parallel(
     rot: np.ndarray,
     org: np.ndarray,

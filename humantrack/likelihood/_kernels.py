@@ -6,8 +6,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from humantrack._jit import kernel
 
-@nb.njit(parallel=True, cache=True, nogil=True)
+
+@kernel(parallel=True, nogil=True)
 def _overlap_counts(model_masks: np.ndarray, silhouette: np.ndarray) -> np.ndarray:
     """Pixel counts of every model mask against one silhouette.
 
@@ -37,7 +39,7 @@ def _overlap_counts(model_masks: np.ndarray, silhouette: np.ndarray) -> np.ndarr
     return out
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def _bidirectional_costs(
     counts: np.ndarray, s_area: np.ndarray, w_m2i: float, w_i2m: float, out: np.ndarray
 ) -> None:

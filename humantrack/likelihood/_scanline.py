@@ -24,6 +24,7 @@ import numpy as np
 from numba import types
 from numba.extending import intrinsic, overload
 
+from humantrack._jit import kernel
 from humantrack.render._kernels import (
     NEAR_MM,
     _compose,
@@ -67,7 +68,7 @@ def _popcount_compiled(x):
     return impl
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _set_bits(bits: np.ndarray, r: int, first: int, last: int) -> None:
     """Set bits ``first..last`` (columns, first <= last) of packed row r of bits (h, W64) uint64
     (the 2-D array and a row index: a row view per call costs more than the bits)."""
@@ -84,7 +85,7 @@ def _set_bits(bits: np.ndarray, r: int, first: int, last: int) -> None:
     bits[r, w1] |= high
 
 
-@nb.njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _union_counts(
     bits: np.ndarray,
     sil: np.ndarray,
@@ -113,7 +114,7 @@ def _union_counts(
     return area, inter
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@kernel(nogil=True, error_model="numpy")
 def _count_range(
     rot: np.ndarray,
     org: np.ndarray,
@@ -169,7 +170,7 @@ def _count_range(
             out[s, k, 0], out[s, k, 1] = _union_counts(bits, sil_bits[k], top, bottom, wlo, whi)
 
 
-@nb.njit(cache=True, parallel=True, nogil=True)
+@kernel(parallel=True, nogil=True)
 def _multiview_counts(
     rot: np.ndarray,
     org: np.ndarray,
@@ -200,7 +201,7 @@ def _multiview_counts(
         _count_range(rot, org, local, cams, f, sil_bits, sizes, first, last, out)
 
 
-@nb.njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def _multiview_counts_serial(
     rot: np.ndarray,
     org: np.ndarray,

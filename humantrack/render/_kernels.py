@@ -10,11 +10,13 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from humantrack._jit import kernel
+
 #: Points closer to the camera than this (mm) make a part invisible (see the wrapper's notes).
 NEAR_MM = 10.0
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _distort(
     a: float, b: float, k1: float, k2: float, k3: float, p1: float, p2: float
 ) -> tuple[float, float]:
@@ -27,7 +29,7 @@ def _distort(
     return ad, bd
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _intrinsics(
     ad: float, bd: float, fx: float, fy: float, cx: float, cy: float, skew: float, f: float
 ) -> tuple[float, float]:
@@ -37,7 +39,7 @@ def _intrinsics(
     return (fx * ad + skew * bd + cx - half) * inv, (fy * bd + cy - half) * inv
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _pixel(cam: np.ndarray, xc: float, yc: float, zc: float, f: float) -> tuple[float, float]:
     """Lens distortion and intrinsics of a camera-frame point (zc > 0): pixel (u, v) of the image
     scaled by 1/f."""
@@ -45,7 +47,7 @@ def _pixel(cam: np.ndarray, xc: float, yc: float, zc: float, f: float) -> tuple[
     return _intrinsics(ad, bd, cam[0], cam[1], cam[2], cam[3], cam[4], f)
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _project(cam: np.ndarray, x: float, y: float, z: float, f: float) -> tuple[float, float, float]:
     """Project a world point; returns (u, v, depth) in pixels of the image scaled by 1/f."""
     xc = cam[10] * x + cam[11] * y + cam[12] * z + cam[19]
@@ -57,7 +59,7 @@ def _project(cam: np.ndarray, x: float, y: float, z: float, f: float) -> tuple[f
     return u, v, zc
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _compose(rot: np.ndarray, org: np.ndarray, cam: np.ndarray, out: np.ndarray) -> None:
     """Camera-from-part transform of one part pose: ``out[:9]`` the rotation ``R_cam @ rot``
     (row-major), ``out[9:]`` the translation ``R_cam @ org + t_cam`` (out (12,) float64).
@@ -75,7 +77,7 @@ def _compose(rot: np.ndarray, org: np.ndarray, cam: np.ndarray, out: np.ndarray)
         out[9 + i] = r0 * org[0] + r1 * org[1] + r2 * org[2] + cam[19 + i]
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _project_local(
     rot: np.ndarray, org: np.ndarray, cam: np.ndarray, lx: float, ly: float, lz: float, f: float
 ) -> tuple[float, float, float]:
@@ -86,7 +88,7 @@ def _project_local(
     return _project(cam, wx, wy, wz, f)
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _ring_point(
     ends: np.ndarray, axes: np.ndarray, radii: np.ndarray, ring: np.ndarray, e: int, k: int
 ) -> tuple[float, float, float]:
@@ -97,7 +99,7 @@ def _ring_point(
     return lx, ly, lz
 
 
-@nb.njit(cache=True)
+@kernel
 def _local_rings(
     ends: np.ndarray, axes: np.ndarray, radii: np.ndarray, ring: np.ndarray
 ) -> np.ndarray:
@@ -116,7 +118,7 @@ def _local_rings(
     return out
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@kernel(error_model="numpy", inline="always")
 def _project_rings(
     mt: np.ndarray, local: np.ndarray, cam: np.ndarray, f: float, pts: np.ndarray
 ) -> tuple[float, float, float]:
@@ -161,7 +163,7 @@ def _project_rings(
     return near, vmin, vmax
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _edge_rows(
     pts: np.ndarray,
     a: int,
@@ -195,14 +197,14 @@ def _edge_rows(
         hi[r] = max(hi[r], u)
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _cross(pts: np.ndarray, a: int, b: int) -> float:
     """``u_a v_b - u_b v_a`` of points a and b of pts: a term of the shoelace (doubled signed)
     area of a ring."""
     return pts[0, a] * pts[1, b] - pts[0, b] * pts[1, a]
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _face_turn(pts: np.ndarray, k: int, i: int, j: int) -> float:
     """Signed (doubled) area of side face i of the projected cone, ``(a_i, a_j, b_j, b_i)``
     with a, b the two rings and j = i + 1 (0 for the last): the cross product of its diagonals
@@ -214,7 +216,7 @@ def _face_turn(pts: np.ndarray, k: int, i: int, j: int) -> float:
     return du * ev - dv * eu
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _index_span(lo: float, hi: float, n: int) -> tuple[int, int]:
     """Indices ``i0..i1`` (clipped to ``0..n-1``; none when i0 > i1) of the pixels whose centres
     lie in ``[lo, hi]``: the columns of a row's span, or the rows of a cone. Clamped to
@@ -226,7 +228,7 @@ def _index_span(lo: float, hi: float, n: int) -> tuple[int, int]:
     return i0, i1
 
 
-@nb.njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _cone_extent(
     pts: np.ndarray,
     k: int,
@@ -301,7 +303,7 @@ def _cone_extent(
     return r0, r1
 
 
-@nb.njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _downsample_2(mask: np.ndarray, out: np.ndarray) -> None:
     """out[r, c] = at least 2 of the 2 x 2 block of mask at (2r, 2c) are set; mask (H, W) uint8
     0/1 (a bool mask as bytes), out (H // 2, W // 2) uint8 (the scale is fixed so the block's
@@ -314,7 +316,7 @@ def _downsample_2(mask: np.ndarray, out: np.ndarray) -> None:
             out[r, c] = (a[2 * c] + a[2 * c + 1] + b[2 * c] + b[2 * c + 1]) >= 2
 
 
-@nb.njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _downsample_4(mask: np.ndarray, out: np.ndarray) -> None:
     """out[r, c] = at least 8 of the 4 x 4 block of mask at (4r, 4c) are set (as
     :func:`_downsample_2`)."""
@@ -328,7 +330,7 @@ def _downsample_4(mask: np.ndarray, out: np.ndarray) -> None:
             out[r, c] = total >= 8
 
 
-@nb.njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _rasterize(
     rot: np.ndarray,
     org: np.ndarray,

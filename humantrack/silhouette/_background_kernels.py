@@ -11,11 +11,13 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from humantrack._jit import kernel
+
 #: exp(-40) < 2^-53: a term this far below the running maximum cannot change a float64 sum >= 1.
 _NEGLIGIBLE = 40.0
 
 
-@nb.njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _mixture_log_likelihood(
     image: np.ndarray,
     means: np.ndarray,

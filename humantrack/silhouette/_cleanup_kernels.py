@@ -7,11 +7,12 @@ and shapes).
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 
+from humantrack._jit import kernel
 
-@nb.njit(cache=True)
+
+@kernel
 def _keep_large_components(
     mask: np.ndarray, min_area: int, eight: bool, stack: np.ndarray, out: np.ndarray
 ) -> None:
@@ -58,7 +59,7 @@ def _keep_large_components(
                     out[r, idx - r * w] = True
 
 
-@nb.njit(cache=True)
+@kernel
 def _component_boxes(labels: np.ndarray, n: int) -> np.ndarray:
     """Bounding box and area of labels ``1 .. n - 1`` of a label image.
 

@@ -24,8 +24,9 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
+
+from humantrack._jit import kernel
 
 #: MATLAB's ``eps``, added to the local areas as the reference code does.
 EPS = 2.220446049250313e-16
@@ -33,13 +34,13 @@ EPS = 2.220446049250313e-16
 TINY_GRADIENT2 = 1e-12
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _box(table: np.ndarray, r0: int, r1: int, c0: int, c1: int) -> float:
     """Sum over rows ``r0 <= r < r1`` and columns ``c0 <= c < c1`` from an integral image."""
     return table[r1, c1] - table[r0, c1] - table[r1, c0] + table[r0, c0]
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _curvature(phi: np.ndarray, r: int, c: int) -> float:
     """kappa = div(grad phi / |grad phi|) from central differences (neighbours clamped)."""
     h, w = phi.shape
@@ -59,7 +60,7 @@ def _curvature(phi: np.ndarray, r: int, c: int) -> float:
     return (pxx * py * py - 2.0 * px * py * pxy + pyy * px * px) / (g2 * math.sqrt(g2))
 
 
-@nb.njit(cache=True)
+@kernel
 def _band_update(
     phi: np.ndarray,
     feature: np.ndarray,
@@ -147,7 +148,7 @@ def _band_update(
     return dt
 
 
-@nb.njit(cache=True)
+@kernel
 def _interface(
     phi: np.ndarray,
     far: float,
@@ -226,7 +227,7 @@ def _interface(
         front_count[r] = n
 
 
-@nb.njit(cache=True)
+@kernel
 def _spread(
     out: np.ndarray,
     foot: np.ndarray,
@@ -270,7 +271,7 @@ def _spread(
                     out[r, c] = sign * d if take else o
 
 
-@nb.njit(cache=True)
+@kernel
 def _near_columns(
     front_cols: np.ndarray, front_count: np.ndarray, window: int, lo: np.ndarray, hi: np.ndarray
 ) -> None:
@@ -296,7 +297,7 @@ def _near_columns(
             hi[r] = 0
 
 
-@nb.njit(cache=True)
+@kernel
 def _grow(lo: np.ndarray, hi: np.ndarray, d: int, w: int, lo_d: np.ndarray, hi_d: np.ndarray):
     """Row column bounds grown by ``d`` rows and columns (the bounds of a dilation by a square).
 
@@ -352,7 +353,7 @@ class Redistance:
         _near_columns(self.front_cols, self.front_count, self.window, lo, hi)
 
 
-@nb.njit(cache=True)
+@kernel
 def _integrals(inside: np.ndarray, feature: np.ndarray, count_in: np.ndarray, sum_in: np.ndarray):
     """Integral images of ``inside`` and ``feature * inside`` in ``cv2.integral``'s order.
 
@@ -381,7 +382,7 @@ def _integrals(inside: np.ndarray, feature: np.ndarray, count_in: np.ndarray, su
             sum_in[r + 1, c + 1] = sum_in[r, c + 1] + s
 
 
-@nb.njit(cache=True)
+@kernel
 def _update_inside(phi: np.ndarray, inside: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
     """Set ``inside = phi <= 0`` (both (h, w)) on row r's columns ``[lo[r], hi[r])``.
 
@@ -398,7 +399,7 @@ def _update_inside(phi: np.ndarray, inside: np.ndarray, lo: np.ndarray, hi: np.n
     return changed
 
 
-@nb.njit(cache=True)
+@kernel
 def _iterate(
     phi: np.ndarray,
     inside: np.ndarray,

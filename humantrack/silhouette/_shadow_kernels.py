@@ -10,11 +10,13 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from humantrack._jit import kernel
+
 #: Hue period of OpenCV's 8-bit HSV (H in 0-179, 2 degrees per unit).
 HUE_PERIOD = 180
 
 
-@nb.njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _shadow_test(
     hsv_image: np.ndarray,
     hsv_background: np.ndarray,

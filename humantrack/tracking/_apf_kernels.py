@@ -4,11 +4,12 @@
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 
+from humantrack._jit import kernel
 
-@nb.njit(cache=True, inline="always")
+
+@kernel(inline="always")
 def _survival(shifted: np.ndarray, beta: float) -> float:
     """Survival rate ``(sum w)^2 / (N sum w^2)`` of ``w_i = exp(beta * shifted_i)``, clipped to
     ``[1/N, 1]``; shifted (N,) <= 0 with -inf for weight zero (also at beta = 0)."""
@@ -26,7 +27,7 @@ def _survival(shifted: np.ndarray, beta: float) -> float:
     return min(max(rate, 1.0 / n), 1.0)
 
 
-@nb.njit(cache=True)
+@kernel
 def _bisect_beta(
     shifted: np.ndarray, target: float, lo: float, hi: float, tol: float
 ) -> tuple[float, float]:
@@ -48,7 +49,7 @@ def _bisect_beta(
     return beta, _survival(shifted, beta)
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _outside(x: np.ndarray, i: int, lower: np.ndarray, upper: np.ndarray) -> bool:
     """Whether state i of x (N, D) leaves the limits in some dimension (NaN does not)."""
     for j in range(x.shape[1]):
@@ -57,7 +58,7 @@ def _outside(x: np.ndarray, i: int, lower: np.ndarray, upper: np.ndarray) -> boo
     return False
 
 
-@nb.njit(cache=True)
+@kernel
 def _diffuse_within_limits(
     parents: np.ndarray,
     std: np.ndarray,

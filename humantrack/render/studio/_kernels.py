@@ -10,13 +10,15 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from humantrack._jit import kernel
+
 EPS = 1e-6
 FLOOR, WALL, CEILING = 0, 1, 2
 CABINET, CRATE, TABLE, PILLAR = 3, 4, 5, 6
 SHIRT, TROUSERS, SKIN, SHOES, HAIR = 10, 11, 12, 13, 14
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _hash3(i: int, j: int, k: int) -> float:
     """Deterministic pseudo-random value in [0, 1) for an integer lattice point."""
     h = (i * 73856093) ^ (j * 19349663) ^ (k * 83492791)
@@ -25,7 +27,7 @@ def _hash3(i: int, j: int, k: int) -> float:
     return (h & 0xFFFFFF) / 16777216.0
 
 
-@nb.njit(cache=True)
+@kernel
 def _value_noise(x: float, y: float, k: int) -> float:
     """Smooth 2-D value noise in [0, 1) at cell coordinates (x, y), octave seed k."""
     ix = int(np.floor(x))
@@ -41,7 +43,7 @@ def _value_noise(x: float, y: float, k: int) -> float:
     return (a + (b - a) * sx) + ((c + (d - c) * sx) - (a + (b - a) * sx)) * sy
 
 
-@nb.njit(cache=True)
+@kernel
 def _texture(mat: int, u: float, v: float, w: float, tile: float) -> float:
     """Brightness factor of a material's texture at surface coordinates (mm)."""
     if mat == FLOOR:
@@ -80,7 +82,7 @@ def _texture(mat: int, u: float, v: float, w: float, tile: float) -> float:
     return 0.95 + 0.1 * _value_noise(u / 15.0, v / 15.0, 10)
 
 
-@nb.njit(cache=True)
+@kernel
 def _ray_room(o: np.ndarray, d: np.ndarray, room: np.ndarray) -> tuple[float, int, int]:
     """Exit of a ray from inside the room box: (t, axis 0-2, side 0 low / 1 high)."""
     best = np.inf
@@ -102,7 +104,7 @@ def _ray_room(o: np.ndarray, d: np.ndarray, room: np.ndarray) -> tuple[float, in
     return best, axis, side
 
 
-@nb.njit(cache=True)
+@kernel
 def _ray_box(o: np.ndarray, d: np.ndarray, box: np.ndarray) -> tuple[float, int, int]:
     """Entry of a ray into a box from outside: (t or inf, axis, side of the face hit)."""
     t0 = -np.inf
@@ -132,7 +134,7 @@ def _ray_box(o: np.ndarray, d: np.ndarray, box: np.ndarray) -> tuple[float, int,
     return t0, axis, side
 
 
-@nb.njit(cache=True)
+@kernel
 def _ray_cylinder(o: np.ndarray, d: np.ndarray, cyl: np.ndarray) -> tuple[float, int]:
     """First hit of a vertical cylinder ``cx cy r z0 z1`` from outside: (t or inf, 0 side/1 top)."""
     ox = o[0] - cyl[0]
@@ -161,7 +163,7 @@ def _ray_cylinder(o: np.ndarray, d: np.ndarray, cyl: np.ndarray) -> tuple[float,
     return best, part
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _ray_capsule(o: np.ndarray, d: np.ndarray, cap: np.ndarray) -> float:
     """First hit of a capsule from outside, or inf (after Quilez's closed form)."""
     bax = cap[3] - cap[0]
@@ -216,7 +218,7 @@ def _ray_capsule(o: np.ndarray, d: np.ndarray, cap: np.ndarray) -> float:
     return np.inf
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(inline="always")
 def _segment_near_sphere(p: np.ndarray, q: np.ndarray, sphere: np.ndarray, pad: float) -> bool:
     """Whether the segment p-q passes within ``sphere[3] + pad`` of ``sphere[:3]``."""
     dx = q[0] - p[0]
@@ -232,7 +234,7 @@ def _segment_near_sphere(p: np.ndarray, q: np.ndarray, sphere: np.ndarray, pad: 
     return ex * ex + ey * ey + ez * ez <= rr * rr
 
 
-@nb.njit(cache=True)
+@kernel
 def _blocked_static(p: np.ndarray, q: np.ndarray, boxes: np.ndarray, cyls: np.ndarray) -> bool:
     """Whether a static object blocks the open segment from p to q."""
     d = q - p
@@ -249,7 +251,7 @@ def _blocked_static(p: np.ndarray, q: np.ndarray, boxes: np.ndarray, cyls: np.nd
     return False
 
 
-@nb.njit(cache=True)
+@kernel
 def _blocked_person(p: np.ndarray, q: np.ndarray, caps: np.ndarray) -> bool:
     """Whether a capsule blocks the open segment from p to q."""
     d = q - p
@@ -261,7 +263,7 @@ def _blocked_person(p: np.ndarray, q: np.ndarray, caps: np.ndarray) -> bool:
     return False
 
 
-@nb.njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _background_pass(
     origin: np.ndarray,
     dirs: np.ndarray,
@@ -353,7 +355,7 @@ def _background_pass(
                 out_albedo[r, c, i] = colors[mat, i] * tex
 
 
-@nb.njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _person_pass(
     origin: np.ndarray,
     dirs: np.ndarray,
@@ -433,7 +435,7 @@ def _person_pass(
             out_mask[r, c] = 1
 
 
-@nb.njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _shadow_pass(
     pos: np.ndarray,
     albedo: np.ndarray,

@@ -5,8 +5,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from humantrack._jit import kernel
 
-@nb.njit(cache=True, parallel=True)
+
+@kernel(parallel=True)
 def _mosaic_expose(
     radiance: np.ndarray,
     gain: float,
