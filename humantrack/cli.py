@@ -389,7 +389,7 @@ def _convert(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from humantrack.calibration_check import check_sequence, format_report, write_overlays
+    from humantrack.jobs.check import check_sequence, format_report, write_overlays
 
     if args.foreground_frames < 1:
         raise HumantrackError(
@@ -410,7 +410,7 @@ def _check(args: argparse.Namespace) -> int:
 
 def _track(args: argparse.Namespace) -> int:
     from humantrack.config import METHOD_NAMES, load_config, parse_override
-    from humantrack.track_job import run_track
+    from humantrack.jobs.track import run_track
 
     out = args.out if args.out is not None else Path("out/track") / args.sequence.name
     config_path = args.config
@@ -443,7 +443,7 @@ def _track(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from humantrack.track_job import evaluate_run
+    from humantrack.jobs.track import evaluate_run
 
     result = evaluate_run(args.run, write=not args.no_write)
     print(result.summary)
@@ -465,7 +465,7 @@ def _config(args: argparse.Namespace) -> int:
 
 def _synth(args: argparse.Namespace) -> int:
     from humantrack.camera import read_calibration_toml
-    from humantrack.jobs import synthesize_default
+    from humantrack.jobs.studio import synthesize_default
     from humantrack.render.studio import StudioConfig
 
     if args.frames is not None and args.frames < 1:
@@ -493,8 +493,8 @@ def _synth(args: argparse.Namespace) -> int:
 def _silhouettes(args: argparse.Namespace) -> int:
     import cv2
 
+    from humantrack.jobs.silhouettes import bundled_video, silhouette_report, silhouettes_of_video
     from humantrack.silhouette.config import SilhouetteConfig
-    from humantrack.silhouette_jobs import bundled_video, silhouette_report, silhouettes_of_video
 
     config = SilhouetteConfig.read(args.config) if args.config else SilhouetteConfig()
     if args.video is not None:
@@ -536,7 +536,7 @@ def _silhouettes(args: argparse.Namespace) -> int:
 def _demo(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from humantrack.demo import DEFAULT, QUICK, run_demo, summary_table
+    from humantrack.jobs.demo import DEFAULT, QUICK, run_demo, summary_table
     from humantrack.progress import run_logging
 
     for name in ("frames", "seeds"):

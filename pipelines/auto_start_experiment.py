@@ -5,7 +5,7 @@ silhouettes and equal fusion (the paper's method 2, 5 layers x 200 particles, sc
 default), all with the first-frame radius fit:
 
 * ``truth``: started at the first frame's ground-truth state
-  (:func:`humantrack.experiment.track_clip`);
+  (:func:`humantrack.jobs.experiment.track_clip`);
 * ``auto``: started at :func:`humantrack.tracking.auto_start.auto_start` with the sequence's
   body shape (lengths from the mocap, as for a measured subject);
 * ``auto_default_shape``: the same without any ground truth: the default body scaled to the
@@ -30,10 +30,10 @@ import pandas as pd
 
 from humantrack._jit import tune_openmp
 from humantrack.body.kinematics import markers
-from humantrack.experiment import clip_silhouettes, track_clip
 from humantrack.fileio import atomic_write_text
 from humantrack.io.sequence import Sequence
-from humantrack.jobs import synthesize_default
+from humantrack.jobs.experiment import clip_silhouettes, track_clip
+from humantrack.jobs.studio import synthesize_default
 from humantrack.metrics import pose_error_3d
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.tracking.apf import APFConfig

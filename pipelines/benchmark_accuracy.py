@@ -3,7 +3,7 @@ so that no faster setting is reported without what it costs (used by ``pipelines
 
 Each setting tracks a studio clip from its first true state as method 3 of the paper's
 experiment does (improved silhouettes, view adaptive fusion, the radius fit on the first
-frame's full-size silhouettes; :func:`humantrack.experiment.track_clip`), for several seeds.
+frame's full-size silhouettes; :func:`humantrack.jobs.experiment.track_clip`), for several seeds.
 The silhouettes are extracted once at full size and down-sampled per scale. The frames per
 second are those of the same runs, the radius fit not included.
 """
@@ -16,9 +16,9 @@ import time
 import numpy as np
 
 from humantrack.body.kinematics import markers
-from humantrack.experiment import clip_silhouettes
 from humantrack.io.sequence import Sequence
-from humantrack.jobs import synthesize_default
+from humantrack.jobs.experiment import clip_silhouettes
+from humantrack.jobs.studio import synthesize_default
 from humantrack.metrics import pose_error_3d
 from humantrack.render.rasterize import block_downsample
 from humantrack.silhouette.config import SilhouetteConfig

@@ -16,7 +16,7 @@ import numba
 import numpy as np
 
 from humantrack.io.sequence import Sequence
-from humantrack.jobs import synthesize_default
+from humantrack.jobs.studio import synthesize_default
 from humantrack.tracking.body_model import default_sigma
 
 

@@ -25,7 +25,7 @@ import pandas as pd
 
 from humantrack._jit import tune_openmp
 from humantrack.io.sequence import Sequence
-from humantrack.jobs import synthesize_default
+from humantrack.jobs.studio import synthesize_default
 
 
 def _ping_pong(n_source: int, length: int) -> np.ndarray:

@@ -22,13 +22,13 @@ import numba
 
 from humantrack._jit import tune_openmp
 from humantrack.io.sequence import Sequence
-from humantrack.jobs import synthesize_default
+from humantrack.jobs.studio import synthesize_default
+from humantrack.pipeline.stages import sequence_backgrounds
 from humantrack.silhouette.background import foreground
 from humantrack.silhouette.chain import baseline_silhouette, level_set_feature, refine_by_region
 from humantrack.silhouette.cleanup import cleanup
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.silhouette.shadow import hsv_of, shadow_mask_hsv
-from humantrack.stages import sequence_backgrounds
 
 STAGES = ("eq5", "eq6", "cleanup", "feature", "levelset", "final cleanup")
 

@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 
 from humantrack._jit import tune_openmp
-from humantrack.experiment import paper_experiment
+from humantrack.jobs.experiment import paper_experiment
 from humantrack.tracking.apf import APFConfig
 
 

@@ -12,8 +12,8 @@ from pathlib import Path
 
 from humantrack._jit import tune_openmp
 from humantrack.config import load_config, parse_override
+from humantrack.jobs.track import run_track
 from humantrack.progress import Progress
-from humantrack.track_job import run_track
 
 
 def main() -> int:

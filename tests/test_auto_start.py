@@ -11,9 +11,9 @@ import pytest
 
 from humantrack.body.kinematics import markers
 from humantrack.body.layout import N_DOF, dof_index
-from humantrack.experiment import clip_silhouettes
 from humantrack.io.sequence import Sequence
-from humantrack.jobs import synthesize_default
+from humantrack.jobs.experiment import clip_silhouettes
+from humantrack.jobs.studio import synthesize_default
 from humantrack.metrics import pose_error_3d
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.tracking.apf import APFConfig

@@ -14,12 +14,12 @@ from layout_fixtures import (
     write_video,
 )
 
-from humantrack.calibration_check import capture_centre, check_sequence, format_report
-from humantrack.camera import write_calibration_toml
+from humantrack.camera import capture_centre, write_calibration_toml
 from humantrack.cli import main
 from humantrack.errors import SequenceError
 from humantrack.io.convert import convert, open_any
 from humantrack.io.sequence import Sequence
+from humantrack.jobs.check import check_sequence, format_report
 
 
 def _same(seq_a, seq_b, atol_px=0.0):

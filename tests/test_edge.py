@@ -11,9 +11,9 @@ from humantrack.body.layout import dof_index
 from humantrack.camera import humaneva_like_rig
 from humantrack.errors import InputError
 from humantrack.likelihood import _edge_kernels, edge_costs, edge_map, view_costs
+from humantrack.pipeline.runner import FramePacket
+from humantrack.pipeline.stages import TrackerStage
 from humantrack.render.rasterize import _cone_arrays, camera_parameters, render_labels
-from humantrack.runner import FramePacket
-from humantrack.stages import TrackerStage
 from humantrack.tracking.apf import APFConfig
 from humantrack.tracking.body_model import BodyTrackingModel
 from humantrack.tracking.tracker import BodyTracker, TrackerConfig

@@ -6,7 +6,7 @@ import cv2
 import pandas as pd
 from test_runner_and_recording import rrd_entities
 
-from humantrack.experiment import METHODS, paper_experiment
+from humantrack.jobs.experiment import METHODS, paper_experiment
 from humantrack.tracking.apf import APFConfig
 
 

@@ -20,10 +20,10 @@ from humantrack.likelihood import (
     view_costs,
     view_weights,
 )
+from humantrack.pipeline.stages import block_downsample
 from humantrack.render import _kernels as render_kernels
 from humantrack.render.rasterize import block_downsample as _block_downsample
 from humantrack.render.rasterize import render_masks
-from humantrack.stages import block_downsample
 
 
 def _reference_costs(m: np.ndarray, s: np.ndarray, w=(0.5, 0.5)) -> np.ndarray:

@@ -12,10 +12,10 @@ from pathlib import Path
 import pytest
 from track_helpers import FRAMES, TINY, small_sequence
 
-from humantrack.checkpoint import load_checkpoint
 from humantrack.cli import main
 from humantrack.config import load_config, parse_override
-from humantrack.track_job import run_track
+from humantrack.jobs.track import run_track
+from humantrack.pipeline.checkpoint import load_checkpoint
 
 RESULTS = ("joints.csv", "poses.csv", "views.csv", "metrics.csv", "joints.trc")
 

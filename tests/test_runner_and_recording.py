@@ -11,9 +11,9 @@ import rerun.chunk as rrc
 
 from humantrack.camera import humaneva_like_rig
 from humantrack.cli import main
+from humantrack.pipeline.runner import FramePacket, RunContext, Runner
+from humantrack.pipeline.stages import ModelRenderStage, ground_truth_packets
 from humantrack.record.rerun_sink import RerunSink
-from humantrack.runner import FramePacket, RunContext, Runner
-from humantrack.stages import ModelRenderStage, ground_truth_packets
 
 
 def rrd_entities(path: Path) -> dict[str, set[str]]:

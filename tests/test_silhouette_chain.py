@@ -14,12 +14,14 @@ from test_runner_and_recording import rrd_entities
 from humantrack.camera import humaneva_like_rig
 from humantrack.cli import main
 from humantrack.errors import InputError
-from humantrack.evaluate_silhouettes import STAGES, evaluate_sequence
 from humantrack.io.sequence import Sequence
+from humantrack.jobs.silhouette_scores import STAGES, evaluate_sequence
+from humantrack.jobs.silhouettes import bundled_video, silhouettes_of_video
 from humantrack.metrics import segmentation_scores
+from humantrack.pipeline.runner import RunContext, Runner
+from humantrack.pipeline.stages import SilhouetteStage, sequence_backgrounds, sequence_packets
 from humantrack.record.rerun_sink import RerunSink
 from humantrack.render.studio import synthesize_clip
-from humantrack.runner import RunContext, Runner
 from humantrack.silhouette.background import foreground
 from humantrack.silhouette.chain import (
     _groups,
@@ -32,8 +34,6 @@ from humantrack.silhouette.cleanup import cleanup, remove_small_components
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.silhouette.levelset import refine
 from humantrack.silhouette.shadow import hsv_of, shadow_mask_hsv
-from humantrack.silhouette_jobs import bundled_video, silhouettes_of_video
-from humantrack.stages import SilhouetteStage, sequence_backgrounds, sequence_packets
 
 
 @pytest.fixture(scope="module")
@@ -124,7 +124,7 @@ def test_config_round_trip_and_unknown_keys(tmp_path):
 
 
 def test_silhouette_report_writes_tables_and_recordings(tmp_path):
-    from humantrack.silhouette_jobs import silhouette_report
+    from humantrack.jobs.silhouettes import silhouette_report
 
     out = tmp_path / "out"
     results = silhouette_report(

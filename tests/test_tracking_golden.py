@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from humantrack.body.layout import dof_index
-from humantrack.experiment import clip_silhouettes, track_clip
 from humantrack.io.sequence import Sequence
-from humantrack.jobs import synthesize_default
+from humantrack.jobs.experiment import clip_silhouettes, track_clip
+from humantrack.jobs.studio import synthesize_default
 from humantrack.likelihood.fusion import fuse_equal
 from humantrack.likelihood.silhouette import view_costs
 from humantrack.silhouette.config import SilhouetteConfig

@@ -13,6 +13,6 @@ FRAMES = 5
 def small_sequence() -> Path:
     """A 5-frame studio jog (4 views): cached under $HUMANTRACK_CACHE, which the session's
     autouse fixture points at a temporary folder, so every test module shares one rendering."""
-    from humantrack.jobs import synthesize_default
+    from humantrack.jobs.studio import synthesize_default
 
     return synthesize_default(None, clips=("jog",), max_frames=FRAMES, record=False)[0]

@@ -22,6 +22,8 @@ from humantrack.camera.rig import (
     CAPTURE_AREA_MM,
     DESIGN_VOLUME_MM,
     RIG_IMAGE_SIZE,
+    capture_centre,
+    floor_grid,
     humaneva_like_rig,
     look_at,
 )
@@ -33,6 +35,8 @@ __all__ = [
     "HUMANEVA_II_SIZE",
     "RIG_IMAGE_SIZE",
     "ROTATION_TOLERANCE",
+    "capture_centre",
+    "floor_grid",
     "humaneva_like_rig",
     "look_at",
     "matrix_to_rodrigues",

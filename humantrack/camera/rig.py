@@ -24,6 +24,8 @@ __all__ = [
     "CAPTURE_AREA_MM",
     "DESIGN_VOLUME_MM",
     "RIG_IMAGE_SIZE",
+    "capture_centre",
+    "floor_grid",
     "humaneva_like_rig",
     "look_at",
 ]
@@ -175,3 +177,32 @@ def humaneva_like_rig() -> list[Camera]:
             )
         )
     return cams
+
+
+def capture_centre(cameras: list[Camera]) -> np.ndarray:
+    """(3,) point nearest (least squares) to every camera's optical axis, mm.
+
+    With one camera (or parallel axes) the point 3 m along the first camera's axis.
+    """
+    A, b = np.zeros((3, 3)), np.zeros(3)
+    for cam in cameras:
+        d = cam.optical_axis
+        P = np.eye(3) - np.outer(d, d)
+        A += P
+        b += P @ cam.center
+    if len(cameras) < 2 or np.linalg.cond(A) > 1e8:
+        return cameras[0].center + 3000.0 * cameras[0].optical_axis
+    return np.linalg.solve(A, b)
+
+
+def floor_grid(centre: np.ndarray, half_mm: float = 2000.0, step_mm: float = 500.0) -> np.ndarray:
+    """(L, S, 3) polylines of a floor grid (z = 0) around ``centre``'s foot point, S samples
+    per line (so that lens distortion bends them as it should)."""
+    cx, cy = float(centre[0]), float(centre[1])
+    ticks = np.arange(-half_mm, half_mm + 1e-9, step_mm)
+    s = np.linspace(-half_mm, half_mm, 24)
+    lines = []
+    for t in ticks:
+        lines.append(np.stack([cx + np.full_like(s, t), cy + s, np.zeros_like(s)], axis=1))
+        lines.append(np.stack([cx + s, cy + np.full_like(s, t), np.zeros_like(s)], axis=1))
+    return np.array(lines)

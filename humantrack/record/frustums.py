@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
-from humantrack.camera import Camera
+from humantrack.camera import Camera, floor_grid
 
 __all__ = ["log_camera", "log_camera_frustums", "record_check"]
 
@@ -82,12 +82,10 @@ def record_check(report: Any, path: str | Path) -> Path:
 
     Parameters
     ----------
-    report : humantrack.calibration_check.CheckReport
+    report : humantrack.jobs.check.CheckReport
     path : str or Path
         The ``.rrd`` file to write.
     """
-    from humantrack.calibration_check import floor_grid
-
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream("humantrack_check")

@@ -19,8 +19,8 @@ Packet entries it records (when present in ``packet.data``)
     Ground-truth person and cast-shadow masks, as one segmentation image per view at
     ``world/<cam>/image/truth`` (class 1 person, 2 cast shadow).
 ``silhouettes`` : dict of camera name to dict
-    Silhouette stages (:class:`humantrack.stages.SilhouetteStage`): the eq. 5 foreground, the
-    shadow mask, the baseline and final silhouettes as segmentation images under
+    Silhouette stages (:class:`humantrack.pipeline.stages.SilhouetteStage`): the eq. 5 foreground,
+    the shadow mask, the baseline and final silhouettes as segmentation images under
     ``world/<cam>/image/silhouette/``, and the level-set contour as 2-D line strips.
 ``scalars`` : dict of str to float
     Time series under ``metrics/<name>`` (with a ``scalar_group`` g, ``metrics/<head>/g/<rest>``
@@ -56,8 +56,8 @@ import rerun.chunk as rrc
 
 from humantrack.body.layout import PART_NAMES, SKELETON_EDGES
 from humantrack.camera import Camera
+from humantrack.pipeline.runner import FramePacket, RunContext
 from humantrack.record.frustums import log_camera
-from humantrack.runner import FramePacket, RunContext
 
 __all__ = [
     "RerunSink",

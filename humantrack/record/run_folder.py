@@ -1,14 +1,15 @@
 """The sink that writes a tracking run's per-frame tables and checkpoints (resumable runs).
 
-Every frame it appends one row to each table of :class:`humantrack.outputs.RunTables`; every
+Every frame it appends one row to each table of :class:`humantrack.pipeline.tables.RunTables`; every
 ``every`` frames (and at the last frame) it makes the tables durable and saves a checkpoint
-(:mod:`humantrack.checkpoint`) holding the filter state after that frame and the tables' sizes.
+(:mod:`humantrack.pipeline.checkpoint`) holding the filter state after that frame and the tables'
+sizes.
 The checkpoint is written after the rows it covers, atomically, so a crash at any moment leaves a
 checkpoint whose tables hold at least its rows; resuming cuts them back to exactly those rows.
 
 Packet entries it reads: ``est_markers`` (15, 3), ``est_state`` (D,), ``estimate`` (its
 ``theta`` and ``view_costs``, (K,)) and, for ``metrics.csv``, ``errors`` ((K + 1,), from
-:class:`humantrack.stages.PoseErrorStage`; frames without it get NaN).
+:class:`humantrack.pipeline.stages.PoseErrorStage`; frames without it get NaN).
 """
 
 from __future__ import annotations
@@ -19,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from humantrack.checkpoint import Checkpoint, save_checkpoint
-from humantrack.outputs import RunTables
-from humantrack.runner import FramePacket, RunContext
+from humantrack.pipeline.checkpoint import Checkpoint, save_checkpoint
+from humantrack.pipeline.runner import FramePacket, RunContext
+from humantrack.pipeline.tables import RunTables
 
 __all__ = ["RunFolderSink"]
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pandas as pd
 
 from humantrack.fileio import atomic_write_text
-from humantrack.runner import FramePacket, RunContext
+from humantrack.pipeline.runner import FramePacket, RunContext
 
 __all__ = ["ScalarTableSink"]
 

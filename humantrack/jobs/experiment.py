@@ -40,14 +40,15 @@ from humantrack.fileio import atomic_write_bytes, atomic_write_text
 from humantrack.io.acclaim import load_cmu_clip
 from humantrack.io.retarget import retarget
 from humantrack.io.sequence import Sequence as SequenceFolder
-from humantrack.jobs import synthesize_default
+from humantrack.jobs.studio import synthesize_default
 from humantrack.metrics import pose_error_3d
+from humantrack.pipeline.runner import FramePacket, RunContext
+from humantrack.pipeline.stages import sequence_backgrounds
 from humantrack.record.rerun_sink import RerunSink
 from humantrack.render.rasterize import block_downsample
-from humantrack.runner import FramePacket, RunContext
 from humantrack.silhouette.chain import baseline_silhouette, improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
-from humantrack.stages import sequence_backgrounds
+from humantrack.silhouette.delta import calibrate_baseline_delta
 from humantrack.tracking.apf import APFConfig
 from humantrack.tracking.body_model import sigma_from_states
 from humantrack.tracking.tracker import TRACKER_RING_POINTS, BodyTracker, TrackerConfig
@@ -89,8 +90,6 @@ def clip_silhouettes(
     ``"baseline_first"`` and ``"improved_first"`` hold frame 0 at full size (one frame), for
     the radius fit.
     """
-    from humantrack.evaluate_silhouettes import calibrate_baseline_delta
-
     backgrounds = sequence_backgrounds(seq, config)
     deltas = calibrate_baseline_delta(seq, backgrounds)
     out: dict[str, list[list[np.ndarray]]] = {"baseline": [], "improved": []}

@@ -12,10 +12,10 @@ from pathlib import Path
 from humantrack.camera import Camera
 from humantrack.datasets import CMU_CLIPS, default_sequence_root
 from humantrack.io.sequence import Sequence as SequenceFolder
+from humantrack.pipeline.runner import RunContext, Runner, RunSummary
+from humantrack.pipeline.stages import sequence_packets
 from humantrack.record.rerun_sink import RerunSink
 from humantrack.render.studio import StudioConfig, synthesize_clip
-from humantrack.runner import RunContext, Runner, RunSummary
-from humantrack.stages import sequence_packets
 
 __all__ = ["record_sequence", "synthesize_default"]
 

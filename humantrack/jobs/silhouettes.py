@@ -1,7 +1,7 @@
 """Silhouette jobs: the measured table over the default sequence, and real footage.
 
 :func:`silhouette_report` scores every stage and peer on the studio's S2-like clips
-(:mod:`humantrack.evaluate_silhouettes`) and writes the table as CSV and Markdown;
+(:mod:`humantrack.jobs.silhouette_scores`) and writes the table as CSV and Markdown;
 :func:`silhouettes_of_video` runs the improved chain on a real video that has no background
 plates (the background is the sequence's temporal median).
 """
@@ -18,15 +18,15 @@ import pandas as pd
 
 from humantrack.datasets import CMU_CLIPS, data_dir
 from humantrack.errors import InputError
-from humantrack.evaluate_silhouettes import SHADOW_STAGES, STAGES, ClipScores, evaluate_sequence
 from humantrack.fileio import atomic_write_text
 from humantrack.io.sequence import Sequence as SequenceFolder
-from humantrack.jobs import synthesize_default
+from humantrack.jobs.silhouette_scores import SHADOW_STAGES, STAGES, ClipScores, evaluate_sequence
+from humantrack.jobs.studio import synthesize_default
+from humantrack.pipeline.runner import RunContext, Runner
+from humantrack.pipeline.stages import SilhouetteStage, sequence_backgrounds, sequence_packets
 from humantrack.record.rerun_sink import RerunSink
-from humantrack.runner import RunContext, Runner
 from humantrack.silhouette.chain import ViewBackground, improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
-from humantrack.stages import SilhouetteStage, sequence_backgrounds, sequence_packets
 
 __all__ = [
     "bundled_video",

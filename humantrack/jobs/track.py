@@ -16,9 +16,9 @@ Run folder
     The sequence it tracked, the frames, the method, the settings' fingerprint and whether the
     run is complete.
 ``joints.csv``, ``poses.csv``, ``views.csv``, ``metrics.csv``, ``joints.trc``
-    Results (see :mod:`humantrack.outputs`).
+    Results (see :mod:`humantrack.pipeline.tables`).
 ``checkpoint.npz``
-    Filter state for ``--resume`` (:mod:`humantrack.checkpoint`).
+    Filter state for ``--resume`` (:mod:`humantrack.pipeline.checkpoint`).
 ``start.toml``
     With an automatic start: the state found, its cost, the hull's stature estimate and, when
     the sequence has no ``groundtruth/shape.toml``, the body it started with (read back by
@@ -45,7 +45,6 @@ import pandas as pd
 from humantrack import __version__
 from humantrack.body.layout import DOF_NAMES
 from humantrack.body.shape import BodyShape
-from humantrack.checkpoint import fingerprint, load_checkpoint
 from humantrack.config import TrackConfig, config_to_toml
 from humantrack.errors import InputError, SequenceError
 from humantrack.fileio import atomic_write_text
@@ -53,12 +52,9 @@ from humantrack.io import toml_write
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.io.sequence import read_shape_toml, write_shape_toml
 from humantrack.io.tables import joint_columns, read_joints_csv
-from humantrack.outputs import JOINT_DECIMALS, RunTables, format_row, metrics_columns, write_trc
-from humantrack.progress import LOGGER_NAME, run_logging
-from humantrack.record.rerun_sink import TRACK_SERIES, RerunSink
-from humantrack.record.run_folder import RunFolderSink
-from humantrack.runner import FramePacket, RunContext, Runner
-from humantrack.stages import (
+from humantrack.pipeline.checkpoint import fingerprint, load_checkpoint
+from humantrack.pipeline.runner import FramePacket, RunContext, Runner
+from humantrack.pipeline.stages import (
     ModelRenderStage,
     PoseErrorStage,
     SilhouetteStage,
@@ -67,6 +63,17 @@ from humantrack.stages import (
     sequence_backgrounds,
     sequence_packets,
 )
+from humantrack.pipeline.tables import (
+    JOINT_DECIMALS,
+    RunTables,
+    format_row,
+    metrics_columns,
+    write_trc,
+)
+from humantrack.progress import LOGGER_NAME, run_logging
+from humantrack.record.rerun_sink import TRACK_SERIES, RerunSink
+from humantrack.record.run_folder import RunFolderSink
+from humantrack.silhouette.delta import calibrate_baseline_delta
 from humantrack.tracking.auto_start import auto_start
 from humantrack.tracking.tracker import BodyTracker
 
@@ -189,8 +196,6 @@ def _baseline_deltas(seq: SequenceFolder, config: TrackConfig, backgrounds) -> t
         return None
     if seq.ground_truth_mask(seq.camera_names[0], 0, "shadows") is None:
         return None
-    from humantrack.evaluate_silhouettes import calibrate_baseline_delta
-
     deltas = calibrate_baseline_delta(seq, backgrounds)
     log.info("baseline log10 delta per camera, from the true shadows: %s", deltas)
     return deltas

@@ -16,8 +16,8 @@ from humantrack.camera import Camera
 from humantrack.io.retarget import RetargetResult
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.metrics import pose_error_2d, pose_error_3d, segmentation_scores
+from humantrack.pipeline.runner import FramePacket
 from humantrack.render.rasterize import RING_POINTS, block_downsample, render_labels
-from humantrack.runner import FramePacket
 from humantrack.silhouette.chain import ViewBackground, baseline_silhouette, improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.tracking.tracker import BodyTracker

@@ -22,10 +22,8 @@ Scores are pooled over views and frames: precision, recall and F-measure of the 
 against the true person mask, and for the shadow tests (eq. 6 and MOG2's) the shadow detection
 and discrimination rates of Prati et al. 2003.
 
-Baseline delta: the HumanEva toolbox's deltas were tuned by hand per camera so that shadows
-vanish. The studio's cameras are not HumanEva's, so :func:`calibrate_baseline_delta` does the
-same tuning with the studio's truth: per camera, the smallest delta (on a grid of powers of 10)
-that removes at least 90% of the cast-shadow pixels on the first calibration frames.
+Baseline delta: tuned per camera from the studio's true shadows by
+:func:`humantrack.silhouette.delta.calibrate_baseline_delta`.
 """
 
 from __future__ import annotations
@@ -45,7 +43,6 @@ from humantrack.metrics import (
     segmentation_scores,
     shadow_rates,
 )
-from humantrack.silhouette.background import log_likelihood, log_threshold
 from humantrack.silhouette.chain import (
     ViewBackground,
     baseline_silhouette,
@@ -54,22 +51,17 @@ from humantrack.silhouette.chain import (
 )
 from humantrack.silhouette.cleanup import cleanup
 from humantrack.silhouette.config import SilhouetteConfig
+from humantrack.silhouette.delta import calibrate_baseline_delta
 
 __all__ = [
     "STAGES",
     "SHADOW_STAGES",
     "ClipScores",
-    "calibrate_baseline_delta",
     "evaluate_sequence",
 ]
 
 STAGES = ("baseline", "eq5", "shadow_free", "improved", "mog2", "knn", "morph_cv")
 SHADOW_STAGES = ("eq6", "mog2")
-#: Candidate baseline deltas (log10), and the share of shadow pixels they must remove.
-DELTA_GRID = tuple(
-    float(x) for x in [*range(0, 100, 5), *range(100, 1000, 25), *range(1000, 20001, 250)]
-)
-SHADOW_SUPPRESSION = 0.9
 
 
 @dataclass
@@ -128,38 +120,6 @@ def _plates(seq: SequenceFolder, camera: str) -> list[np.ndarray]:
     if src is None:
         return []
     return [img for _, img in src.frames()]
-
-
-def calibrate_baseline_delta(
-    seq: SequenceFolder,
-    backgrounds: dict[str, ViewBackground],
-    frames: int = 10,
-) -> tuple[float, ...]:
-    """Per camera, the smallest log10 delta removing 90% of true cast-shadow pixels.
-
-    Uses the first ``frames`` frames with ground-truth shadows (see the module notes).
-    """
-    thresholds = {c: [] for c in seq.camera_names}
-    for frame in seq.frames(0, frames):
-        for cam in seq.camera_names:
-            truth = seq.ground_truth_mask(cam, frame.index, "shadows")
-            if truth is None or not truth.any():
-                continue
-            logp = log_likelihood(frame.images[cam], backgrounds[cam].model)[truth]
-            thresholds[cam].append(logp)
-    out = []
-    for cam in seq.camera_names:
-        if not thresholds[cam]:
-            out.append(DELTA_GRID[-1])
-            continue
-        logp = np.concatenate(thresholds[cam])
-        chosen = DELTA_GRID[-1]
-        for d in DELTA_GRID:
-            if np.mean(logp >= log_threshold(d)) >= SHADOW_SUPPRESSION:
-                chosen = d
-                break
-        out.append(chosen)
-    return tuple(out)
 
 
 def _roi(mask: np.ndarray, margin: int) -> tuple[slice, slice] | None:

@@ -1,11 +1,11 @@
 """The main job on the bundled data: film, extract silhouettes, track with the paper's 3 methods.
 
 1. Film the bundled CMU clips in the synthetic studio with the default HumanEva-II-like rig, or
-   reuse them from the cache (:func:`humantrack.jobs.synthesize_default`).
+   reuse them from the cache (:func:`humantrack.jobs.studio.synthesize_default`).
 2. For every clip and each of the three methods of the paper's experiment
-   (:data:`humantrack.experiment.METHODS`: baseline silhouettes with equal fusion, improved
+   (:data:`humantrack.jobs.experiment.METHODS`: baseline silhouettes with equal fusion, improved
    silhouettes with equal fusion, improved silhouettes with view adaptive fusion), run
-   :func:`humantrack.track_job.run_track` from the first frame's true state: a complete run
+   :func:`humantrack.jobs.track.run_track` from the first frame's true state: a complete run
    folder per method (joints, poses, TRC, metrics, config, log).
 3. Record every clip to one ``.rrd`` in which the three methods share the images, silhouettes
    and ground truth, each with its own body, outlines, particles and error curves
@@ -27,13 +27,13 @@ from pathlib import Path
 import pandas as pd
 
 from humantrack.config import TrackConfig, resolve
-from humantrack.experiment import METHODS, error_figure
 from humantrack.fileio import atomic_write_text
 from humantrack.io.sequence import Sequence as SequenceFolder
-from humantrack.jobs import synthesize_default
+from humantrack.jobs.experiment import METHODS, error_figure
+from humantrack.jobs.studio import synthesize_default
+from humantrack.jobs.track import run_track
 from humantrack.progress import LOGGER_NAME
 from humantrack.record.rerun_sink import TRACK_SERIES, RerunSink
-from humantrack.track_job import run_track
 
 __all__ = ["DemoSettings", "DEFAULT", "QUICK", "DemoResult", "run_demo", "summary_table"]
 

@@ -2,9 +2,9 @@
 
 A checkpoint is one ``.npz`` file written atomically (temporary file, then rename), so a crash
 leaves the previous checkpoint or the new one. It holds the arrays of
-:meth:`humantrack.tracking.tracker.BodyTracker.state_dict`, the generator state, the index of
-the next frame to track, the byte size of every per-frame table when the checkpoint was taken
-(see :mod:`humantrack.outputs`) and a fingerprint of the run's settings, so that ``--resume``
+:meth:`humantrack.tracking.tracker.BodyTracker.state_dict`, the generator state, the index of the
+next frame to track, the byte size of every per-frame table when the checkpoint was taken (see
+:mod:`humantrack.pipeline.tables`) and a fingerprint of the run's settings, so that ``--resume``
 with other settings is refused rather than mixing two runs.
 """
 
