@@ -1,0 +1,68 @@
+"""The ``humantrack`` command line: argument parsing, then one library call per subcommand.
+
+One module per command holds its parser and its handler: ``add_parser(sub)`` adds the
+command with its options and sets ``run`` as its ``handler``; ``run(args)`` calls the library
+(:mod:`humantrack.jobs`) and prints what it did. The options' values are checked while parsing,
+by the ``type=`` functions of :mod:`humantrack.cli.argtypes`, so a bad value stops the command
+with argparse's message naming the option before any work. An input the library rejects
+(:class:`~humantrack.errors.HumantrackError`) becomes one line ``humantrack <command>: error:
+...`` and exit status 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from humantrack import __version__
+from humantrack._jit import tune_openmp
+from humantrack.cli import check, config, convert, demo, evaluate, silhouettes, synth, track
+from humantrack.errors import HumantrackError
+
+__all__ = ["main", "build_parser"]
+
+#: The command modules, in the order ``--help`` lists them.
+COMMANDS = (demo, synth, silhouettes, track, evaluate, convert, check, config)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``humantrack`` parser with every command (see :data:`COMMANDS`)."""
+    parser = argparse.ArgumentParser(
+        prog="humantrack",
+        description="Markerless multi-view articulated human motion capture.",
+    )
+    parser.add_argument("--version", action="version", version=f"humantrack {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for command in COMMANDS:
+        command.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``humantrack`` console script.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after the program name (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status: 0 done, 1 an error (one line on standard error), 2 no command,
+        130 interrupted. Bad options exit through argparse (``SystemExit(2)``).
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    tune_openmp()
+    try:
+        return args.handler(args)
+    except HumantrackError as exc:
+        print(f"humantrack {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"humantrack {args.command}: interrupted", file=sys.stderr)
+        return 130
