@@ -135,3 +135,34 @@ def test_start_state_without_a_body_shape(seq, tmp_path, capsys):
     (seq / "groundtruth" / "shape.toml").unlink()
     err = _track(seq, tmp_path, capsys)
     assert "groundtruth/shape.toml" in err and 'run.start = "auto"' in err
+
+
+def _one_error_line(capsys) -> str:
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err  # no traceback
+    return lines[0]
+
+
+def test_an_output_folder_that_is_a_file(seq, tmp_path, capsys):
+    out = tmp_path / "taken"
+    out.write_text("not a folder")
+    assert main(["track", str(seq), "--out", str(out), "--no-record", *TINY]) == 1
+    assert _one_error_line(capsys) == f"humantrack track: error: {out}: File exists"
+    assert out.read_text() == "not a folder"
+
+
+@pytest.mark.parametrize("where", ["folder", "inside a file"])
+def test_config_out_that_cannot_be_written(tmp_path, capsys, where):
+    if where == "folder":
+        target = blocked = tmp_path / "folder"
+        target.mkdir()
+        reason = "Is a directory"
+    else:
+        blocked = tmp_path / "file"
+        blocked.write_text("")
+        target = blocked / "defaults.toml"
+        reason = "File exists"
+    assert main(["config", "--out", str(target)]) == 1
+    assert _one_error_line(capsys) == f"humantrack config: error: {blocked}: {reason}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [blocked.name]  # no temporary file left

@@ -4,9 +4,9 @@ One module per command holds its parser and its handler: ``add_parser(sub)`` add
 command with its options and sets ``run`` as its ``handler``; ``run(args)`` calls the library
 (:mod:`humantrack.jobs`) and prints what it did. The options' values are checked while parsing,
 by the ``type=`` functions of :mod:`humantrack.cli.argtypes`, so a bad value stops the command
-with argparse's message naming the option before any work. An input the library rejects
-(:class:`~humantrack.errors.HumantrackError`) becomes one line ``humantrack <command>: error:
-...`` and exit status 1.
+with argparse's message naming the option before any work. Errors of the work itself, an input
+the library rejects (:class:`~humantrack.errors.HumantrackError`) or a file the system refuses
+(:class:`OSError`), become one line ``humantrack <command>: error: ...`` and exit status 1.
 """
 
 from __future__ import annotations
@@ -38,6 +38,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _os_error_line(exc: OSError) -> str:
+    """``<path>: <strerror>`` of an error the system raised (the destination of a rename, which
+    is the path the user named; an atomic write's temporary file is the source)."""
+    path = exc.filename2 if exc.filename2 is not None else exc.filename
+    reason = exc.strerror or str(exc)
+    return reason if path is None else f"{path}: {reason}"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``humantrack`` console script.
 
@@ -62,6 +70,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.handler(args)
     except HumantrackError as exc:
         print(f"humantrack {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"humantrack {args.command}: error: {_os_error_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"humantrack {args.command}: interrupted", file=sys.stderr)
