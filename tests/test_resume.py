@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import os
+import runpy
 import signal
 import subprocess
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -18,6 +20,7 @@ from humantrack.jobs.track import run_track
 from humantrack.pipeline.checkpoint import load_checkpoint
 
 RESULTS = ("joints.csv", "poses.csv", "views.csv", "metrics.csv", "joints.trc")
+TRACK_SCRIPT = Path(__file__).resolve().parents[1] / "pipelines" / "track.py"
 
 
 class Killed(RuntimeError):
@@ -96,3 +99,69 @@ def test_resume_after_the_process_is_killed(uninterrupted, tmp_path):
     assert resumed.returncode == 0, resumed.stderr
     for name in RESULTS:
         assert (out / name).read_bytes() == (uninterrupted / name).read_bytes(), name
+
+
+#: The settings of ``uninterrupted`` (``_config("output.record=false")``) as a settings file.
+CUSTOM_TOML = """\
+[run]
+seed = 7
+
+[tracker.apf]
+layers = 2
+particles = 30
+
+[output]
+record = false
+"""
+
+
+def _script(args: list[str], monkeypatch) -> int:
+    """Run ``pipelines/track.py`` with ``args`` as its command line; its exit status."""
+    monkeypatch.setattr(sys, "argv", [str(TRACK_SCRIPT), *args])
+    with pytest.raises(SystemExit) as stop:
+        runpy.run_path(str(TRACK_SCRIPT), run_name="__main__")
+    return stop.value.code
+
+
+def _entry(kind: str, monkeypatch):
+    """The track command as the CLI's ``main`` or as the script; returns a callable."""
+    if kind == "cli":
+        return lambda args: main(["track", *args])
+    return lambda args: _script(args, monkeypatch)
+
+
+@pytest.mark.parametrize("entry", ["cli", "script"])
+def test_resume_of_a_custom_config_run_needs_no_config(uninterrupted, tmp_path, monkeypatch, entry):
+    """A run started with --config custom.toml resumes from its folder's config.toml alone."""
+    import humantrack.jobs.track as track_job
+
+    custom = tmp_path / "custom.toml"
+    custom.write_text(CUSTOM_TOML)
+    out = tmp_path / "run"
+    seq = str(small_sequence())
+    track = _entry(entry, monkeypatch)
+    whole_run = track_job.run_track
+    with monkeypatch.context() as patch:
+        patch.setattr(
+            track_job,
+            "run_track",
+            lambda *a, **k: whole_run(*a, **k, on_frame=_kill_after(3), console=False),
+        )
+        with pytest.raises(Killed):
+            track([seq, "--out", str(out), "--config", str(custom)])
+    assert load_checkpoint(out / "checkpoint.npz").next_frame == 3
+    assert not (out / "joints.trc").exists()
+    assert track([seq, "--out", str(out), "--resume"]) == 0
+    for name in RESULTS:
+        assert (out / name).read_bytes() == (uninterrupted / name).read_bytes(), name
+    assert "resuming from the checkpoint" in (out / "track.log").read_text()
+
+
+def test_the_track_script_has_every_option_of_the_command(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    args = [str(small_sequence()), "--out", str(out), "--frames", "2", "--no-record"]
+    args += ["--method", "improved+adaptive", *TINY]
+    assert _script(args, monkeypatch) == 0
+    info = tomllib.loads((out / "run.toml").read_text())
+    assert info["frames"] == 2 and info["method"] == "improved+adaptive" and info["complete"]
+    assert not (out / "track.rrd").exists()
