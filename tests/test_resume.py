@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 from track_helpers import FRAMES, TINY, small_sequence
 
+from humantrack._jit import numba_cache_dir
 from humantrack.cli import main
 from humantrack.config import load_config, parse_override
 from humantrack.jobs.track import run_track
@@ -82,7 +83,9 @@ def test_resume_after_the_process_is_killed(uninterrupted, tmp_path):
     seq = str(small_sequence())
     args = [sys.executable, "-m", "humantrack", "track", seq, "--out", str(out), "--seed", "7"]
     args += [*TINY, "--no-record"]
-    env = dict(os.environ, NUMBA_NUM_THREADS="1")
+    # The child reuses this session's compiled kernels: under HUMANTRACK_CACHE (the session's
+    # temporary cache) it would compile them all again, which can outlast the deadline below.
+    env = dict(os.environ, NUMBA_NUM_THREADS="1", NUMBA_CACHE_DIR=str(numba_cache_dir()))
     proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     ckpt = Path(out / "checkpoint.npz")
     deadline = time.monotonic() + 120
