@@ -4,30 +4,30 @@ A :class:`TrackConfig` gathers the settings of a run (``[run]``), the tracker (`
 ``[tracker.apf]``, :class:`~humantrack.tracking.tracker.TrackerConfig`), the silhouette chain
 (``[silhouette.background]``, ``[silhouette.shadow]``, ``[silhouette.levelset]``,
 ``[silhouette.cleanup]``, :class:`~humantrack.silhouette.config.SilhouetteConfig`) and the outputs
-(``[output]``). The file is read recursively against the dataclasses themselves, so a field added
-to any of them is configurable, written in the resolved config and listed with its docstring in
-:func:`default_toml` without touching this module.
+(``[output]``). The file is read recursively against the dataclasses themselves
+(:func:`humantrack.settings.build`), so a field added to any of them is configurable, written in
+the resolved config and listed with its docstring in :func:`default_toml` without touching this
+module; each field's limits are declared beside it.
 
 Checks happen before any long work: a key that does not exist, a value of the wrong type and a
-value out of range each raise one :class:`ConfigError` naming the key (``tracker.apf.particles``)
-and what was expected. Precedence: defaults, then the file, then ``--set KEY=VALUE`` and the
-dedicated command-line options.
+value out of range each raise one :class:`ConfigError` naming the file and the key
+(``tracker.apf.particles``) and what was expected. Precedence: defaults, then the file, then
+``--set KEY=VALUE`` and the dedicated command-line options.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
-import re
 import tomllib
-import types
-import typing
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from humantrack.errors import InputError
+from humantrack import settings
+from humantrack.errors import ConfigError
 from humantrack.io import toml_write
+from humantrack.settings import setting
+from humantrack.settings import to_dict as config_to_dict
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.tracking.body_model import default_sigma
 from humantrack.tracking.tracker import TrackerConfig
@@ -46,16 +46,18 @@ __all__ = [
     "default_toml",
 ]
 
+#: Values of ``run.silhouettes``.
+SILHOUETTES = ("improved", "baseline")
+#: Values of ``output.silhouette_stages``.
+RECORDED_STAGES = ("eq5", "shadow", "improved", "baseline", "contour")
+
+
 #: ``--method`` names -> (silhouettes, fusion): the three methods of the paper's experiment.
 METHOD_NAMES: dict[str, tuple[str, str]] = {
     "baseline+equal": ("baseline", "equal"),
     "improved+equal": ("improved", "equal"),
     "improved+adaptive": ("improved", "adaptive"),
 }
-
-
-class ConfigError(InputError):
-    """A configuration key that does not exist, or a value of the wrong type or out of range."""
 
 
 @dataclass(frozen=True)
@@ -84,11 +86,11 @@ class RunSettings:
         ``groundtruth/states.csv`` starts automatically either way.
     """
 
-    seed: int = 0
-    silhouettes: str = "improved"
-    max_frames: int = 0
+    seed: int = setting(0, low=0)
+    silhouettes: str = setting("improved", choices=SILHOUETTES)
+    max_frames: int = setting(0, low=0)
     calibrate_baseline_delta: bool = True
-    start: str = "truth"
+    start: str = setting("truth", choices=("truth", "auto"))
 
 
 @dataclass(frozen=True)
@@ -131,12 +133,14 @@ class OutputSettings:
     record_images: bool = True
     record_silhouettes: bool = True
     record_particles: bool = True
-    silhouette_stages: tuple[str, ...] = ("shadow", "improved", "baseline")
-    jpeg_quality: int = 75
-    outline_scale: int = 2
-    checkpoint_every: int = 1
-    recording_part_frames: int = 200
-    log_level: str = "info"
+    silhouette_stages: tuple[str, ...] = setting(
+        ("shadow", "improved", "baseline"), choices=RECORDED_STAGES
+    )
+    jpeg_quality: int = setting(75, low=1, high=100)
+    outline_scale: int = setting(2, choices=(1, 2, 4))
+    checkpoint_every: int = setting(1, low=1)
+    recording_part_frames: int = setting(200, low=0)
+    log_level: str = setting("info", choices=("debug", "info", "warning"))
 
 
 @dataclass(frozen=True)
@@ -160,145 +164,6 @@ class TrackConfig:
     def method(self) -> str:
         """The ``--method`` name of (silhouettes, fusion), e.g. ``"improved+equal"``."""
         return f"{self.run.silhouettes}+{self.tracker.fusion}"
-
-
-# Ranges of fields whose own dataclass does not check them: key -> (low, high) inclusive
-# (None: unbounded), or a tuple of allowed strings.
-_LIMITS: dict[str, tuple[float | None, float | None] | tuple[str, ...]] = {
-    "run.seed": (0, None),
-    "run.silhouettes": ("improved", "baseline"),
-    "run.max_frames": (0, None),
-    "run.start": ("truth", "auto"),
-    "output.jpeg_quality": (1, 100),
-    "output.silhouette_stages": ("eq5", "shadow", "improved", "baseline", "contour"),
-    "output.outline_scale": ("1", "2", "4"),
-    "output.checkpoint_every": (1, None),
-    "output.recording_part_frames": (0, None),
-    "output.log_level": ("debug", "info", "warning"),
-    "tracker.sigma": (0.0, None),
-    "silhouette.background.components": (1, None),
-    "silhouette.background.min_variance": (0.0, None),
-    "silhouette.background.median_frames": (1, None),
-    "silhouette.shadow.omega": (0.0, 1.0),
-    "silhouette.shadow.epsilon": (0.0, 1.0),
-    "silhouette.shadow.tau_h": (0.0, 90.0),
-    "silhouette.levelset.iterations": (0, None),
-    "silhouette.levelset.radius": (1, None),
-    "silhouette.levelset.alpha": (0.0, None),
-    "silhouette.levelset.energy": ("chan_vese", "mean_separation"),
-    "silhouette.levelset.band": (0.5, None),
-    "silhouette.levelset.margin": (0, None),
-    "silhouette.levelset.feature": ("grey", "difference", "chroma"),
-    "silhouette.cleanup.min_area": (0, None),
-    "silhouette.cleanup.fill_holes_under": (0, None),
-}
-
-
-def _describe(hint: Any) -> str:
-    origin, args = typing.get_origin(hint), typing.get_args(hint)
-    if hint is bool:
-        return "true or false"
-    if hint is int:
-        return "an integer"
-    if hint is float:
-        return "a number"
-    if hint is str:
-        return "a string"
-    if origin is tuple:
-        return f"a list of {_describe(args[0]).replace('a ', '', 1).replace('an ', '', 1)}s"
-    if origin in (typing.Union, types.UnionType):
-        return " or ".join(_describe(a) for a in args if a is not type(None))
-    return str(hint)
-
-
-def _convert(value: Any, hint: Any) -> Any:
-    """``value`` as type ``hint``; raises TypeError when it is not one."""
-    origin, args = typing.get_origin(hint), typing.get_args(hint)
-    if hint is bool:
-        if isinstance(value, bool):
-            return value
-    elif hint is int:
-        if isinstance(value, int) and not isinstance(value, bool):
-            return value
-    elif hint is float:
-        if isinstance(value, int | float) and not isinstance(value, bool):
-            return float(value)
-    elif hint is str:
-        if isinstance(value, str):
-            return value
-    elif origin is tuple:
-        if isinstance(value, list | tuple):
-            return tuple(_convert(v, args[0]) for v in value)
-    elif origin in (typing.Union, types.UnionType):
-        for arg in args:
-            if arg is type(None):
-                continue
-            try:
-                return _convert(value, arg)
-            except TypeError:
-                pass
-    raise TypeError(_describe(hint))
-
-
-def _check_limit(key: str, value: Any, path: Path | None) -> None:
-    limit = _LIMITS.get(key)
-    if limit is None:
-        return
-    values = value if isinstance(value, tuple) else (value,)
-    for v in values:
-        if limit and isinstance(limit[0], str):
-            if str(v) not in limit:
-                raise ConfigError(
-                    f"expected one of {', '.join(map(str, limit))}, found {v!r}",
-                    path=path,
-                    field=key,
-                )
-            continue
-        lo, hi = limit  # type: ignore[misc]
-        ok = math.isfinite(v) and (lo is None or v >= lo) and (hi is None or v <= hi)
-        if not ok:
-            want = f">= {lo}" if hi is None else f"<= {hi}" if lo is None else f"in [{lo}, {hi}]"
-            raise ConfigError(f"expected a value {want}, found {v!r}", path=path, field=key)
-
-
-def _build(cls: type, data: Any, prefix: str, path: Path | None, base: Any) -> Any:
-    """A ``cls`` instance from ``base`` with the entries of the (partial) table ``data``."""
-    if not isinstance(data, dict):
-        raise ConfigError(f"expected a table [{prefix}], found {data!r}", path=path, field=prefix)
-    hints = typing.get_type_hints(cls)
-    known = {f.name: f for f in fields(cls)}
-    for key in data:
-        if key not in known:
-            where = f"{prefix}.{key}" if prefix else key
-            raise ConfigError(
-                f"unknown setting; expected one of {', '.join(known)}"
-                + (f" in [{prefix}]" if prefix else ""),
-                path=path,
-                field=where,
-            )
-    changes = {}
-    for name, value in data.items():
-        key = f"{prefix}.{name}" if prefix else name
-        current = getattr(base, name)
-        if is_dataclass(current):
-            changes[name] = _build(type(current), value, key, path, current)
-            continue
-        try:
-            converted = _convert(value, hints[name])
-        except TypeError as exc:
-            raise ConfigError(f"expected {exc}, found {value!r}", path=path, field=key) from None
-        _check_limit(key, converted, path)
-        changes[name] = converted
-    try:
-        return replace(base, **changes)
-    except (InputError, ValueError) as exc:
-        sub = getattr(exc, "field", None)
-        message = getattr(exc, "message", str(exc))
-        named = re.match(r"^(\w+): (.*)$", message, re.S)
-        if sub is None and named and named.group(1) in known:
-            sub, message = named.groups()
-        key = f"{prefix}.{sub}" if sub else prefix
-        raise ConfigError(message, path=path, field=key or None) from None
 
 
 def _merge(into: dict[str, Any], data: dict[str, Any]) -> dict[str, Any]:
@@ -336,7 +201,7 @@ def apply_overrides(
     data: dict[str, Any] = {}
     for item in overrides:
         _merge(data, item)
-    return _build(TrackConfig, data, "", path, config)
+    return settings.build(TrackConfig, data, path=path, base=config)
 
 
 def load_config(
@@ -351,14 +216,7 @@ def load_config(
     """
     config = TrackConfig()
     if path is not None:
-        path = Path(path)
-        if not path.is_file():
-            raise ConfigError("config file not found", path=path)
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"cannot parse as TOML: {exc}", path=path) from None
-        config = _build(TrackConfig, data, "", path, config)
+        config = settings.read(TrackConfig, path)
     if overrides:
         config = apply_overrides(config, list(overrides))
     return resolve(config)
@@ -376,24 +234,6 @@ def resolve(config: TrackConfig) -> TrackConfig:
             field="tracker.sigma",
         )
     return config
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, tuple):
-        return [_plain(v) for v in value]
-    return value
-
-
-def config_to_dict(config: Any) -> dict[str, Any]:
-    """Nested plain dict of a (nested) config dataclass; None values are left out."""
-    out: dict[str, Any] = {}
-    for f in fields(config):
-        value = getattr(config, f.name)
-        if is_dataclass(value):
-            out[f.name] = config_to_dict(value)
-        elif value is not None:
-            out[f.name] = _plain(value)
-    return out
 
 
 def _field_docs(cls: type) -> dict[str, str]:
@@ -441,7 +281,7 @@ def _toml_lines(config: Any, prefix: str, comments: bool) -> list[str]:
         if value is None:
             plain.append(f"# {f.name} = (computed default)")
         else:
-            plain.append(toml_write.dumps({f.name: _plain(value)}).strip())
+            plain.append(toml_write.dumps({f.name: settings.plain(value)}).strip())
     lines = []
     if plain:
         if prefix:

@@ -8,7 +8,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["HumantrackError", "InputError", "CalibrationError", "MocapError", "SequenceError"]
+__all__ = [
+    "HumantrackError",
+    "InputError",
+    "CalibrationError",
+    "ConfigError",
+    "MocapError",
+    "SequenceError",
+]
 
 
 class HumantrackError(Exception):
@@ -61,6 +68,10 @@ class InputError(HumantrackError, ValueError):
 
 class CalibrationError(InputError):
     """A camera calibration that is missing a field or holds an impossible value."""
+
+
+class ConfigError(InputError):
+    """A settings key that does not exist, or a value of the wrong type or out of range."""
 
 
 class MocapError(InputError):

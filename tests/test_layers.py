@@ -17,6 +17,8 @@ RANK = {
     "humantrack.metrics": 0,
     "humantrack.progress": 0,
     "humantrack.datasets": 1,
+    "humantrack.checks": 1,
+    "humantrack.settings": 1,
     "humantrack._jit": 2,
     "humantrack.body": 3,
     "humantrack.camera": 3,

@@ -18,20 +18,27 @@ References
 
 from __future__ import annotations
 
-import tomllib
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from humantrack.errors import InputError
+from humantrack import settings
+from humantrack.settings import setting
 
 __all__ = [
+    "ENERGIES",
+    "FEATURES",
     "BackgroundConfig",
     "ShadowConfig",
     "LevelSetConfig",
     "CleanupConfig",
     "SilhouetteConfig",
 ]
+
+#: The level set's energies (:attr:`LevelSetConfig.energy`).
+ENERGIES = ("mean_separation", "chan_vese")
+#: The images the level set can separate (:attr:`LevelSetConfig.feature`).
+FEATURES = ("grey", "difference", "chroma")
 
 
 @dataclass(frozen=True)
@@ -58,11 +65,11 @@ class BackgroundConfig:
         Frames used for a temporal-median background when a sequence has no plates.
     """
 
-    components: int = 1
-    min_variance: float = 1.0
-    log10_delta_baseline: float | tuple[float, ...] = (80.0, 60.0, 30.0, 80.0)
-    log10_delta_improved: float = 0.0
-    median_frames: int = 50
+    components: int = setting(1, low=1)
+    min_variance: float = setting(1.0, above=0.0)
+    log10_delta_baseline: float | tuple[float, ...] = setting((80.0, 60.0, 30.0, 80.0))
+    log10_delta_improved: float = setting(0.0)
+    median_frames: int = setting(50, low=1)
 
 
 @dataclass(frozen=True)
@@ -92,10 +99,10 @@ class ShadowConfig:
         circle (a difference d counts as min(d, 180 - d)).
     """
 
-    omega: float = 0.5
-    epsilon: float = 0.95
-    tau_s: float = 20.0
-    tau_h: float = 48.0
+    omega: float = setting(0.5, low=0.0, high="epsilon")
+    epsilon: float = setting(0.95, low=0.0, high=1.0)
+    tau_s: float = setting(20.0)
+    tau_h: float = setting(48.0, low=0.0, high=90.0)
 
 
 @dataclass(frozen=True)
@@ -116,7 +123,8 @@ class LevelSetConfig:
         (localized Chan-Vese, which scored higher on the studio: F 0.917 against 0.908 on the
         first 12 walk frames; see the README).
     band : float
-        Half width of the narrow band, pixels.
+        Half width of the narrow band, pixels; at least 1, since the front's pixels lie up to
+        1 px from the contour.
     margin : int
         Pixels around the mask's bounding box that the level set may reach.
     feature : str
@@ -127,13 +135,17 @@ class LevelSetConfig:
         is low on shadows).
     """
 
-    iterations: int = 30
-    radius: int = 9
-    alpha: float = 0.2
-    energy: str = "chan_vese"
-    band: float = 1.2
-    margin: int = 12
-    feature: str = "grey"
+    iterations: int = setting(30, low=0)
+    radius: int = setting(9, low=1)
+    alpha: float = setting(0.2, low=0.0)
+    energy: str = setting("chan_vese", choices=ENERGIES)
+    band: float = setting(
+        1.2,
+        low=1.0,
+        why="front pixels lie up to 1 px from the contour and must all be in the band",
+    )
+    margin: int = setting(12, low=0)
+    feature: str = setting("grey", choices=FEATURES)
 
 
 @dataclass(frozen=True)
@@ -149,8 +161,8 @@ class CleanupConfig:
         (0 keeps every hole).
     """
 
-    min_area: int = 10
-    fill_holes_under: int = 0
+    min_area: int = setting(10, low=0)
+    fill_holes_under: int = setting(0, low=0)
 
 
 @dataclass(frozen=True)
@@ -164,46 +176,15 @@ class SilhouetteConfig:
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """Nested plain dict (for TOML)."""
-        return {
-            f.name: {
-                k: list(v) if isinstance(v, tuple) else v
-                for k, v in asdict(getattr(self, f.name)).items()
-            }
-            for f in fields(self)
-        }
+        return settings.to_dict(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], path: Path | None = None) -> SilhouetteConfig:
-        """Build from a (partial) nested dict; unknown keys are errors naming the key."""
-        kinds = {f.name: type(getattr(cls(), f.name)) for f in fields(cls)}
-        out = cls()
-        for section, values in data.items():
-            if section not in kinds:
-                raise InputError(
-                    f"unknown silhouette section; expected one of {', '.join(kinds)}",
-                    path=path,
-                    field=section,
-                )
-            known = {f.name for f in fields(kinds[section])}
-            for key in values:
-                if key not in known:
-                    raise InputError(
-                        f"unknown setting; expected one of {', '.join(sorted(known))}",
-                        path=path,
-                        field=f"{section}.{key}",
-                    )
-            current = getattr(out, section)
-            new = replace(
-                current, **{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
-            )
-            out = replace(out, **{section: new})
-        return out
+        """Build from a (partial) nested dict (:func:`humantrack.settings.build`): an unknown
+        key, a value of the wrong type or out of range is an error naming the dotted key."""
+        return settings.build(cls, data, path=path)
 
     @classmethod
     def read(cls, path: str | Path) -> SilhouetteConfig:
         """Read the ``[background]``, ``[shadow]``, ``[levelset]``, ``[cleanup]`` tables."""
-        path = Path(path)
-        try:
-            return cls.from_dict(tomllib.loads(path.read_text(encoding="utf-8")), path)
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError(f"cannot parse as TOML: {exc}", path=path) from None
+        return settings.read(cls, path)

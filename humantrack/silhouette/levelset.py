@@ -87,13 +87,12 @@ import cv2
 import numpy as np
 
 from humantrack.errors import InputError
+from humantrack.settings import check as check_settings
 from humantrack.silhouette import _levelset_kernels as _k
-from humantrack.silhouette.config import LevelSetConfig
+from humantrack.silhouette.config import ENERGIES, LevelSetConfig
 
 __all__ = ["ENERGIES", "PATIENCE", "LevelSetResult", "reach", "refine"]
 
-#: Energies :func:`refine` localizes (``LevelSetConfig.energy``).
-ENERGIES = ("mean_separation", "chan_vese")
 #: Consecutive iterations without a pixel changing side after which :func:`refine` stops. A front
 #: pixel is within one pixel of the zero crossing and moves at most 0.45 px per iteration, so a
 #: front that moves at full speed changes a pixel within three iterations.
@@ -137,31 +136,6 @@ def reach(band: float) -> int:
     below the truncation.
     """
     return int(math.ceil(band + 1.5))
-
-
-def _check_config(config: LevelSetConfig) -> None:
-    """Raise InputError naming the first impossible setting."""
-    if config.energy not in ENERGIES:
-        raise InputError(
-            f"expected one of {', '.join(ENERGIES)}, got {config.energy!r}",
-            field="levelset.energy",
-        )
-    for name, low in (("iterations", 0), ("radius", 1), ("margin", 0)):
-        value = getattr(config, name)
-        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
-            raise InputError(
-                f"expected an integer >= {low}, got {value!r}", field=f"levelset.{name}"
-            )
-    if not (math.isfinite(config.alpha) and config.alpha >= 0.0):
-        raise InputError(
-            f"expected a finite number >= 0, got {config.alpha!r}", field="levelset.alpha"
-        )
-    if not (math.isfinite(config.band) and config.band >= 1.0):
-        raise InputError(
-            f"expected a finite number >= 1 (front pixels lie up to 1 px from the contour and "
-            f"must all be in the band), got {config.band!r}",
-            field="levelset.band",
-        )
 
 
 def _check_inputs(feature: np.ndarray, initial: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -299,7 +273,7 @@ def refine(
     a 4 px error needs about 30.
     """
     config = LevelSetConfig() if config is None else config
-    _check_config(config)
+    check_settings(config, prefix="levelset")
     feature, initial = _check_inputs(feature, initial)
     far = reach(config.band)
     h, w = initial.shape

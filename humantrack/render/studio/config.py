@@ -9,14 +9,14 @@ floor, mild noise, compressed video.
 
 from __future__ import annotations
 
-import tomllib
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from humantrack.errors import InputError
+from humantrack import settings
 from humantrack.fileio import atomic_write_text
 from humantrack.io import toml_write
+from humantrack.settings import setting
 
 __all__ = ["RoomConfig", "LightConfig", "PersonConfig", "SensorConfig", "StudioConfig"]
 
@@ -38,9 +38,9 @@ class RoomConfig:
         Place the default static objects (cabinet, crate, table-like box, pillar) near walls.
     """
 
-    half_extent_mm: tuple[float, float] = (4200.0, 3800.0)
-    height_mm: float = 3200.0
-    floor_tile_mm: float = 600.0
+    half_extent_mm: tuple[float, float] = setting((4200.0, 3800.0), above=0.0)
+    height_mm: float = setting(3200.0, above=0.0)
+    floor_tile_mm: float = setting(600.0, above=0.0)
     objects: bool = True
 
 
@@ -64,11 +64,11 @@ class LightConfig:
         ``ambient / (ambient + key)``: a fully shadowed floor keeps that fraction of its light.
     """
 
-    position_mm: tuple[float, float, float] = (1800.0, -1400.0, 3000.0)
-    radius_mm: float = 120.0
-    samples: int = 8
-    key: tuple[float, float, float] = (0.62, 0.60, 0.56)
-    ambient: tuple[float, float, float] = (0.34, 0.34, 0.35)
+    position_mm: tuple[float, float, float] = setting((1800.0, -1400.0, 3000.0))
+    radius_mm: float = setting(120.0, low=0.0)
+    samples: int = setting(8, low=1)
+    key: tuple[float, float, float] = setting((0.62, 0.60, 0.56), low=0.0)
+    ambient: tuple[float, float, float] = setting((0.34, 0.34, 0.35), low=0.0)
 
 
 @dataclass(frozen=True)
@@ -79,12 +79,12 @@ class PersonConfig:
     :mod:`humantrack.render.studio.person`), not the tracker's truncated-cone model.
     """
 
-    shirt: tuple[float, float, float] = (0.55, 0.12, 0.10)
-    trousers: tuple[float, float, float] = (0.10, 0.13, 0.22)
-    skin: tuple[float, float, float] = (0.60, 0.42, 0.32)
-    shoes: tuple[float, float, float] = (0.06, 0.06, 0.06)
-    hair: tuple[float, float, float] = (0.08, 0.05, 0.03)
-    radius_scale: float = 1.0
+    shirt: tuple[float, float, float] = setting((0.55, 0.12, 0.10), low=0.0, high=1.0)
+    trousers: tuple[float, float, float] = setting((0.10, 0.13, 0.22), low=0.0, high=1.0)
+    skin: tuple[float, float, float] = setting((0.60, 0.42, 0.32), low=0.0, high=1.0)
+    shoes: tuple[float, float, float] = setting((0.06, 0.06, 0.06), low=0.0, high=1.0)
+    hair: tuple[float, float, float] = setting((0.08, 0.05, 0.03), low=0.0, high=1.0)
+    radius_scale: float = setting(1.0, above=0.0)
 
 
 @dataclass(frozen=True)
@@ -116,16 +116,16 @@ class SensorConfig:
         Encoder quality (0-100) for codecs that take one.
     """
 
-    exposure: float = 1.0
-    gamma: float = 2.2
-    optics_blur_sigma: float = 0.5
-    noise_sigma: float = 2.0
-    shot_noise: float = 0.15
-    flicker_sigma: float = 0.01
-    motion_blur_samples: int = 1
-    exposure_fraction: float = 0.5
+    exposure: float = setting(1.0, above=0.0)
+    gamma: float = setting(2.2, above=0.0)
+    optics_blur_sigma: float = setting(0.5, low=0.0)
+    noise_sigma: float = setting(2.0, low=0.0)
+    shot_noise: float = setting(0.15, low=0.0)
+    flicker_sigma: float = setting(0.01, low=0.0)
+    motion_blur_samples: int = setting(1, low=1)
+    exposure_fraction: float = setting(0.5, low=0.0, high=1.0)
     codec: str = "MJPG"
-    quality: int = 85
+    quality: int = setting(85, low=0, high=100)
 
 
 @dataclass(frozen=True)
@@ -142,54 +142,17 @@ class StudioConfig:
     light: LightConfig = field(default_factory=LightConfig)
     person: PersonConfig = field(default_factory=PersonConfig)
     sensor: SensorConfig = field(default_factory=SensorConfig)
-    plates: int = 20
+    plates: int = setting(20, low=0)
 
     def to_dict(self) -> dict[str, Any]:
         """Nested plain dict (for TOML)."""
-        out: dict[str, Any] = {"plates": self.plates}
-        for f in fields(self):
-            if f.name != "plates":
-                out[f.name] = {k: _plain(v) for k, v in asdict(getattr(self, f.name)).items()}
-        return out
+        return settings.to_dict(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], path: Path | None = None) -> StudioConfig:
-        """Inverse of :meth:`to_dict`; unknown keys are errors that name the key."""
-        kinds = {"room": RoomConfig, "light": LightConfig, "person": PersonConfig}
-        kinds["sensor"] = SensorConfig
-        parts: dict[str, Any] = {}
-        for key, value in data.items():
-            if key == "plates":
-                if not isinstance(value, int) or isinstance(value, bool):
-                    raise InputError(
-                        f"expected a whole number of plates, found {value!r}", path=path, field=key
-                    )
-                parts[key] = value
-            elif key in kinds:
-                if not isinstance(value, dict):
-                    raise InputError(
-                        f"expected a table [{key}] of settings, found {value!r}",
-                        path=path,
-                        field=key,
-                    )
-                known = {f.name: f for f in fields(kinds[key])}
-                for sub in value:
-                    if sub not in known:
-                        raise InputError(
-                            f"unknown studio setting; expected one of {', '.join(known)}",
-                            path=path,
-                            field=f"{key}.{sub}",
-                        )
-                parts[key] = kinds[key](
-                    **{k: tuple(v) if isinstance(v, list) else v for k, v in value.items()}
-                )
-            else:
-                raise InputError(
-                    "unknown studio section; expected plates, room, light, person or sensor",
-                    path=path,
-                    field=key,
-                )
-        return cls(**parts)
+        """Inverse of :meth:`to_dict` (:func:`humantrack.settings.build`): an unknown key, a
+        value of the wrong type or out of range is an error naming the dotted key."""
+        return settings.build(cls, data, path=path)
 
     def write(self, path: str | Path) -> None:
         """Write as TOML."""
@@ -198,12 +161,4 @@ class StudioConfig:
     @classmethod
     def read(cls, path: str | Path) -> StudioConfig:
         """Read a TOML file written by :meth:`write` (any subset of settings)."""
-        path = Path(path)
-        try:
-            return cls.from_dict(tomllib.loads(path.read_text(encoding="utf-8")), path)
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError(f"cannot parse as TOML: {exc}", path=path) from None
-
-
-def _plain(value: Any) -> Any:
-    return list(value) if isinstance(value, tuple) else value
+        return settings.read(cls, path)
