@@ -9,6 +9,7 @@ import pytest
 from scipy.special import logsumexp
 from scipy.stats import norm
 
+from humantrack.errors import InputError
 from humantrack.silhouette import _background_kernels
 from humantrack.silhouette.background import (
     MAD_TO_SIGMA,
@@ -222,25 +223,25 @@ def test_fit_from_generator(rng, k):
 def test_fit_errors(rng):
     cfg = BackgroundConfig(components=2)
     plate = rng.integers(0, 256, (4, 5, 3), dtype=np.uint8)
-    with pytest.raises(ValueError, match=r"plates\[1\].*\(4, 5\).*\(4, 4\)"):
+    with pytest.raises(InputError, match=r"plates\[1\].*\(4, 5\).*\(4, 4\)"):
         fit_background([plate, plate[:, :4], plate], BackgroundConfig())
-    with pytest.raises(ValueError, match=r"plates\[0\].*uint8.*float64"):
+    with pytest.raises(InputError, match=r"plates\[0\].*uint8.*float64"):
         fit_background([plate.astype(float)], BackgroundConfig())
-    with pytest.raises(ValueError, match=r"plates\[0\].*\(H, W, 3\).*\(4, 5\)"):
+    with pytest.raises(InputError, match=r"plates\[0\].*\(H, W, 3\).*\(4, 5\)"):
         fit_background([plate[..., 0]], BackgroundConfig())
-    with pytest.raises(ValueError, match=r"plates: .*\(N, H, W, 3\).*\(4, 5, 3\)"):
+    with pytest.raises(InputError, match=r"'plates': .*\(N, H, W, 3\).*\(4, 5, 3\)"):
         fit_background(plate, BackgroundConfig())
-    with pytest.raises(ValueError, match="at least config.components = 2 plates, got 1"):
+    with pytest.raises(InputError, match="at least config.components = 2 plates, got 1"):
         fit_background([plate], cfg)
-    with pytest.raises(ValueError, match="at least one plate"):
+    with pytest.raises(InputError, match="at least one plate"):
         fit_background(iter([]), BackgroundConfig())
-    with pytest.raises(ValueError, match=r"expected 3 plates \(count\), got 2"):
+    with pytest.raises(InputError, match=r"expected 3 plates \(count\), got 2"):
         fit_background(iter([plate, plate]), cfg, count=3)
-    with pytest.raises(ValueError, match=r"expected 1 plates \(count\), got more"):
+    with pytest.raises(InputError, match=r"expected 1 plates \(count\), got more"):
         fit_background(iter([plate, plate]), BackgroundConfig(), count=1)
-    with pytest.raises(ValueError, match="config.components"):
+    with pytest.raises(InputError, match="'background.components': expected a value >= 1"):
         fit_background([plate], BackgroundConfig(components=0))
-    with pytest.raises(ValueError, match="config.min_variance"):
+    with pytest.raises(InputError, match="'background.min_variance': expected a value > 0"):
         fit_background([plate], BackgroundConfig(min_variance=0.0))
 
 
@@ -289,11 +290,11 @@ def test_median_background_ignores_a_moving_person(rng):
 
 
 def test_median_background_errors(rng):
-    with pytest.raises(ValueError, match="at least one frame"):
+    with pytest.raises(InputError, match="at least one frame"):
         median_background([], BackgroundConfig())
-    with pytest.raises(ValueError, match="step"):
+    with pytest.raises(InputError, match="step"):
         median_background([np.zeros((2, 2, 3), np.uint8)], BackgroundConfig(), step=0)
-    with pytest.raises(ValueError, match=r"frames\[1\].*size"):
+    with pytest.raises(InputError, match=r"frames\[1\].*size"):
         median_background(
             [np.zeros((2, 2, 3), np.uint8), np.zeros((2, 3, 3), np.uint8)], BackgroundConfig()
         )
@@ -316,27 +317,29 @@ def test_background_mean_image():
 
 def test_model_checks():
     ok = np.ones((1, 2, 2, 3), np.float32)
-    with pytest.raises(ValueError, match="means: expected dtype float32, got float64"):
+    with pytest.raises(InputError, match="'means': expected dtype float32, got float64"):
         BackgroundModel(ok.astype(np.float64), ok, "plates")
-    with pytest.raises(ValueError, match=r"variances: expected the shape of means"):
+    with pytest.raises(InputError, match=r"'variances': expected the shape of means"):
         BackgroundModel(ok, ok[:, :1], "plates")
-    with pytest.raises(ValueError, match=r"means: expected .*\(K, H, W, 3\).*\(2, 2, 3\)"):
+    with pytest.raises(InputError, match=r"'means': expected .*\(K, H, W, 3\).*\(2, 2, 3\)"):
         BackgroundModel(ok[0], ok, "plates")
-    with pytest.raises(ValueError, match="variances: expected finite values"):
+    with pytest.raises(InputError, match="'variances': expected finite values"):
         BackgroundModel(ok, ok * 0, "plates")
-    with pytest.raises(ValueError, match="source"):
+    with pytest.raises(InputError, match="source"):
         BackgroundModel(ok, ok, "video")
 
 
 def test_wrapper_errors(rng):
     model = random_model(rng, 1, 4, 5)
-    with pytest.raises(ValueError, match=r"image: expected an RGB image of shape \(H, W, 3\)"):
+    with pytest.raises(InputError, match=r"'image': expected an RGB image of shape \(H, W, 3\)"):
         log_likelihood(np.zeros((4, 5), np.uint8), model)
-    with pytest.raises(ValueError, match="image: expected dtype uint8, got float32"):
+    with pytest.raises(InputError, match="'image': expected dtype uint8, got float32"):
         foreground(np.zeros((4, 5, 3), np.float32), model, 0.0)
-    with pytest.raises(ValueError, match=r"image: expected size \(H, W\) = \(4, 5\).*\(5, 4\)"):
+    with pytest.raises(InputError, match=r"'image': expected size \(H, W\) = \(4, 5\).*\(5, 4\)"):
         foreground(np.zeros((5, 4, 3), np.uint8), model, 0.0)
-    with pytest.raises(ValueError, match="log10_delta: expected one number .*log10_delta_baseline"):
+    with pytest.raises(
+        InputError, match="'log10_delta': expected one number .*log10_delta_baseline"
+    ):
         foreground(np.zeros((4, 5, 3), np.uint8), model, (80.0, 60.0))
-    with pytest.raises(ValueError, match="log10_delta: expected a finite number"):
+    with pytest.raises(InputError, match="'log10_delta': expected a finite number"):
         foreground(np.zeros((4, 5, 3), np.uint8), model, math.inf)

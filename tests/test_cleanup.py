@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
+from humantrack.errors import InputError
 from humantrack.silhouette._cleanup_kernels import _component_boxes, _keep_large_components
 from humantrack.silhouette.cleanup import cleanup, fill_small_holes, remove_small_components
 from humantrack.silhouette.config import CleanupConfig
@@ -151,13 +152,13 @@ def test_random_masks_match_reference(rng, density):
 
 def test_errors():
     mask = np.zeros((3, 4), bool)
-    with pytest.raises(ValueError, match="mask: expected dtype bool, got uint8"):
+    with pytest.raises(InputError, match="'mask': expected dtype bool, got uint8"):
         remove_small_components(mask.astype(np.uint8), 3)
-    with pytest.raises(ValueError, match=r"mask: expected a mask of shape \(H, W\)"):
+    with pytest.raises(InputError, match=r"'mask': expected a mask of shape \(H, W\)"):
         fill_small_holes(np.zeros((3, 4, 3), bool), 3)
-    with pytest.raises(ValueError, match="connectivity: expected 4 or 8"):
+    with pytest.raises(InputError, match="'connectivity': expected 4 or 8"):
         remove_small_components(mask, 3, connectivity=6)
-    with pytest.raises(ValueError, match="min_area: expected an integer"):
+    with pytest.raises(InputError, match="'min_area': expected an integer"):
         remove_small_components(mask, 2.5)
     assert not remove_small_components(mask, 3).any() and fill_small_holes(~mask, 3).all()
 

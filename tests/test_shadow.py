@@ -6,6 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
+from humantrack.errors import InputError
 from humantrack.silhouette import _shadow_kernels
 from humantrack.silhouette.config import ShadowConfig
 from humantrack.silhouette.shadow import hsv_of, shadow_mask, shadow_mask_hsv
@@ -152,21 +153,23 @@ def test_hsv_of_is_opencv_8bit():
 def test_errors():
     img = np.zeros((4, 5, 3), np.uint8)
     fg = np.ones((4, 5), bool)
-    with pytest.raises(ValueError, match=r"image: expected an image of shape \(H, W, 3\)"):
+    with pytest.raises(InputError, match=r"'image': expected an RGB image of shape \(H, W, 3\)"):
         shadow_mask(img[..., 0], img, fg, CFG)
-    with pytest.raises(ValueError, match="image: expected dtype uint8, got float64"):
+    with pytest.raises(InputError, match="'image': expected dtype uint8, got float64"):
         shadow_mask(img.astype(float), img, fg, CFG)
-    with pytest.raises(ValueError, match=r"background_rgb: expected size \(H, W\) = \(4, 5\)"):
+    with pytest.raises(InputError, match=r"'background_rgb': expected size \(H, W\) = \(4, 5\)"):
         shadow_mask(img, img[:3], fg, CFG)
-    with pytest.raises(ValueError, match="foreground: expected dtype bool, got uint8"):
+    with pytest.raises(InputError, match="'foreground': expected dtype bool, got uint8"):
         shadow_mask(img, img, fg.astype(np.uint8), CFG)
-    with pytest.raises(ValueError, match=r"foreground: expected shape \(4, 5\).*\(4, 4\)"):
+    with pytest.raises(InputError, match=r"'foreground': expected shape \(4, 5\).*\(4, 4\)"):
         shadow_mask(img, img, fg[:, :4], CFG)
     bad_hue = img.copy()
     bad_hue[0, 0, 0] = 200
-    with pytest.raises(ValueError, match="hsv_background: expected hue 0-179.*found 200"):
+    with pytest.raises(InputError, match="'hsv_background': expected hue 0-179.*found 200"):
         shadow_mask_hsv(img, bad_hue, fg, CFG)
-    with pytest.raises(ValueError, match="omega <= epsilon"):
+    with pytest.raises(
+        InputError, match=r"'shadow.omega': expected a value in \[0.0, epsilon = 0.5\]"
+    ):
         shadow_mask(img, img, fg, ShadowConfig(omega=0.9, epsilon=0.5))
-    with pytest.raises(ValueError, match="config.tau_h"):
+    with pytest.raises(InputError, match="'shadow.tau_h': expected a value in"):
         shadow_mask(img, img, fg, ShadowConfig(tau_h=float("nan")))

@@ -39,10 +39,13 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from numbers import Integral, Real
+from numbers import Real
 
 import numpy as np
 
+from humantrack import checks
+from humantrack.errors import InputError
+from humantrack.settings import check as check_settings
 from humantrack.silhouette import _background_kernels
 from humantrack.silhouette.config import BackgroundConfig
 
@@ -66,29 +69,10 @@ MAD_TO_SIGMA = 1.4826
 _MEDIAN_ROWS = 32
 
 
-def _check_image(name: str, image: object, size: tuple[int, int] | None = None) -> np.ndarray:
-    """Return ``image`` as an (H, W, 3) uint8 array or raise a ValueError naming it."""
-    arr = np.asarray(image)
-    if arr.ndim != 3 or arr.shape[2] != 3:
-        raise ValueError(f"{name}: expected an RGB image of shape (H, W, 3), got shape {arr.shape}")
-    if arr.dtype != np.uint8:
-        raise ValueError(f"{name}: expected dtype uint8, got {arr.dtype}")
-    if size is not None and arr.shape[:2] != size:
-        raise ValueError(
-            f"{name}: expected size (H, W) = {size} (as the background model), got {arr.shape[:2]}"
-        )
-    return np.ascontiguousarray(arr)
-
-
 def _check_config(config: BackgroundConfig) -> tuple[int, float]:
-    """(components, min_variance) of ``config``, checked."""
-    k = config.components
-    if isinstance(k, bool) or not isinstance(k, Integral) or k < 1:
-        raise ValueError(f"config.components: expected an integer >= 1, got {k!r}")
-    floor = config.min_variance
-    if not isinstance(floor, Real) or not math.isfinite(floor) or floor <= 0:
-        raise ValueError(f"config.min_variance: expected a finite number > 0, got {floor!r}")
-    return int(k), float(floor)
+    """(components, min_variance) of ``config``, checked (:func:`humantrack.settings.check`)."""
+    check_settings(config, prefix="background")
+    return int(config.components), float(config.min_variance)
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,27 +109,28 @@ class BackgroundModel:
         for name in ("means", "variances"):
             arr = getattr(self, name)
             if not isinstance(arr, np.ndarray) or arr.ndim != 4 or arr.shape[3] != 3:
-                raise ValueError(
-                    f"{name}: expected an array of shape (K, H, W, 3), got shape {np.shape(arr)}"
+                raise InputError(
+                    f"expected an array of shape (K, H, W, 3), got shape {np.shape(arr)}",
+                    field=name,
                 )
             if arr.dtype != np.float32:
-                raise ValueError(f"{name}: expected dtype float32, got {arr.dtype}")
+                raise InputError(f"expected dtype float32, got {arr.dtype}", field=name)
             object.__setattr__(self, name, np.ascontiguousarray(arr))
         if self.variances.shape != self.means.shape:
-            raise ValueError(
-                f"variances: expected the shape of means {self.means.shape}, "
-                f"got {self.variances.shape}"
+            raise InputError(
+                f"expected the shape of means {self.means.shape}, got {self.variances.shape}",
+                field="variances",
             )
         if self.means.shape[0] < 1:
-            raise ValueError("means: expected at least one component (K >= 1), got K = 0")
+            raise InputError("expected at least one component (K >= 1), got K = 0", field="means")
         tiny = np.finfo(np.float32).tiny
         if not np.all(np.isfinite(self.variances)) or not np.all(self.variances >= tiny):
-            raise ValueError(
-                f"variances: expected finite values >= {tiny:.3g} everywhere (normal float32), "
-                f"found minimum {np.nanmin(self.variances):.3g}"
+            raise InputError(
+                f"expected finite values >= {tiny:.3g} everywhere (normal float32), "
+                f"found minimum {np.nanmin(self.variances):.3g}",
+                field="variances",
             )
-        if self.source not in SOURCES:
-            raise ValueError(f"source: expected one of {SOURCES}, got {self.source!r}")
+        checks.one_of(self.source, "source", SOURCES)
         var = self.variances.astype(np.float64)
         n_comp = self.means.shape[0]
         log_norms = -math.log(n_comp) - 1.5 * math.log(2.0 * math.pi) - 0.5 * np.log(var).sum(-1)
@@ -198,7 +183,7 @@ def fit_background(
 
     Raises
     ------
-    ValueError
+    InputError
         If a plate is not (H, W, 3) uint8, the plates differ in size, there are none, fewer
         than ``components``, or not ``count`` of them.
 
@@ -208,34 +193,33 @@ def fit_background(
     """
     n_comp, floor = _check_config(config)
     if isinstance(plates, np.ndarray) and plates.ndim != 4:
-        raise ValueError(
-            "plates: expected an (N, H, W, 3) array or an iterable of (H, W, 3) images, "
-            f"got an array of shape {plates.shape}"
+        raise InputError(
+            "expected an (N, H, W, 3) array or an iterable of (H, W, 3) images, "
+            f"got an array of shape {plates.shape}",
+            field="plates",
         )
     if count is None and hasattr(plates, "__len__"):
         count = len(plates)
     if count is None and n_comp > 1:
         plates = list(plates)
         count = len(plates)
-    if count is not None and (isinstance(count, bool) or not isinstance(count, Integral)):
-        raise ValueError(f"count: expected an integer, got {count!r}")
-    count = None if count is None else int(count)
+    count = None if count is None else checks.integer(count, "count")
     if count is not None and count < n_comp:
-        raise ValueError(
-            f"plates: expected at least config.components = {n_comp} plates, got {count}"
+        raise InputError(
+            f"expected at least config.components = {n_comp} plates, got {count}", field="plates"
         )
     s1 = s2 = None
     n_in = np.zeros(n_comp, dtype=np.int64)
     size: tuple[int, int] | None = None
     n_seen = 0
     for i, plate in enumerate(plates):
-        arr = _check_image(f"plates[{i}]", plate, size)
+        arr = checks.rgb_image(plate, f"plates[{i}]", size, like="the first plate")
         if s1 is None:
             size = arr.shape[:2]
             s1 = np.zeros((n_comp, *arr.shape), dtype=np.float64)
             s2 = np.zeros((n_comp, *arr.shape), dtype=np.float64)
         if count is not None and i >= count:
-            raise ValueError(f"plates: expected {count} plates (count), got more")
+            raise InputError(f"expected {count} plates (count), got more", field="plates")
         g = 0 if count is None else i * n_comp // count
         x = arr.astype(np.float64)
         s1[g] += x
@@ -243,9 +227,9 @@ def fit_background(
         n_in[g] += 1
         n_seen += 1
     if s1 is None or s2 is None:
-        raise ValueError("plates: expected at least one plate, got none")
+        raise InputError("expected at least one plate, got none", field="plates")
     if count is not None and n_seen != count:
-        raise ValueError(f"plates: expected {count} plates (count), got {n_seen}")
+        raise InputError(f"expected {count} plates (count), got {n_seen}", field="plates")
     n = n_in[:, None, None, None].astype(np.float64)
     means = s1 / n
     dev2 = np.maximum(s2 - s1 * means, 0.0)
@@ -281,7 +265,7 @@ def median_background(
 
     Raises
     ------
-    ValueError
+    InputError
         If a frame is not (H, W, 3) uint8, the frames differ in size, or there are none.
 
     References
@@ -290,27 +274,25 @@ def median_background(
     """
     _, floor = _check_config(config)
     if isinstance(frames, np.ndarray) and frames.ndim != 4:
-        raise ValueError(
-            "frames: expected an (N, H, W, 3) array or an iterable of (H, W, 3) images, "
-            f"got an array of shape {frames.shape}"
+        raise InputError(
+            "expected an (N, H, W, 3) array or an iterable of (H, W, 3) images, "
+            f"got an array of shape {frames.shape}",
+            field="frames",
         )
     limit = config.median_frames
-    if isinstance(limit, bool) or not isinstance(limit, Integral) or limit < 1:
-        raise ValueError(f"config.median_frames: expected an integer >= 1, got {limit!r}")
-    if isinstance(step, bool) or not isinstance(step, Integral) or step < 1:
-        raise ValueError(f"step: expected an integer >= 1, got {step!r}")
+    step = checks.integer(step, "step", low=1)
     kept: list[np.ndarray] = []
     size: tuple[int, int] | None = None
     for i, frame in enumerate(frames):
         if i % step:
             continue
-        arr = _check_image(f"frames[{i}]", frame, size)
+        arr = checks.rgb_image(frame, f"frames[{i}]", size, like="the first frame")
         size = arr.shape[:2]
         kept.append(arr)
         if len(kept) == int(limit):
             break
     if not kept:
-        raise ValueError("frames: expected at least one frame, got none")
+        raise InputError("expected at least one frame, got none", field="frames")
     stack = np.stack(kept)
     height = stack.shape[1]
     means = np.empty(stack.shape[1:], dtype=np.float32)
@@ -345,14 +327,14 @@ def log_likelihood(image: np.ndarray, model: BackgroundModel) -> np.ndarray:
 
     Raises
     ------
-    ValueError
+    InputError
         If ``image`` is not (H, W, 3) uint8 of the model's size.
 
     References
     ----------
     Liu et al., section 2.2, eq. 5; HumanEva toolbox ``BackgroundSubtraction.m``.
     """
-    arr = _check_image("image", image, model.size)
+    arr = checks.rgb_image(image, "image", model.size, like="the background model")
     out = np.empty(model.size, dtype=np.float32)
     _background_kernels._mixture_log_likelihood(
         arr, model.means, model.precisions, model.log_norms, out
@@ -379,10 +361,8 @@ def log_threshold(log10_delta: float) -> float:
             if isinstance(log10_delta, tuple | list)
             else ""
         )
-        raise ValueError(f"log10_delta: expected one number{hint}, got {log10_delta!r}")
-    if not math.isfinite(log10_delta):
-        raise ValueError(f"log10_delta: expected a finite number, got {log10_delta!r}")
-    return -3.0 * math.log(256.0) - math.log(10.0) * float(log10_delta)
+        raise InputError(f"expected one number{hint}, got {log10_delta!r}", field="log10_delta")
+    return -3.0 * math.log(256.0) - math.log(10.0) * checks.number(log10_delta, "log10_delta")
 
 
 def foreground(image: np.ndarray, model: BackgroundModel, log10_delta: float) -> np.ndarray:

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from humantrack import checks
+from humantrack.errors import InputError
 from humantrack.silhouette._cleanup_kernels import _component_boxes
 from humantrack.silhouette.background import (
     BackgroundModel,
@@ -34,7 +36,7 @@ from humantrack.silhouette.background import (
     median_background,
 )
 from humantrack.silhouette.cleanup import cleanup
-from humantrack.silhouette.config import SilhouetteConfig
+from humantrack.silhouette.config import FEATURES, SilhouetteConfig
 from humantrack.silhouette.levelset import LevelSetResult, reach, refine
 from humantrack.silhouette.shadow import hsv_of, shadow_mask_hsv
 
@@ -126,27 +128,26 @@ def level_set_feature(image: np.ndarray, background: ViewBackground, kind: str) 
     the frame's and the background's normalised (r, g) chromaticity, plus the positive part of
     the brightness change; a cast shadow keeps the chromaticity and darkens, so it scores low.
     """
+    checks.one_of(kind, "kind", FEATURES)
     if kind == "grey":
         return cv2.cvtColor(image, cv2.COLOR_RGB2GRAY).astype(np.float32)
     img = image.astype(np.float32)
     bg = background.mean_rgb.astype(np.float32)
     if kind == "difference":
         return np.sqrt(np.sum((img - bg) ** 2, axis=2))
-    if kind == "chroma":
-        si = img.sum(axis=2) + 1.0
-        sb = bg.sum(axis=2) + 1.0
-        dr = img[:, :, 0] / si - bg[:, :, 0] / sb
-        dg = img[:, :, 1] / si - bg[:, :, 1] / sb
-        bright = np.maximum(si - sb, 0.0) / 3.0
-        return 255.0 * np.sqrt(dr * dr + dg * dg) * 3.0 + bright
-    raise ValueError(f"level-set feature: expected 'grey', 'difference' or 'chroma', got {kind!r}")
+    si = img.sum(axis=2) + 1.0  # "chroma"
+    sb = bg.sum(axis=2) + 1.0
+    dr = img[:, :, 0] / si - bg[:, :, 0] / sb
+    dg = img[:, :, 1] / si - bg[:, :, 1] / sb
+    bright = np.maximum(si - sb, 0.0) / 3.0
+    return 255.0 * np.sqrt(dr * dr + dg * dg) * 3.0 + bright
 
 
 def _delta_for(config: SilhouetteConfig, camera_index: int) -> float:
     value = config.background.log10_delta_baseline
     if isinstance(value, tuple | list):
         if not value:
-            raise ValueError("background.log10_delta_baseline: expected at least one value")
+            raise InputError("expected at least one value", field="background.log10_delta_baseline")
         return float(value[camera_index % len(value)])
     return float(value)
 

@@ -26,26 +26,12 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from humantrack import checks
+from humantrack.settings import check as check_settings
 from humantrack.silhouette._cleanup_kernels import _keep_large_components
 from humantrack.silhouette.config import CleanupConfig
 
 __all__ = ["remove_small_components", "fill_small_holes", "cleanup"]
-
-
-def _check_mask(name: str, mask: object) -> np.ndarray:
-    """Return ``mask`` as a (H, W) uint8 0/1 array or raise a ValueError naming it."""
-    arr = np.asarray(mask)
-    if arr.ndim != 2:
-        raise ValueError(f"{name}: expected a mask of shape (H, W), got shape {arr.shape}")
-    if arr.dtype != np.bool_:
-        raise ValueError(f"{name}: expected dtype bool, got {arr.dtype}")
-    return arr.astype(np.uint8)
-
-
-def _check_count(name: str, value: object) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise ValueError(f"{name}: expected an integer, got {value!r}")
-    return int(value)
 
 
 def remove_small_components(mask: np.ndarray, min_area: int, connectivity: int = 4) -> np.ndarray:
@@ -76,10 +62,9 @@ def remove_small_components(mask: np.ndarray, min_area: int, connectivity: int =
     ----------
     HumanEva toolbox ``BackgroundSubtraction.m``.
     """
-    m = _check_mask("mask", mask)
-    min_area = _check_count("min_area", min_area)
-    if connectivity not in (4, 8):
-        raise ValueError(f"connectivity: expected 4 or 8, got {connectivity!r}")
+    m = checks.bool_mask(mask, "mask").astype(np.uint8)
+    min_area = checks.integer(min_area, "min_area")
+    checks.one_of(connectivity, "connectivity", (4, 8))
     if min_area <= 1:
         return m.astype(bool)
     out = np.zeros(m.shape, dtype=bool)
@@ -104,8 +89,8 @@ def fill_small_holes(mask: np.ndarray, max_area: int) -> np.ndarray:
     (H, W) ndarray of bool
         A new mask.
     """
-    m = _check_mask("mask", mask)
-    max_area = _check_count("max_area", max_area)
+    m = checks.bool_mask(mask, "mask").astype(np.uint8)
+    max_area = checks.integer(max_area, "max_area")
     if max_area <= 0 or m.all():
         return m.astype(bool)
     background = (1 - m).astype(np.uint8)
@@ -137,6 +122,6 @@ def cleanup(mask: np.ndarray, config: CleanupConfig) -> np.ndarray:
     (H, W) ndarray of bool
         A new mask.
     """
+    check_settings(config, prefix="cleanup")
     out = remove_small_components(mask, config.min_area, connectivity=4)
-    under = _check_count("config.fill_holes_under", config.fill_holes_under)
-    return fill_small_holes(out, under - 1)
+    return fill_small_holes(out, int(config.fill_holes_under) - 1)

@@ -32,12 +32,12 @@ References
 
 from __future__ import annotations
 
-import math
-from numbers import Real
-
 import cv2
 import numpy as np
 
+from humantrack import checks
+from humantrack.errors import InputError
+from humantrack.settings import check as check_settings
 from humantrack.silhouette import _shadow_kernels
 from humantrack.silhouette.config import ShadowConfig
 
@@ -47,54 +47,21 @@ __all__ = ["HUE_PERIOD", "hsv_of", "shadow_mask_hsv", "shadow_mask"]
 HUE_PERIOD = _shadow_kernels.HUE_PERIOD
 
 
-def _check_rgb(name: str, image: object, size: tuple[int, int] | None = None) -> np.ndarray:
-    """Return ``image`` as a contiguous (H, W, 3) uint8 array or raise a ValueError naming it."""
-    arr = np.asarray(image)
-    if arr.ndim != 3 or arr.shape[2] != 3:
-        raise ValueError(f"{name}: expected an image of shape (H, W, 3), got shape {arr.shape}")
-    if arr.dtype != np.uint8:
-        raise ValueError(f"{name}: expected dtype uint8, got {arr.dtype}")
-    if size is not None and arr.shape[:2] != size:
-        raise ValueError(f"{name}: expected size (H, W) = {size}, got {arr.shape[:2]}")
-    return np.ascontiguousarray(arr)
-
-
-def _check_mask(name: str, mask: object, size: tuple[int, int]) -> np.ndarray:
-    """Return ``mask`` as a contiguous (H, W) bool array or raise a ValueError naming it."""
-    arr = np.asarray(mask)
-    if arr.ndim != 2:
-        raise ValueError(f"{name}: expected a mask of shape (H, W), got shape {arr.shape}")
-    if arr.dtype != np.bool_:
-        raise ValueError(f"{name}: expected dtype bool, got {arr.dtype}")
-    if arr.shape != size:
-        raise ValueError(f"{name}: expected shape {size} (as the image), got {arr.shape}")
-    return np.ascontiguousarray(arr)
-
-
 def _check_hue(name: str, hsv: np.ndarray) -> None:
     """Raise if the hue channel leaves OpenCV's 8-bit range 0-179."""
     top = int(hsv[..., 0].max()) if hsv.size else 0
     if top >= HUE_PERIOD:
-        raise ValueError(
-            f"{name}: expected hue 0-{HUE_PERIOD - 1} (cv2.COLOR_RGB2HSV), found {top}; "
-            "was it converted with COLOR_RGB2HSV_FULL?"
+        raise InputError(
+            f"expected hue 0-{HUE_PERIOD - 1} (cv2.COLOR_RGB2HSV), found {top}; "
+            "was it converted with COLOR_RGB2HSV_FULL?",
+            field=name,
         )
 
 
 def _thresholds(config: ShadowConfig) -> tuple[float, float, float, float]:
-    """(omega, epsilon, tau_s, tau_h) of ``config``, checked."""
-    values = {}
-    for name in ("omega", "epsilon", "tau_s", "tau_h"):
-        v = getattr(config, name)
-        if isinstance(v, bool) or not isinstance(v, Real) or not math.isfinite(v):
-            raise ValueError(f"config.{name}: expected a finite number, got {v!r}")
-        values[name] = float(v)
-    if not 0.0 <= values["omega"] <= values["epsilon"]:
-        raise ValueError(
-            "config.omega, config.epsilon: expected 0 <= omega <= epsilon, got "
-            f"omega = {values['omega']}, epsilon = {values['epsilon']}"
-        )
-    return values["omega"], values["epsilon"], values["tau_s"], values["tau_h"]
+    """(omega, epsilon, tau_s, tau_h) of ``config``, checked (:func:`humantrack.settings.check`)."""
+    check_settings(config, prefix="shadow")
+    return float(config.omega), float(config.epsilon), float(config.tau_s), float(config.tau_h)
 
 
 def _run(
@@ -122,7 +89,7 @@ def hsv_of(image: np.ndarray) -> np.ndarray:
     (H, W, 3) ndarray of uint8
         H in 0-179, S and V in 0-255 (``cv2.COLOR_RGB2HSV``).
     """
-    return cv2.cvtColor(_check_rgb("image", image), cv2.COLOR_RGB2HSV)
+    return cv2.cvtColor(checks.rgb_image(image, "image"), cv2.COLOR_RGB2HSV)
 
 
 def shadow_mask_hsv(
@@ -151,7 +118,7 @@ def shadow_mask_hsv(
 
     Raises
     ------
-    ValueError
+    InputError
         On a wrong shape or dtype, a hue above 179, or thresholds that are not finite numbers
         with ``0 <= omega <= epsilon``.
 
@@ -160,10 +127,10 @@ def shadow_mask_hsv(
     Liu et al., section 2.2, eq. 6; Cucchiara et al., TPAMI 25(10), 2003.
     """
     omega, epsilon, tau_s, tau_h = _thresholds(config)
-    hsv_i = _check_rgb("hsv_image", hsv_image)
+    hsv_i = checks.rgb_image(hsv_image, "hsv_image")
     size = hsv_i.shape[:2]
-    hsv_b = _check_rgb("hsv_background", hsv_background, size)
-    fg = _check_mask("foreground", foreground, size)
+    hsv_b = checks.rgb_image(hsv_background, "hsv_background", size, like="hsv_image")
+    fg = checks.bool_mask(foreground, "foreground", size, like="the image")
     _check_hue("hsv_image", hsv_i)
     _check_hue("hsv_background", hsv_b)
     return _run(hsv_i, hsv_b, fg, (omega, epsilon, tau_s, tau_h))
@@ -195,7 +162,7 @@ def shadow_mask(
 
     Raises
     ------
-    ValueError
+    InputError
         On a wrong shape or dtype, or invalid thresholds.
 
     See Also
@@ -207,9 +174,9 @@ def shadow_mask(
     Liu et al., section 2.2, eq. 6; Cucchiara et al., TPAMI 25(10), 2003.
     """
     thresholds = _thresholds(config)
-    img = _check_rgb("image", image)
-    bg = _check_rgb("background_rgb", background_rgb, img.shape[:2])
-    fg = _check_mask("foreground", foreground, img.shape[:2])
+    img = checks.rgb_image(image, "image")
+    bg = checks.rgb_image(background_rgb, "background_rgb", img.shape[:2], like="the image")
+    fg = checks.bool_mask(foreground, "foreground", img.shape[:2], like="the image")
     hsv_i = cv2.cvtColor(img, cv2.COLOR_RGB2HSV)
     hsv_b = cv2.cvtColor(bg, cv2.COLOR_RGB2HSV)
     return _run(hsv_i, hsv_b, fg, thresholds)
