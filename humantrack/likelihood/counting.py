@@ -35,6 +35,7 @@ from humantrack.body.kinematics import PartPoses
 from humantrack.body.layout import N_PARTS
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
+from humantrack.errors import InputError
 from humantrack.likelihood import _scanline
 from humantrack.render.rasterize import (
     RING_POINTS,
@@ -75,8 +76,9 @@ def row_bits(silhouette: np.ndarray) -> np.ndarray:
     """
     silhouette = np.asarray(silhouette)
     if silhouette.dtype != np.bool_ or silhouette.ndim != 2:
-        raise ValueError(
-            f"silhouette: expected a (h, w) bool array, got {silhouette.dtype} {silhouette.shape}"
+        raise InputError(
+            f"expected a (h, w) bool array, got {silhouette.dtype} {silhouette.shape}",
+            field="silhouette",
         )
     h, w = silhouette.shape
     n_words = (w + 63) // 64
@@ -143,17 +145,17 @@ def per_camera(
     """One entry per camera, in camera order, from a mapping by camera name or a sequence.
 
     ``name`` is the argument's name and ``one``/``many`` what an entry is called, for the
-    messages: a missing camera, or a sequence of the wrong length, raises ValueError.
+    messages: a missing camera, or a sequence of the wrong length, raises InputError.
     """
     if isinstance(items, Mapping):
         missing = [c.name for c in cameras if c.name not in items]
         if missing:
-            raise ValueError(f"{name}: no {one} for camera(s) {missing}; got {sorted(items)}")
+            raise InputError(f"no {one} for camera(s) {missing}; got {sorted(items)}", field=name)
         return [items[c.name] for c in cameras]
     entries = list(items)
     if len(entries) != len(cameras):
-        raise ValueError(
-            f"{name}: expected {len(cameras)} {many} (one per camera), got {len(entries)}"
+        raise InputError(
+            f"expected {len(cameras)} {many} (one per camera), got {len(entries)}", field=name
         )
     return entries
 
@@ -163,17 +165,18 @@ def _scaled_silhouette(camera: Camera, mask: np.ndarray, scale: int) -> np.ndarr
     small = scaled_size(camera, scale)
     mask = np.asarray(mask)
     if mask.dtype != np.bool_:
-        raise ValueError(
-            f"silhouettes[{camera.name!r}]: expected a bool mask, got dtype {mask.dtype}"
+        raise InputError(
+            f"expected a bool mask, got dtype {mask.dtype}", field="silhouettes", camera=camera.name
         )
     width, height = camera.size
     if mask.shape == small:
         return mask
     if mask.shape == (height, width):
         return block_downsample(mask, scale)
-    raise ValueError(
-        f"silhouettes[{camera.name!r}]: expected shape {(height, width)} (full) or "
-        f"{small} (1/{scale}), got {mask.shape}"
+    raise InputError(
+        f"expected shape {(height, width)} (full) or {small} (1/{scale}), got {mask.shape}",
+        field="silhouettes",
+        camera=camera.name,
     )
 
 
@@ -203,7 +206,7 @@ def prepare_silhouettes(
 
     Raises
     ------
-    ValueError
+    InputError
         When a camera has no silhouette, or one has the wrong dtype, shape or scale; the
         message names the camera.
     """
@@ -223,14 +226,17 @@ def prepare_silhouettes(
     for camera, mask in zip(cameras, masks, strict=True):
         if isinstance(mask, PreparedSilhouette):
             if mask.scale != scale:
-                raise ValueError(
-                    f"silhouettes[{camera.name!r}]: prepared at 1/{mask.scale}, "
-                    f"compared at 1/{scale}"
+                raise InputError(
+                    f"prepared at 1/{mask.scale}, compared at 1/{scale}",
+                    field="silhouettes",
+                    camera=camera.name,
                 )
             if mask.small.shape != scaled_size(camera, scale):
-                raise ValueError(
-                    f"silhouettes[{camera.name!r}]: prepared at {mask.small.shape}, expected "
-                    f"{scaled_size(camera, scale)} (1/{scale} of the camera's image)"
+                raise InputError(
+                    f"prepared at {mask.small.shape}, expected "
+                    f"{scaled_size(camera, scale)} (1/{scale} of the camera's image)",
+                    field="silhouettes",
+                    camera=camera.name,
                 )
             out.append(mask)
             continue
@@ -243,9 +249,10 @@ def _check_poses(poses: PartPoses) -> tuple[np.ndarray, np.ndarray]:
     rot = np.ascontiguousarray(poses.rotations, dtype=np.float64)
     org = np.ascontiguousarray(poses.origins, dtype=np.float64)
     if rot.ndim != 4 or rot.shape[1:] != (N_PARTS, 3, 3) or org.shape != rot.shape[:3]:
-        raise ValueError(
-            f"poses: expected rotations (N, {N_PARTS}, 3, 3) and origins (N, {N_PARTS}, 3), "
-            f"got {rot.shape} and {org.shape}"
+        raise InputError(
+            f"expected rotations (N, {N_PARTS}, 3, 3) and origins (N, {N_PARTS}, 3), "
+            f"got {rot.shape} and {org.shape}",
+            field="poses",
         )
     return rot, org
 
@@ -286,24 +293,26 @@ def multiview_counts(
 
     Raises
     ------
-    ValueError
+    InputError
         On a wrong shape, a view count that does not match the cameras, or fewer than 3 ring
         points; the message names the argument.
     """
     rot, org = _check_poses(poses)
     cameras = list(cameras)
     if not isinstance(views, PreparedViews) or len(views) != len(cameras):
-        raise ValueError(
-            f"views: expected the PreparedViews of {len(cameras)} cameras "
-            "(humantrack.likelihood.counting.prepare_silhouettes)"
+        raise InputError(
+            f"expected the PreparedViews of {len(cameras)} cameras "
+            "(humantrack.likelihood.counting.prepare_silhouettes)",
+            field="views",
         )
     if int(ring_points) < 3:
-        raise ValueError(f"ring_points: expected at least 3, got {ring_points!r}")
+        raise InputError(f"expected at least 3, got {ring_points!r}", field="ring_points")
     for camera, size in zip(cameras, views.sizes, strict=True):
         if tuple(size) != scaled_size(camera, views.scale):
-            raise ValueError(
-                f"views: camera {camera.name!r} was prepared at {tuple(size)}, expected "
-                f"{scaled_size(camera, views.scale)}"
+            raise InputError(
+                f"prepared at {tuple(size)}, expected {scaled_size(camera, views.scale)}",
+                field="views",
+                camera=camera.name,
             )
     return _count(rot, org, _cone_arrays(shape), cameras, views, int(ring_points), parallel)
 
@@ -366,15 +375,17 @@ def pose_overlap_counts(
 
     Raises
     ------
-    ValueError
+    InputError
         On a wrong shape or dtype; the message names the argument.
     """
     small = scaled_size(camera, scale)
     silhouette = np.asarray(silhouette)
     if silhouette.dtype != np.bool_ or silhouette.shape != small:
-        raise ValueError(
-            f"silhouette: expected a {small} bool mask (1/{scale} of camera {camera.name!r}), "
-            f"got {silhouette.dtype} {silhouette.shape}"
+        raise InputError(
+            f"expected a {small} bool mask (1/{scale} of the camera's image), "
+            f"got {silhouette.dtype} {silhouette.shape}",
+            field="silhouette",
+            camera=camera.name,
         )
     views = prepare_silhouettes([camera], [silhouette], scale)
     return multiview_counts(poses, shape, [camera], views, ring_points)[:, 0]

@@ -77,6 +77,7 @@ import numpy as np
 from humantrack.body.kinematics import forward_kinematics
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
+from humantrack.errors import InputError
 from humantrack.likelihood import _edge_kernels
 from humantrack.likelihood.counting import per_camera
 from humantrack.render.rasterize import _cone_arrays, camera_parameters, scaled_size
@@ -116,13 +117,15 @@ def _grey(image: np.ndarray) -> np.ndarray:
     elif img.ndim == 2:
         grey = img.astype(np.float64)
     else:
-        raise ValueError(f"image: expected (H, W, 3) RGB or (H, W) grey, got shape {img.shape}")
+        raise InputError(
+            f"expected (H, W, 3) RGB or (H, W) grey, got shape {img.shape}", field="image"
+        )
     if img.dtype == np.uint8:
         grey /= 255.0
     elif not np.issubdtype(img.dtype, np.floating):
-        raise ValueError(f"image: expected uint8 or floating values, got dtype {img.dtype}")
+        raise InputError(f"expected uint8 or floating values, got dtype {img.dtype}", field="image")
     if not np.all(np.isfinite(grey)):
-        raise ValueError("image: has non-finite values")
+        raise InputError("expected finite values, found NaN or infinite ones", field="image")
     return grey
 
 
@@ -190,19 +193,19 @@ def edge_map(
 
     Raises
     ------
-    ValueError
+    InputError
         On a wrong shape or dtype, non-finite values, or bad parameters; the message names the
         argument.
     """
     if scale not in (1, 2, 4):
-        raise ValueError(f"scale: expected 1, 2 or 4, got {scale!r}")
+        raise InputError(f"expected 1, 2 or 4, got {scale!r}", field="scale")
     if not (np.isfinite(sigma) and sigma >= 0):
-        raise ValueError(f"sigma: expected a finite number >= 0, got {sigma!r}")
+        raise InputError(f"expected a finite number >= 0, got {sigma!r}", field="sigma")
     if not (np.isfinite(low) and np.isfinite(high) and 0 <= low < high):
-        raise ValueError(f"low, high: expected 0 <= low < high, got {low!r}, {high!r}")
+        raise InputError(f"expected 0 <= low < high, got {low!r}, {high!r}", field="low, high")
     grey = _grey(image)
     if grey.shape[0] < 2 * scale or grey.shape[1] < 2 * scale:
-        raise ValueError(f"image: too small for scale {scale}, got shape {grey.shape}")
+        raise InputError(f"too small for scale {scale}, got shape {grey.shape}", field="image")
     magnitude = _sobel_magnitude(_block_mean(grey, scale))
     strength = np.clip((magnitude - low) / (high - low), 0.0, 1.0)
     return _gaussian_dilation(strength, float(sigma)).astype(np.float32)
@@ -212,17 +215,21 @@ def _checked_edge_map(camera: Camera, edge: np.ndarray, scale: int) -> np.ndarra
     small = scaled_size(camera, scale)
     edge = np.asarray(edge)
     if edge.shape != small or not np.issubdtype(edge.dtype, np.floating):
-        raise ValueError(
-            f"edge_maps[{camera.name!r}]: expected a {small} float map (1/{scale} of the "
-            f"camera's image, from edge_map), got {edge.dtype} {edge.shape}"
+        raise InputError(
+            f"expected a {small} float map (1/{scale} of the camera's image, from edge_map), "
+            f"got {edge.dtype} {edge.shape}",
+            field="edge_maps",
+            camera=camera.name,
         )
     if small[0] < 2 or small[1] < 2:
-        raise ValueError(f"edge_maps[{camera.name!r}]: at least 2 x 2 pixels, got {small}")
+        raise InputError(
+            f"expected at least 2 x 2 pixels, got {small}", field="edge_maps", camera=camera.name
+        )
     edge = np.ascontiguousarray(edge, dtype=np.float32)
     lo, hi = float(edge.min()), float(edge.max())
     if not (0.0 <= lo and hi <= 1.0):
-        raise ValueError(
-            f"edge_maps[{camera.name!r}]: expected values in [0, 1], found [{lo}, {hi}]"
+        raise InputError(
+            f"expected values in [0, 1], found [{lo}, {hi}]", field="edge_maps", camera=camera.name
         )
     return edge
 
@@ -263,14 +270,18 @@ def edge_costs(
 
     Raises
     ------
-    ValueError
+    InputError
         When a camera has no map, or a map has the wrong shape, dtype or range (the message
         names the camera), or on a bad ``scale`` or ``samples_per_side``.
     """
     if isinstance(samples_per_side, bool) or not isinstance(samples_per_side, (int, np.integer)):
-        raise ValueError(f"samples_per_side: expected an integer >= 1, got {samples_per_side!r}")
+        raise InputError(
+            f"expected an integer >= 1, got {samples_per_side!r}", field="samples_per_side"
+        )
     if samples_per_side < 1:
-        raise ValueError(f"samples_per_side: expected an integer >= 1, got {samples_per_side}")
+        raise InputError(
+            f"expected an integer >= 1, got {samples_per_side}", field="samples_per_side"
+        )
     cameras = list(cameras)
     maps = per_camera(cameras, edge_maps, "edge_maps", "map", "maps")
     maps = [_checked_edge_map(c, m, scale) for c, m in zip(cameras, maps, strict=True)]

@@ -36,6 +36,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from humantrack.errors import InputError
+
 __all__ = ["ViewWeights", "equal_weights", "fuse_equal", "fuse_weighted", "view_weights"]
 
 
@@ -45,8 +47,9 @@ def _check_costs(costs: np.ndarray) -> np.ndarray:
     if c.ndim == 2:
         c = c[:, :, None]
     if c.ndim != 3 or c.shape[1] == 0 or c.shape[2] == 0:
-        raise ValueError(
-            f"costs: expected shape (N, K) or (N, K, L) with K, L >= 1, got {np.shape(costs)}"
+        raise InputError(
+            f"expected shape (N, K) or (N, K, L) with K, L >= 1, got {np.shape(costs)}",
+            field="costs",
         )
     return c
 
@@ -54,7 +57,7 @@ def _check_costs(costs: np.ndarray) -> np.ndarray:
 def equal_weights(n_views: int) -> np.ndarray:
     """The equal view weights ``theta_k = 1/K``, shape (K,)."""
     if n_views < 1:
-        raise ValueError(f"n_views: expected at least 1 view, got {n_views}")
+        raise InputError(f"expected at least 1 view, got {n_views}", field="n_views")
     return np.full(n_views, 1.0 / n_views)
 
 
@@ -75,16 +78,18 @@ def fuse_weighted(costs: np.ndarray, theta: np.ndarray) -> np.ndarray:
 
     Raises
     ------
-    ValueError
+    InputError
         When ``theta`` does not have one finite non-negative entry per view summing to 1.
     """
     c = _check_costs(costs)
     t = np.asarray(theta, dtype=np.float64)
     k = c.shape[1]
     if t.shape != (k,):
-        raise ValueError(f"theta: expected shape ({k},) (one weight per view), got {t.shape}")
+        raise InputError(
+            f"expected shape ({k},) (one weight per view), got {t.shape}", field="theta"
+        )
     if not np.all(np.isfinite(t)) or np.any(t < 0) or not np.isclose(t.sum(), 1.0, atol=1e-9):
-        raise ValueError(f"theta: expected non-negative weights summing to 1, got {t}")
+        raise InputError(f"expected non-negative weights summing to 1, got {t}", field="theta")
     return _fuse(c, t)
 
 
@@ -129,14 +134,14 @@ def view_weights(estimate_costs: np.ndarray) -> np.ndarray:
 
     Raises
     ------
-    ValueError
+    InputError
         When ``estimate_costs`` is not a non-empty 1-D array of finite non-negative numbers.
     """
     e = np.asarray(estimate_costs, dtype=np.float64)
     if e.ndim != 1 or e.size == 0:
-        raise ValueError(f"estimate_costs: expected shape (K,) with K >= 1, got {e.shape}")
+        raise InputError(f"expected shape (K,) with K >= 1, got {e.shape}", field="estimate_costs")
     if not np.all(np.isfinite(e)) or np.any(e < 0):
-        raise ValueError(f"estimate_costs: expected finite non-negative errors, got {e}")
+        raise InputError(f"expected finite non-negative errors, got {e}", field="estimate_costs")
     total = e.sum()
     if total <= 0.0:
         return equal_weights(e.size)
@@ -176,8 +181,9 @@ class ViewWeights:
         """Set the weights from the estimate's per-view costs ``E_k`` (eq. 8); returns them."""
         e = np.asarray(estimate_costs)
         if e.shape != (self.n_views,):
-            raise ValueError(
-                f"estimate_costs: expected shape ({self.n_views},) (one per view), got {e.shape}"
+            raise InputError(
+                f"expected shape ({self.n_views},) (one per view), got {e.shape}",
+                field="estimate_costs",
             )
         self._theta = view_weights(e)
         return self.theta

@@ -55,6 +55,7 @@ import numpy as np
 from humantrack.body.kinematics import forward_kinematics
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
+from humantrack.errors import InputError
 from humantrack.likelihood import _kernels
 from humantrack.likelihood.counting import (
     PreparedSilhouette,
@@ -88,8 +89,9 @@ METHODS: tuple[str, ...] = ("scanline", "masks")
 def _check_weights(weights: Sequence[float]) -> tuple[float, float]:
     w = np.asarray(weights, dtype=np.float64)
     if w.shape != (2,) or not np.all(np.isfinite(w)) or np.any(w < 0):
-        raise ValueError(
-            f"weights: expected two finite non-negative numbers (w_m2i, w_i2m), got {weights!r}"
+        raise InputError(
+            f"expected two finite non-negative numbers (w_m2i, w_i2m), got {weights!r}",
+            field="weights",
         )
     return float(w[0]), float(w[1])
 
@@ -98,20 +100,23 @@ def _check_masks(model_masks: np.ndarray, silhouette: np.ndarray) -> tuple[np.nd
     model_masks = np.asarray(model_masks)
     silhouette = np.asarray(silhouette)
     if model_masks.dtype != np.bool_:
-        raise ValueError(f"model_masks: expected a bool array, got dtype {model_masks.dtype}")
+        raise InputError(
+            f"expected a bool array, got dtype {model_masks.dtype}", field="model_masks"
+        )
     if silhouette.dtype != np.bool_:
-        raise ValueError(f"silhouette: expected a bool array, got dtype {silhouette.dtype}")
+        raise InputError(f"expected a bool array, got dtype {silhouette.dtype}", field="silhouette")
     if model_masks.ndim != 3:
-        raise ValueError(
-            f"model_masks: expected shape (N, h, w), got {model_masks.shape} "
-            "(pass a single mask as mask[None])"
+        raise InputError(
+            f"expected shape (N, h, w), got {model_masks.shape} (pass a single mask as mask[None])",
+            field="model_masks",
         )
     if silhouette.ndim != 2:
-        raise ValueError(f"silhouette: expected shape (h, w), got {silhouette.shape}")
+        raise InputError(f"expected shape (h, w), got {silhouette.shape}", field="silhouette")
     if model_masks.shape[1:] != silhouette.shape:
-        raise ValueError(
-            f"silhouette: shape {silhouette.shape} does not match the model masks' image shape "
-            f"{model_masks.shape[1:]} (render and observe at the same scale)"
+        raise InputError(
+            f"shape {silhouette.shape} does not match the model masks' image shape "
+            f"{model_masks.shape[1:]} (render and observe at the same scale)",
+            field="silhouette",
         )
     n = model_masks.shape[0]
     flat_m = np.ascontiguousarray(model_masks).reshape(n, -1).view(np.uint8)
@@ -136,7 +141,7 @@ def overlap_counts(model_masks: np.ndarray, silhouette: np.ndarray) -> np.ndarra
 
     Raises
     ------
-    ValueError
+    InputError
         On a wrong dtype or shape; the message names the argument.
     """
     flat_m, flat_s = _check_masks(model_masks, silhouette)
@@ -169,7 +174,7 @@ def silhouette_costs(
 
     Raises
     ------
-    ValueError
+    InputError
         On a wrong dtype or shape or bad weights; the message names the argument.
     """
     w_m2i, w_i2m = _check_weights(weights)
@@ -240,7 +245,7 @@ def view_costs(
 
     Raises
     ------
-    ValueError
+    InputError
         When a camera has no silhouette, or a silhouette has the wrong dtype or shape (the
         message names the camera), or on an unknown method.
 
@@ -250,7 +255,7 @@ def view_costs(
     against one frame, pass :func:`prepare_silhouettes` once instead.
     """
     if method not in METHODS:
-        raise ValueError(f"method: expected one of {METHODS}, got {method!r}")
+        raise InputError(f"expected one of {METHODS}, got {method!r}", field="method")
     w_m2i, w_i2m = _check_weights(weights)
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
     cameras = list(cameras)
