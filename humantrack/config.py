@@ -13,6 +13,9 @@ Checks happen before any long work: a key that does not exist, a value of the wr
 value out of range each raise one :class:`ConfigError` naming the file and the key
 (``tracker.apf.particles``) and what was expected. Precedence: defaults, then the file, then
 ``--set KEY=VALUE`` and the dedicated command-line options.
+
+The paper's three methods (section III) are one table, :data:`PAPER_METHODS`: every spelling of
+a method (``--method`` name, label, folder name) comes from it.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from humantrack import settings
-from humantrack.errors import ConfigError
+from humantrack.errors import ConfigError, InputError
 from humantrack.io import toml_write
 from humantrack.settings import setting
 from humantrack.settings import to_dict as config_to_dict
@@ -33,7 +36,10 @@ from humantrack.tracking.body_model import default_sigma
 from humantrack.tracking.tracker import TrackerConfig
 
 __all__ = [
+    "Method",
+    "PAPER_METHODS",
     "METHOD_NAMES",
+    "find_method",
     "ConfigError",
     "RunSettings",
     "OutputSettings",
@@ -52,12 +58,72 @@ SILHOUETTES = ("improved", "baseline")
 RECORDED_STAGES = ("eq5", "shadow", "improved", "baseline", "contour")
 
 
-#: ``--method`` names -> (silhouettes, fusion): the three methods of the paper's experiment.
+def _method_name(silhouettes: str, fusion: str) -> str:
+    return f"{silhouettes}+{fusion}"
+
+
+@dataclass(frozen=True)
+class Method:
+    """One of the three methods of the paper's experiment (section III).
+
+    Attributes
+    ----------
+    number : int
+        1, 2 or 3, as the paper numbers them.
+    silhouettes : str
+        ``run.silhouettes``: ``"baseline"`` or ``"improved"``.
+    fusion : str
+        ``tracker.fusion``: ``"equal"`` (eq. 7) or ``"adaptive"`` (eqs. 8-9).
+    """
+
+    number: int
+    silhouettes: str
+    fusion: str
+
+    @property
+    def name(self) -> str:
+        """The ``--method`` name and :attr:`TrackConfig.method`: ``"improved+adaptive"``."""
+        return _method_name(self.silhouettes, self.fusion)
+
+    @property
+    def label(self) -> str:
+        """The label of tables, figures and logs: ``"3 improved + adaptive"``."""
+        return f"{self.number} {self.silhouettes} + {self.fusion}"
+
+    @property
+    def slug(self) -> str:
+        """The name of run folders and recording entities: ``"method3"``."""
+        return f"method{self.number}"
+
+
+#: The paper's three methods: baseline silhouettes with equal fusion (the HumanEva baseline),
+#: improved silhouettes with equal fusion, improved silhouettes with view adaptive fusion.
+PAPER_METHODS: tuple[Method, ...] = (
+    Method(1, "baseline", "equal"),
+    Method(2, "improved", "equal"),
+    Method(3, "improved", "adaptive"),
+)
+#: ``--method`` names -> (silhouettes, fusion), from :data:`PAPER_METHODS`.
 METHOD_NAMES: dict[str, tuple[str, str]] = {
-    "baseline+equal": ("baseline", "equal"),
-    "improved+equal": ("improved", "equal"),
-    "improved+adaptive": ("improved", "adaptive"),
+    m.name: (m.silhouettes, m.fusion) for m in PAPER_METHODS
 }
+
+
+def find_method(spelling: str) -> Method:
+    """The method of :data:`PAPER_METHODS` spelled ``spelling``: its name, label or slug.
+
+    Raises
+    ------
+    InputError
+        If no method is spelled so.
+    """
+    for method in PAPER_METHODS:
+        if spelling in (method.name, method.label, method.slug):
+            return method
+    names = ", ".join(m.name for m in PAPER_METHODS)
+    raise InputError(
+        f"expected one of {names} (or a label or slug), found {spelling!r}", field="method"
+    )
 
 
 @dataclass(frozen=True)
@@ -162,8 +228,9 @@ class TrackConfig:
 
     @property
     def method(self) -> str:
-        """The ``--method`` name of (silhouettes, fusion), e.g. ``"improved+equal"``."""
-        return f"{self.run.silhouettes}+{self.tracker.fusion}"
+        """The ``--method`` name of (silhouettes, fusion), e.g. ``"improved+equal"`` (any pair,
+        not only those of :data:`PAPER_METHODS`)."""
+        return _method_name(self.run.silhouettes, self.tracker.fusion)
 
 
 def _merge(into: dict[str, Any], data: dict[str, Any]) -> dict[str, Any]:

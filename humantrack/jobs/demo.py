@@ -3,7 +3,7 @@
 1. Film the bundled CMU clips in the synthetic studio with the default HumanEva-II-like rig, or
    reuse them from the cache (:func:`humantrack.jobs.studio.synthesize_default`).
 2. For every clip and each of the three methods of the paper's experiment
-   (:data:`humantrack.jobs.experiment.METHODS`: baseline silhouettes with equal fusion, improved
+   (:data:`humantrack.config.PAPER_METHODS`: baseline silhouettes with equal fusion, improved
    silhouettes with equal fusion, improved silhouettes with view adaptive fusion), run
    :func:`humantrack.jobs.track.run_track` from the first frame's true state: a complete run
    folder per method (joints, poses, TRC, metrics, config, log).
@@ -26,10 +26,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from humantrack.config import TrackConfig, resolve
+from humantrack.config import PAPER_METHODS, TrackConfig, resolve
 from humantrack.fileio import atomic_write_text
 from humantrack.io.sequence import Sequence as SequenceFolder
-from humantrack.jobs.experiment import METHODS, error_figure
+from humantrack.jobs.experiment import error_figure
 from humantrack.jobs.studio import synthesize_default
 from humantrack.jobs.track import run_track
 from humantrack.progress import LOGGER_NAME
@@ -83,14 +83,9 @@ class DemoResult:
     sequences: list[Path]
 
 
-def method_slug(method: str) -> str:
-    """``"1 baseline + equal"`` -> ``"method1"``."""
-    return f"method{method.split()[0]}"
-
-
 def summary_table(summary: pd.DataFrame) -> str:
     """Plain-text table: one row per clip, the mean 3-D error of each method."""
-    methods = list(METHODS)
+    methods = [m.label for m in PAPER_METHODS]
     head = f"{'clip':<8} {'frames':>6}  " + "  ".join(f"{m:>22}" for m in methods)
     lines = [head]
     for clip, rows in summary.groupby("clip", sort=False):
@@ -163,9 +158,9 @@ def run_demo(
         sink.keep_open = True
         kinds_recorded: set[str] = set()
         try:
-            for k, (method, (kind, fusion)) in enumerate(METHODS.items()):
+            for k, method in enumerate(PAPER_METHODS):
+                kind, fusion, slug = method.silhouettes, method.fusion, method.slug
                 for seed in settings.seeds:
-                    slug = method_slug(method)
                     config = resolve(
                         replace(
                             base,
@@ -195,7 +190,7 @@ def run_demo(
                     rows += [
                         {
                             "clip": clip,
-                            "method": method,
+                            "method": method.label,
                             "seed": seed,
                             "frame": int(f),
                             "error_mm": e,
@@ -204,7 +199,7 @@ def run_demo(
                     ]
                     log.info(
                         "%s %s seed %d: mean 3-D error %.1f mm (%d frames, %.1f s)",
-                        clip, method, seed, result.mean_error_3d_mm, n, result.seconds,
+                        clip, method.label, seed, result.mean_error_3d_mm, n, result.seconds,
                     )  # fmt: skip
         finally:
             sink.keep_open = False

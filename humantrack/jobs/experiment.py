@@ -35,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from humantrack.body.kinematics import markers
+from humantrack.config import PAPER_METHODS, Method
 from humantrack.datasets import CMU_CLIPS, cmu_clip_paths
 from humantrack.fileio import atomic_write_bytes, atomic_write_text
 from humantrack.io.acclaim import load_cmu_clip
@@ -63,14 +64,10 @@ __all__ = [
     "paper_experiment",
 ]
 
-#: method name -> (silhouette kind, fusion)
-METHODS: dict[str, tuple[str, str]] = {
-    "1 baseline + equal": ("baseline", "equal"),
-    "2 improved + equal": ("improved", "equal"),
-    "3 improved + adaptive": ("improved", "adaptive"),
-}
+#: method label -> (silhouette kind, fusion), from :data:`humantrack.config.PAPER_METHODS`.
+METHODS: dict[str, tuple[str, str]] = {m.label: (m.silhouettes, m.fusion) for m in PAPER_METHODS}
 _COLORS = [(40, 40, 220), (40, 160, 40), (200, 90, 20)]  # BGR for the figure
-_RGB = {"1": (220, 40, 40), "2": (40, 160, 40), "3": (20, 90, 200)}
+_RGB = {1: (220, 40, 40), 2: (40, 160, 40), 3: (20, 90, 200)}  # by method number
 
 
 @dataclass(frozen=True)
@@ -235,17 +232,18 @@ def paper_experiment(
         sils = clip_silhouettes(seq, config, scale)
         clip_sigma = subject_sigma(clip) if sigma == "subject" else None
         log(f"{clip}: silhouettes of {len(sils['improved'])} frames extracted")
-        for method, (kind, fusion) in METHODS.items():
+        for method in PAPER_METHODS:
+            kind = method.silhouettes
             for seed in seeds:
                 states, errors = track_clip(
-                    seq, sils[kind], fusion, seed, apf, scale, clip_sigma,
+                    seq, sils[kind], method.fusion, seed, apf, scale, clip_sigma,
                     sils[f"{kind}_first"][0], fit_shape, ring_points,
                 )  # fmt: skip
                 rows += [
-                    {"clip": clip, "method": method, "seed": seed, "frame": t, "error_mm": e}
+                    {"clip": clip, "method": method.label, "seed": seed, "frame": t, "error_mm": e}
                     for t, e in enumerate(errors)
                 ]
-                log(f"{clip} {method} seed {seed}: mean 3-D error {errors.mean():.1f} mm")
+                log(f"{clip} {method.label} seed {seed}: mean 3-D error {errors.mean():.1f} mm")
                 if seed == seeds[0]:
                     _record(sink, seq, clip, method, states, errors)
         frame_errors = pd.DataFrame(rows)
@@ -264,7 +262,7 @@ def paper_experiment(
     return ExperimentResult(errors, summary)
 
 
-def _record(sink: RerunSink, seq, clip: str, method: str, states, errors) -> None:
+def _record(sink: RerunSink, seq, clip: str, method: Method, states, errors) -> None:
     """Log one run's estimated markers and errors (first seed) under ``<clip>/<method>``."""
     if sink.rec is None:
         sink.open(RunContext("experiment", seq.cameras, seq.info.fps, seq.n_frames))
@@ -272,10 +270,9 @@ def _record(sink: RerunSink, seq, clip: str, method: str, states, errors) -> Non
     assert rec is not None
     shape = seq.ground_truth_shape()
     est = markers(states, shape)
-    tag = method.split()[0]
     for t in range(len(states)):
-        packet = FramePacket(t, data={"scalars": {f"error_mm/{clip}/method{tag}": errors[t]}})
+        packet = FramePacket(t, data={"scalars": {f"error_mm/{clip}/{method.slug}": errors[t]}})
         sink.write(packet)
         sink.log_skeleton(
-            f"world/estimate/{clip}/method{tag}", est[t], project=False, color=_RGB[tag]
+            f"world/estimate/{clip}/{method.slug}", est[t], project=False, color=_RGB[method.number]
         )
