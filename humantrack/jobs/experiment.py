@@ -37,6 +37,7 @@ import pandas as pd
 from humantrack.body.kinematics import markers
 from humantrack.config import PAPER_METHODS, Method
 from humantrack.datasets import CMU_CLIPS, cmu_clip_paths
+from humantrack.errors import InputError, SequenceError
 from humantrack.fileio import atomic_write_bytes, atomic_write_text
 from humantrack.io.acclaim import load_cmu_clip
 from humantrack.io.retarget import retarget
@@ -116,7 +117,7 @@ def subject_sigma(clip: str, gain: float = 2.0) -> np.ndarray:
     :func:`~humantrack.tracking.body_model.sigma_from_states` for the estimate.
     """
     if clip not in CMU_CLIPS:
-        raise ValueError(f"clip: unknown {clip!r}; expected one of {list(CMU_CLIPS)}")
+        raise InputError(f"unknown {clip!r}; expected one of {list(CMU_CLIPS)}", field="clip")
     others = [c for c in CMU_CLIPS if c != clip]
     states = [retarget(load_cmu_clip(*cmu_clip_paths(c))).states for c in others]
     return sigma_from_states(states, gain=gain)
@@ -143,7 +144,9 @@ def track_clip(
     truth_states = seq.ground_truth_states()
     truth_joints = seq.ground_truth_joints()
     if shape is None or truth_states is None or truth_joints is None:
-        raise ValueError(f"{seq.root}: the experiment needs ground-truth shape, states and joints")
+        raise SequenceError(
+            "the experiment needs ground-truth shape, states and joints", path=seq.root
+        )
     config = TrackerConfig(
         apf=apf,
         scale=scale,
@@ -215,12 +218,12 @@ def paper_experiment(
     model polygons' samples per end ring (:class:`~humantrack.tracking.tracker.TrackerConfig`).
     """
     if sigma not in ("subject", "default"):
-        raise ValueError(f"sigma: expected 'subject' or 'default', got {sigma!r}")
+        raise InputError(f"expected 'subject' or 'default', got {sigma!r}", field="sigma")
     out_dir = Path(out_dir)
     apf = APFConfig() if apf is None else apf
     unknown = [c for c in clips if c not in CMU_CLIPS]
     if unknown:
-        raise ValueError(f"clips: unknown {unknown}; expected some of {list(CMU_CLIPS)}")
+        raise InputError(f"unknown {unknown}; expected some of {list(CMU_CLIPS)}", field="clips")
     folders = synthesize_default(
         cache_root, clips=clips, seed=studio_seed, max_frames=max_frames, record=False
     )
