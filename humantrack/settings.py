@@ -48,20 +48,23 @@ class Limit:
 
     Attributes
     ----------
-    low, high : float or str, optional
-        Inclusive bounds; a string names another field of the same dataclass
-        (``omega <= epsilon``).
+    low, high : float, optional
+        Inclusive bounds.
     above : float, optional
         Exclusive lower bound.
+    at_most : str, optional
+        Another field of the same dataclass that the value may not exceed
+        (``omega <= epsilon``).
     choices : tuple, optional
         The allowed values (of each element, for a tuple).
     why : str
         Why the limit is what it is, added to the message.
     """
 
-    low: float | str | None = None
-    high: float | str | None = None
+    low: float | None = None
+    high: float | None = None
     above: float | None = None
+    at_most: str | None = None
     choices: tuple[Any, ...] | None = None
     why: str = ""
 
@@ -69,14 +72,15 @@ class Limit:
 def setting(
     default: Any,
     *,
-    low: float | str | None = None,
-    high: float | str | None = None,
+    low: float | None = None,
+    high: float | None = None,
     above: float | None = None,
+    at_most: str | None = None,
     choices: tuple[Any, ...] | None = None,
     why: str = "",
 ) -> Any:
     """A dataclass field with ``default`` and a :class:`Limit` (see there for the arguments)."""
-    limit = Limit(low=low, high=high, above=above, choices=choices, why=why)
+    limit = Limit(low=low, high=high, above=above, at_most=at_most, choices=choices, why=why)
     return dataclasses.field(default=default, metadata={_LIMIT: limit})
 
 
@@ -174,35 +178,25 @@ def _finite(value: Any) -> bool:
     return isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def _within(v: float, limit: Limit, values: dict[str, Any]) -> tuple[bool, str]:
-    """Whether the number ``v`` keeps ``limit``, and the limit in words for the message."""
-    ends = []
-    for bound in (limit.low, limit.high):
-        if isinstance(bound, str):  # another field: its own check reports it if not a number
-            other = values[bound]
-            ends.append((other if _finite(other) else None, f"{bound} = {other}"))
-        else:
-            ends.append((bound, str(bound)))
-    (lo, show_lo), (hi, show_hi) = ends
-    if limit.above is not None:
-        want = (
-            f"a value > {limit.above}"
-            if limit.high is None
-            else f"a value in ({limit.above}, {show_hi}]"
-        )
-    elif limit.low is None:
-        want = "a finite number" if limit.high is None else f"a value <= {show_hi}"
-    else:
-        want = (
-            f"a value >= {show_lo}" if limit.high is None else f"a value in [{show_lo}, {show_hi}]"
-        )
+def _within(v: float, limit: Limit, values: dict[str, Any]) -> str | None:
+    """None if the number ``v`` keeps ``limit``, else what was expected, in words."""
+    lo, hi, above = limit.low, limit.high, limit.above
     ok = (
         math.isfinite(v)
         and (lo is None or v >= lo)
         and (hi is None or v <= hi)
-        and (limit.above is None or v > limit.above)
+        and (above is None or v > above)
     )
-    return ok, want
+    if not ok:
+        if above is not None:
+            return f"a value > {above}" if hi is None else f"a value in ({above}, {hi}]"
+        if lo is None:
+            return "a finite number" if hi is None else f"a value <= {hi}"
+        return f"a value >= {lo}" if hi is None else f"a value in [{lo}, {hi}]"
+    other = values[limit.at_most] if limit.at_most else None
+    if _finite(other) and v > other:  # a bad other field is reported by its own check
+        return f"a value <= {limit.at_most} = {other}"
+    return None
 
 
 def _check_values(
@@ -229,8 +223,8 @@ def _check_values(
                     message = f"expected one of {allowed}, found {v!r}{why}"
                     raise ConfigError(message, path=path, field=key)
             elif isinstance(v, Real) and not isinstance(v, bool):  # strings, bools: type only
-                ok, want = _within(v, limit, values)
-                if not ok:
+                want = _within(v, limit, values)
+                if want is not None:
                     message = f"expected {want}, found {v!r}{why}"
                     raise ConfigError(message, path=path, field=key)
 
@@ -265,7 +259,7 @@ def _affected(cls: type, changed: set[str]) -> set[str]:
     out = set(changed)
     for f in fields(cls):
         limit = f.metadata.get(_LIMIT)
-        if limit is not None and {limit.low, limit.high} & changed:
+        if limit is not None and limit.at_most in changed:
             out.add(f.name)
     return out
 

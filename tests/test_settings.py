@@ -22,6 +22,7 @@ from humantrack.silhouette.levelset import refine
         ("[levelset]\niterations = 2.5\n", "levelset.iterations", "expected an integer"),
         ("[levelset]\nenergy = 'yezzi'\n", "levelset.energy", "expected one of"),
         ("[shadow]\nomega = 0.99\n", "shadow.omega", "epsilon = 0.95"),
+        ("[shadow]\nomega = 1.5\n", "shadow.omega", r"in \[0.0, 1.0\], found 1.5"),
         ("[shadow]\ntau_h = 'wide'\n", "shadow.tau_h", "expected a number, found 'wide'"),
         ("[background]\nmin_variance = 0\n", "background.min_variance", "> 0.0"),
         (

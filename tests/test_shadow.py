@@ -167,9 +167,7 @@ def test_errors():
     bad_hue[0, 0, 0] = 200
     with pytest.raises(InputError, match="'hsv_background': expected hue 0-179.*found 200"):
         shadow_mask_hsv(img, bad_hue, fg, CFG)
-    with pytest.raises(
-        InputError, match=r"'shadow.omega': expected a value in \[0.0, epsilon = 0.5\]"
-    ):
+    with pytest.raises(InputError, match="'shadow.omega': expected a value <= epsilon = 0.5"):
         shadow_mask(img, img, fg, ShadowConfig(omega=0.9, epsilon=0.5))
     with pytest.raises(InputError, match="'shadow.tau_h': expected a value in"):
         shadow_mask(img, img, fg, ShadowConfig(tau_h=float("nan")))

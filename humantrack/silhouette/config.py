@@ -99,7 +99,7 @@ class ShadowConfig:
         circle (a difference d counts as min(d, 180 - d)).
     """
 
-    omega: float = setting(0.5, low=0.0, high="epsilon")
+    omega: float = setting(0.5, low=0.0, high=1.0, at_most="epsilon")
     epsilon: float = setting(0.95, low=0.0, high=1.0)
     tau_s: float = setting(20.0)
     tau_h: float = setting(48.0, low=0.0, high=90.0)
