@@ -1,7 +1,7 @@
 """Exceptions that tell a person what went wrong and where.
 
 Every error raised for bad input names the file, camera, frame or field involved and says what
-was expected and what was found (see CONVENTIONS.md, "Errors a person can act on").
+was expected and what was found, so that a person can act on it without reading the code.
 """
 
 from __future__ import annotations

@@ -19,8 +19,8 @@ References
    dataset and baseline algorithm for evaluation of articulated human motion", IJCV 87(1-2),
    pp. 4-27, 2010, section 5.2.
 .. [2] Z. Liu, K. T. Ng, S. C. Chan and X.-W. Song, "A new multi-view articulated human motion
-   tracking algorithm with improved silhouette extraction and view adaptive fusion"
-   (``docs/paper.md``), section 2.3.
+   tracking algorithm with improved silhouette extraction and view adaptive fusion",
+   ISCAS 2013, section 2.3.
 """
 
 from __future__ import annotations

@@ -64,7 +64,9 @@ References
 .. [2] L. Sigal, A. O. Balan and M. J. Black, "HumanEva: Synchronized video and motion capture
    dataset and baseline algorithm for evaluation of articulated human motion", IJCV 87(1-2),
    pp. 4-27, 2010, section 5.2.
-.. [3] Z. Liu, K. T. Ng, S. C. Chan and X.-W. Song (``docs/paper.md``), section 2.3.
+.. [3] Z. Liu, K. T. Ng, S. C. Chan and X.-W. Song, "A new multi-view articulated human motion
+   tracking algorithm with improved silhouette extraction and view adaptive fusion", ISCAS 2013,
+   section 2.3.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Fusing per-view negative log-likelihoods: equal (eq. 7) and view adaptive (eqs. 8-9).
 
-Liu et al. (``docs/paper.md``, sections 2.3-2.4 and Table I) combine the costs
+Liu et al. [2]_ (sections 2.3-2.4 and Table I) combine the costs
 ``c[i, k, l] = -log p^l(y_t^(k) | x_i)`` of N particles in K views under |L| likelihood
 functions:
 
@@ -28,8 +28,8 @@ References
 .. [1] L. Sigal, A. O. Balan and M. J. Black, "HumanEva: Synchronized video and motion capture
    dataset and baseline algorithm for evaluation of articulated human motion", IJCV 87, 2010.
 .. [2] Z. Liu, K. T. Ng, S. C. Chan and X.-W. Song, "A new multi-view articulated human motion
-   tracking algorithm with improved silhouette extraction and view adaptive fusion"
-   (``docs/paper.md``), eqs. 7-9 and Table I.
+   tracking algorithm with improved silhouette extraction and view adaptive fusion",
+   ISCAS 2013, eqs. 7-9 and Table I.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Log a rig's cameras to Rerun as frustums in 3-D (``humantrack check --rrd``).
 
-Entity paths follow the rig (CONVENTIONS.md, 12): ``<root>/<camera>`` holds the camera's pose
+Entity paths follow the rig, one entity per camera: ``<root>/<camera>`` holds the camera's pose
 (``rr.Transform3D``, camera to world: translation = centre, rotation = ``R.T``) and
 ``<root>/<camera>/image`` its ``rr.Pinhole`` (intrinsics, resolution, OpenCV's RDF axes), which
 the viewer draws as a frustum. Rerun's pinhole has no lens distortion: overlays are drawn with

@@ -2,8 +2,8 @@
 
 The paper refines the shadow-free foreground mask (eq. 5 with delta = 1, then the HSV shadow
 test of eq. 6) with the localized active contour of Lankton and Tannenbaum [1]_, started from
-that mask. This module implements the reference code ``localized_seg.m`` [2]_ as summarised in
-REFERENCE.md, with the changes listed below.
+that mask. This module implements the reference code ``localized_seg.m`` [2]_ with the changes
+listed below.
 
 Model
 -----
@@ -46,7 +46,8 @@ Differences from ``localized_seg.m``
 * The reference's curvature uses ``phi_xy`` with the wrong sign (its ``0.25 (ul + dr - dl -
   ur)``), which makes kappa vanish on a circle at 45 degrees, and multiplies by
   ``|grad phi|``; here kappa is the exact central-difference curvature of phi.
-* The reference's ``dt`` uses ``max|dphi|`` as REFERENCE.md states; some copies drop the abs.
+* ``dt`` uses ``max|dphi|``, with the absolute value, as the reference [2]_ does; some copies of
+  ``localized_seg.m`` drop the abs.
 * Only the region of interest (the initial mask's bounding box grown by ``margin``) may change,
   and the level set stops after :data:`PATIENCE` iterations without any pixel changing side.
 

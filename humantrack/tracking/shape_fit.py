@@ -18,7 +18,9 @@ References
 .. [1] L. Sigal, A. O. Balan and M. J. Black, "HumanEva: Synchronized video and motion capture
    dataset and baseline algorithm for evaluation of articulated human motion", IJCV 87(1-2),
    2010, section 5 (the body model's sizes are set per subject before tracking).
-.. [2] Liu et al., ``docs/paper.md``, sections 2.3 and III.
+.. [2] Z. Liu, K. T. Ng, S. C. Chan and X.-W. Song, "A new multi-view articulated human motion
+   tracking algorithm with improved silhouette extraction and view adaptive fusion", ISCAS 2013,
+   sections 2.3 and III.
 """
 
 from __future__ import annotations
