@@ -20,7 +20,6 @@ from humantrack.likelihood import (
     view_costs,
     view_weights,
 )
-from humantrack.pipeline.stages import block_downsample
 from humantrack.render import _kernels as render_kernels
 from humantrack.render.rasterize import block_downsample as _block_downsample
 from humantrack.render.rasterize import render_masks
@@ -205,24 +204,78 @@ def test_view_costs_errors_name_camera(scene) -> None:
         view_costs(truth, shape, cameras, list(silhouettes.values())[:3])
 
 
-def test_block_downsample_matches_stages() -> None:
+def _majority(count: int, area: int) -> bool:
+    """The documented rule: a pixel is set when at least half of its block is."""
+    return 2 * count >= area
+
+
+def _reference_downsample(mask: np.ndarray, scale: int, rule=_majority) -> np.ndarray:
+    """Loop-per-block NumPy reference of block down-sampling: output pixel (r, c) applies
+    ``rule(set pixels, scale**2)`` to the full block ``[scale r, scale r + scale) x [scale c,
+    scale c + scale)``; the ragged last rows and columns (no full block) are dropped."""
+    h, w = mask.shape[0] // scale, mask.shape[1] // scale
+    out = np.zeros((h, w), dtype=bool)
+    for r in range(h):
+        for c in range(w):
+            block = mask[scale * r : scale * r + scale, scale * c : scale * c + scale]
+            out[r, c] = rule(int(np.count_nonzero(block)), scale * scale)
+    return out
+
+
+def _downsample_masks() -> list[np.ndarray]:
+    """Random masks of odd sizes (ragged edges) and densities from sparse to full."""
     rng = np.random.default_rng(5)
-    mask = rng.random((49, 66)) < 0.5
-    for scale in (1, 2, 4):
-        np.testing.assert_array_equal(_block_downsample(mask, scale), block_downsample(mask, scale))
-        # Against the definition: at least half of each full block (the ragged edge dropped).
-        h, w = 49 // scale, 66 // scale
-        blocks = mask[: h * scale, : w * scale].reshape(h, scale, w, scale)
-        np.testing.assert_array_equal(
-            _block_downsample(mask, scale), blocks.mean(axis=(1, 3)) >= 0.5
-        )
-        if scale > 1:  # the kernels' Python bodies give the same
+    return [rng.random((49, 66)) < p for p in (0.1, 0.35, 0.5, 0.65, 0.9)]
+
+
+def test_block_downsample_matches_a_reference_of_its_rule() -> None:
+    for mask in _downsample_masks():
+        np.testing.assert_array_equal(_block_downsample(mask, 1), mask)
+        for scale in (2, 4):
+            expected = _reference_downsample(mask, scale)
+            assert expected.shape == (49 // scale, 66 // scale)
+            np.testing.assert_array_equal(_block_downsample(mask, scale), expected)
+            # The kernels' Python bodies give the same.
             kernel = {2: render_kernels._downsample_2, 4: render_kernels._downsample_4}[scale]
-            out = np.empty((h, w), np.uint8)
+            out = np.empty(expected.shape, np.uint8)
             kernel.py_func(mask.view(np.uint8), out)
-            np.testing.assert_array_equal(out.view(bool), blocks.mean(axis=(1, 3)) >= 0.5)
+            np.testing.assert_array_equal(out.view(bool), expected)
     with pytest.raises(ValueError, match="scale"):
         _block_downsample(mask, 3)
+
+
+def test_block_downsample_by_hand() -> None:
+    """2 x 2 blocks with 0, 1, 2, 3 and 4 pixels set; the ragged column and row are dropped."""
+    mask = np.zeros((5, 11), dtype=bool)
+    mask[0, 2] = True  # 1 of 4: off
+    mask[0, 4] = mask[1, 5] = True  # 2 of 4 (a diagonal): on
+    mask[0:2, 6:8] = True
+    mask[1, 6] = False  # 3 of 4: on
+    mask[0:2, 8:10] = True  # 4 of 4: on
+    mask[:, 10] = mask[4, :] = True  # the ragged edge: ignored
+    np.testing.assert_array_equal(
+        _block_downsample(mask, 2),
+        [[False, False, True, True, True], [False, False, False, False, False]],
+    )
+
+
+@pytest.mark.parametrize(
+    "mutant",
+    [
+        lambda count, area: count > 0,  # any pixel of the block
+        lambda count, area: 2 * count > area,  # more than half
+        lambda count, area: count == area,  # every pixel
+        lambda count, area: 4 * count >= area,  # a quarter
+    ],
+    ids=["any", "more-than-half", "all", "quarter"],
+)
+def test_block_downsample_reference_tells_mutated_rules_apart(mutant) -> None:
+    """The reference and the masks of the test above catch a wrong rule at either scale."""
+    for scale in (2, 4):
+        assert any(
+            not np.array_equal(_block_downsample(m, scale), _reference_downsample(m, scale, mutant))
+            for m in _downsample_masks()
+        ), scale
 
 
 # --- fusion --------------------------------------------------------------------------------------
