@@ -167,6 +167,172 @@ def _projection(cam: Camera, point: np.ndarray) -> tuple[tuple[float, float] | N
     return (float(uv[0, 0]), float(uv[0, 1])), bool(cam.in_image(uv)[0])
 
 
+def _check_view(cam: Camera, chk: CameraCheck, centre: np.ndarray, findings: list[Finding]) -> None:
+    """Where the capture-volume centre ``centre`` (3,) mm and the floor below it project in
+    ``cam``, and the camera's height: fills ``chk.centre_px`` and ``chk.floor_px``."""
+    foot = np.array([centre[0], centre[1], 0.0])
+    chk.centre_px, centre_in = _projection(cam, centre)
+    chk.floor_px, floor_in = _projection(cam, foot)
+    if chk.centre_px is None:
+        findings.append(Finding("fail", "the capture-volume centre is behind the camera", cam.name))
+    elif not centre_in:
+        u, v = chk.centre_px
+        findings.append(
+            Finding(
+                "fail",
+                f"the capture-volume centre projects outside the image, at ({u:.0f}, "
+                f"{v:.0f}) in {cam.width}x{cam.height}",
+                cam.name,
+            )
+        )
+    if not floor_in:
+        findings.append(
+            Finding(
+                "warn",
+                "the floor below the capture-volume centre is not "
+                "in view (is the world z axis up?)",
+                cam.name,
+            )
+        )
+    if chk.height_mm < 0:
+        findings.append(
+            Finding(
+                "warn",
+                f"the camera is {-chk.height_mm:.0f} mm below the "
+                "floor z = 0 (is the world z axis up?)",
+                cam.name,
+            )
+        )
+
+
+def _open_frames(
+    root: Path, cam: Camera, chk: CameraCheck, findings: list[Finding]
+) -> tuple[Path, FrameSource, list[np.ndarray]] | None:
+    """Find and open the camera's video or image folder and read its first frame: the path
+    found, the source and ``[first frame]``. Fills ``chk.source``, ``chk.n_frames`` and
+    ``chk.frame_size``; None (and a failed finding) when there are no frames or they cannot be
+    read."""
+    where = _find_source(root, cam.name, "video", "images")
+    if where is None:
+        findings.append(
+            Finding(
+                "fail",
+                f"no frames: expected video/{cam.name}.avi or images/{cam.name}/",
+                cam.name,
+            )
+        )
+        return None
+    try:
+        src = FrameSource(where, cam.name)
+        chk.source, chk.n_frames, chk.frame_size = src.path, src.n_frames, src.size()
+        first = _sample(src, [0])
+    except Exception as exc:  # noqa: BLE001 - any unreadable source is a failed check
+        findings.append(Finding("fail", f"cannot read {where}: {exc}", cam.name))
+        return None
+    return where, src, first
+
+
+def _check_frames(
+    cam: Camera, chk: CameraCheck, n_frames: int, where: Path, findings: list[Finding]
+) -> None:
+    """The frames' size against the calibrated size and their count against ``n_frames`` (from
+    ``sequence.toml``); ``where`` is the video or folder they were read from."""
+    if chk.frame_size != tuple(cam.size):
+        fw, fh = chk.frame_size
+        findings.append(
+            Finding(
+                "fail",
+                f"frames are {fw}x{fh} but the calibration says {cam.width}x{cam.height} ({where})",
+                cam.name,
+            )
+        )
+    else:
+        findings.append(Finding("ok", f"frames {cam.width}x{cam.height} as calibrated", cam.name))
+    if chk.n_frames != n_frames:
+        findings.append(
+            Finding(
+                "fail",
+                f"{chk.n_frames} frames, sequence.toml says n_frames = {n_frames}",
+                cam.name,
+            )
+        )
+
+
+def _check_foreground(
+    root: Path,
+    cam: Camera,
+    chk: CameraCheck,
+    src: FrameSource,
+    foreground_frames: int,
+    findings: list[Finding],
+) -> None:
+    """Whether the camera sees anyone, against its background plates (when it has plates of its
+    frames' shape): fills ``chk.foreground_share`` (see the module notes)."""
+    plates_at = _find_source(root, cam.name, "background", "background")
+    if plates_at is None or not chk.n_frames:
+        return
+    plates = FrameSource(plates_at, cam.name)
+    plate_images = _sample(plates, _spread(plates.n_frames, 10))
+    frames = _sample(src, _spread(chk.n_frames, foreground_frames))
+    if not (plate_images and frames and plate_images[0].shape == frames[0].shape):
+        return
+    chk.foreground_share = _foreground_share(frames, plate_images)
+    if chk.foreground_share < NO_PERSON_SHARE:
+        findings.append(
+            Finding(
+                "fail",
+                f"sees no person: at most {100 * chk.foreground_share:.2f} % of "
+                f"the pixels differ from the background plates on {len(frames)} frames "
+                f"(expected at least {100 * NO_PERSON_SHARE:.1f} %)",
+                cam.name,
+            )
+        )
+    elif chk.foreground_share > PLATES_MISMATCH_SHARE:
+        findings.append(
+            Finding(
+                "warn",
+                f"{100 * chk.foreground_share:.0f} % of the pixels differ from "
+                "the background plates: moved camera or other lighting?",
+                cam.name,
+            )
+        )
+
+
+def _camera_pairs(cams: list[Camera]) -> list[tuple[str, str, float, float]]:
+    """``(name a, name b, distance between centres mm, angle between optical axes deg)`` for
+    every pair of cameras."""
+    pairs = []
+    for a, b in combinations(cams, 2):
+        dist = float(np.linalg.norm(a.center - b.center))
+        cosang = float(np.clip(a.optical_axis @ b.optical_axis, -1.0, 1.0))
+        pairs.append((a.name, b.name, dist, float(np.degrees(np.arccos(cosang)))))
+    return pairs
+
+
+def _spread_finding(median: float) -> Finding:
+    """Judge the median distance between camera centres, mm: metres read as millimetres, mm read
+    as metres, an unusual rig or a typical one."""
+    if median < MIN_SPREAD_MM:
+        return Finding(
+            "fail",
+            f"cameras are {median:.3g} mm apart (median): millimetres apart, so the "
+            "calibration's translations are probably in metres (convert with "
+            "--length-unit m)",
+        )
+    if median > MAX_SPREAD_MM:
+        return Finding(
+            "fail",
+            f"cameras are {median / 1e6:.3g} km apart (median): translations in mm "
+            "read as metres? (convert with --length-unit mm)",
+        )
+    if not TYPICAL_SPREAD_MM[0] <= median <= TYPICAL_SPREAD_MM[1]:
+        return Finding(
+            "warn",
+            f"cameras are {median / 1000:.3g} m apart (median); typical rigs are 2-10 m across",
+        )
+    return Finding("ok", f"cameras are {median / 1000:.3g} m apart (median)")
+
+
 def check_sequence(
     root: str | Path, *, foreground_frames: int = 5, overlays: bool = True
 ) -> CheckReport:
@@ -192,147 +358,23 @@ def check_sequence(
     if not cams:
         return CheckReport(root, np.zeros(3), [], [], findings)
     centre = capture_centre(cams)
-    foot = np.array([centre[0], centre[1], 0.0])
     grid = floor_grid(centre)
     checks = []
     for cam in cams:
         chk = CameraCheck(cam.name, tuple(cam.size), height_mm=float(cam.center[2]))
         checks.append(chk)
-        chk.centre_px, centre_in = _projection(cam, centre)
-        chk.floor_px, floor_in = _projection(cam, foot)
-        if chk.centre_px is None:
-            findings.append(
-                Finding("fail", "the capture-volume centre is behind the camera", cam.name)
-            )
-        elif not centre_in:
-            u, v = chk.centre_px
-            findings.append(
-                Finding(
-                    "fail",
-                    f"the capture-volume centre projects outside the image, at ({u:.0f}, "
-                    f"{v:.0f}) in {cam.width}x{cam.height}",
-                    cam.name,
-                )
-            )
-        if not floor_in:
-            findings.append(
-                Finding(
-                    "warn",
-                    "the floor below the capture-volume centre is not "
-                    "in view (is the world z axis up?)",
-                    cam.name,
-                )
-            )
-        if chk.height_mm < 0:
-            findings.append(
-                Finding(
-                    "warn",
-                    f"the camera is {-chk.height_mm:.0f} mm below the "
-                    "floor z = 0 (is the world z axis up?)",
-                    cam.name,
-                )
-            )
-        where = _find_source(root, cam.name, "video", "images")
-        if where is None:
-            findings.append(
-                Finding(
-                    "fail",
-                    f"no frames: expected video/{cam.name}.avi or images/{cam.name}/",
-                    cam.name,
-                )
-            )
+        _check_view(cam, chk, centre, findings)
+        opened = _open_frames(root, cam, chk, findings)
+        if opened is None:
             continue
-        try:
-            src = FrameSource(where, cam.name)
-            chk.source, chk.n_frames, chk.frame_size = src.path, src.n_frames, src.size()
-            first = _sample(src, [0])
-        except Exception as exc:  # noqa: BLE001 - any unreadable source is a failed check
-            findings.append(Finding("fail", f"cannot read {where}: {exc}", cam.name))
-            continue
-        if chk.frame_size != tuple(cam.size):
-            fw, fh = chk.frame_size
-            findings.append(
-                Finding(
-                    "fail",
-                    f"frames are {fw}x{fh} but the calibration says {cam.width}x{cam.height}"
-                    f" ({where})",
-                    cam.name,
-                )
-            )
-        else:
-            findings.append(
-                Finding("ok", f"frames {cam.width}x{cam.height} as calibrated", cam.name)
-            )
-        if chk.n_frames != info.n_frames:
-            findings.append(
-                Finding(
-                    "fail",
-                    f"{chk.n_frames} frames, sequence.toml says n_frames = {info.n_frames}",
-                    cam.name,
-                )
-            )
+        where, src, first = opened
+        _check_frames(cam, chk, info.n_frames, where, findings)
         if overlays and first:
             chk.overlay = _draw(first[0], cam, centre, grid)
-        plates_at = _find_source(root, cam.name, "background", "background")
-        if plates_at is not None and chk.n_frames:
-            plates = FrameSource(plates_at, cam.name)
-            plate_images = _sample(plates, _spread(plates.n_frames, 10))
-            frames = _sample(src, _spread(chk.n_frames, foreground_frames))
-            if plate_images and frames and plate_images[0].shape == frames[0].shape:
-                chk.foreground_share = _foreground_share(frames, plate_images)
-                if chk.foreground_share < NO_PERSON_SHARE:
-                    findings.append(
-                        Finding(
-                            "fail",
-                            f"sees no person: at most {100 * chk.foreground_share:.2f} % of "
-                            f"the pixels differ from the background plates on {len(frames)} frames "
-                            f"(expected at least {100 * NO_PERSON_SHARE:.1f} %)",
-                            cam.name,
-                        )
-                    )
-                elif chk.foreground_share > PLATES_MISMATCH_SHARE:
-                    findings.append(
-                        Finding(
-                            "warn",
-                            f"{100 * chk.foreground_share:.0f} % of the pixels differ from "
-                            "the background plates: moved camera or other lighting?",
-                            cam.name,
-                        )
-                    )
-    pairs = []
-    for a, b in combinations(cams, 2):
-        dist = float(np.linalg.norm(a.center - b.center))
-        cosang = float(np.clip(a.optical_axis @ b.optical_axis, -1.0, 1.0))
-        pairs.append((a.name, b.name, dist, float(np.degrees(np.arccos(cosang)))))
+        _check_foreground(root, cam, chk, src, foreground_frames, findings)
+    pairs = _camera_pairs(cams)
     if pairs:
-        median = float(np.median([p[2] for p in pairs]))
-        if median < MIN_SPREAD_MM:
-            findings.append(
-                Finding(
-                    "fail",
-                    f"cameras are {median:.3g} mm apart (median): millimetres apart, so the "
-                    "calibration's translations are probably in metres (convert with "
-                    "--length-unit m)",
-                )
-            )
-        elif median > MAX_SPREAD_MM:
-            findings.append(
-                Finding(
-                    "fail",
-                    f"cameras are {median / 1e6:.3g} km apart (median): translations in mm "
-                    "read as metres? (convert with --length-unit mm)",
-                )
-            )
-        elif not TYPICAL_SPREAD_MM[0] <= median <= TYPICAL_SPREAD_MM[1]:
-            findings.append(
-                Finding(
-                    "warn",
-                    f"cameras are {median / 1000:.3g} m apart (median); typical rigs are "
-                    "2-10 m across",
-                )
-            )
-        else:
-            findings.append(Finding("ok", f"cameras are {median / 1000:.3g} m apart (median)"))
+        findings.append(_spread_finding(float(np.median([p[2] for p in pairs]))))
     return CheckReport(root, centre, checks, pairs, findings, cams)
 
 
