@@ -25,9 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from humantrack.camera import read_humaneva_cal
+from humantrack.camera import Camera, read_humaneva_cal
 from humantrack.errors import CalibrationError, MocapError, SequenceError
 from humantrack.io.humaneva_mocap import (
+    MocapMarkers,
     lost_labels,
     markers_at,
     read_actor_mp,
@@ -180,6 +181,139 @@ def _pick_trial(subject_dir: Path, trial: str | None) -> tuple[str, list[str]]:
     return trial, trials[trial]
 
 
+def _pick_cameras(
+    subject_dir: Path, trial: str, with_video: list[str], cameras: list[str] | None
+) -> list[str]:
+    """The cameras to read: ``cameras``, or every camera with a video of the trial in name
+    order; raises SequenceError naming a camera without one."""
+    names = sorted(with_video) if cameras is None else list(cameras)
+    unknown = [c for c in names if c not in with_video]
+    if unknown:
+        raise SequenceError(
+            f"no video of trial {trial} for camera(s) {', '.join(unknown)}; cameras with one: "
+            f"{', '.join(sorted(with_video))}",
+            path=_child(subject_dir, "Image_Data"),
+            camera=unknown[0],
+        )
+    return names
+
+
+def _open_cameras(
+    subject_dir: Path, trial: str, names: list[str]
+) -> tuple[dict[str, FrameSource], list[Camera], dict[str, SyncParameters], bool]:
+    """Per camera of ``names``: its video, its calibration and its video-to-mocap map, and
+    whether any camera has a ``.ofs`` file (software synchronisation)."""
+    images = _child(subject_dir, "Image_Data")
+    calib_dir = _child(subject_dir, "Calibration_Data")
+    sync_dir = _child(subject_dir, "Sync_Data")
+    raw: dict[str, FrameSource] = {}
+    cams = []
+    syncs: dict[str, SyncParameters] = {}
+    for name in names:
+        video = images / f"{trial}_({name}).avi"
+        src = FrameSource(video, name)
+        cal = _child(calib_dir, f"{name}.cal")
+        if cal is None:
+            raise CalibrationError(
+                f"no calibration: expected {calib_dir / (name + '.cal')}",
+                path=calib_dir,
+                camera=name,
+            )
+        cams.append(read_humaneva_cal(cal, name, size=src.size()))
+        ofs = _child(sync_dir, f"{trial}_({name}).ofs") if sync_dir is not None else None
+        syncs[name] = (
+            read_ofs(ofs, name) if ofs is not None else SyncParameters(0, 0, HARDWARE_MOCAP_RATIO)
+        )
+        raw[name] = src
+    software = sync_dir is not None and any(
+        _child(sync_dir, f"{trial}_({n}).ofs") is not None for n in names
+    )
+    return raw, cams, syncs, software
+
+
+def _align(
+    names: list[str], syncs: dict[str, SyncParameters], raw: dict[str, FrameSource]
+) -> tuple[dict[str, int], float, int]:
+    """Align the cameras on the mocap timeline: each camera's first video frame (the nearest to
+    the latest start), the spread of those frames' mocap times from the first camera's, mocap
+    frames, and the number of frames every camera has from there."""
+    start_mocap = max(
+        syncs[n].mocap_frame(max(0.0, math.ceil(syncs[n].video_start))) for n in names
+    )
+    offsets = {n: int(round(syncs[n].video_frame(start_mocap))) for n in names}
+    m0 = syncs[names[0]].mocap_frame(offsets[names[0]])
+    spread = max(abs(syncs[n].mocap_frame(offsets[n]) - m0) for n in names)
+    count = min(raw[n].n_frames - offsets[n] for n in names)
+    return offsets, spread, count
+
+
+def _read_mocap(
+    subject_dir: Path, trial: str
+) -> tuple[MocapMarkers | None, np.ndarray | None, np.ndarray | None]:
+    """The trial's mocap with its virtual markers and their validity (see
+    :func:`~humantrack.io.humaneva_mocap.virtual_markers`), or three None without
+    ``Mocap_Data/<trial>.mat``."""
+    mocap_path = _child(subject_dir, "Mocap_Data")
+    mat = None if mocap_path is None else _child(mocap_path, f"{trial}.mat")
+    if mat is None:
+        return None, None, None
+    mocap = read_mocap_mat(mat)
+    actor = read_actor_mp(
+        _child(mocap_path, f"{subject_dir.name}.mp") or mocap_path / f"{subject_dir.name}.mp"
+    )
+    markers, valid = virtual_markers(mocap, actor)
+    return mocap, markers, valid
+
+
+def _mocap_overlap(ref: SyncParameters, first: int, count: int, mocap_frames: int) -> int:
+    """Of the ``count`` frames from video frame ``first`` of the reference camera, how many
+    map into the mocap (both mocap frames they interpolate exist)."""
+    ks = np.arange(max(count, 0))
+    in_range = np.floor(ref.mocap_frame(first + ks)) + 1 <= mocap_frames - 1
+    in_range &= ref.mocap_frame(first + ks) >= 0
+    return int(np.argmin(in_range)) if not in_range.all() else len(ks)
+
+
+def _truth_joints(
+    mocap: MocapMarkers,
+    markers: np.ndarray,
+    valid: np.ndarray,
+    ref: SyncParameters,
+    first: int,
+    start: int,
+    n: int,
+) -> np.ndarray:
+    """The 15 markers (n, 15, 3) mm at the mocap times of the reference camera's video frames
+    ``first`` to ``first + n`` (frames ``start`` to ``start + n`` of the sequence); raises
+    MocapError at the first frame without complete markers."""
+    times = ref.mocap_frame(first + np.arange(n))
+    joints, ok = markers_at(markers, valid, times)
+    if not ok.all():
+        k = int(np.argmin(ok))
+        lo = int(np.floor(times[k]))
+        lost = lost_labels(mocap, lo) or lost_labels(mocap, min(lo + 1, mocap.n_frames - 1))
+        raise MocapError(
+            f"no complete markers for video frame {first + k} (mocap "
+            f"frame {times[k]:g}, 0-based): "
+            + (f"lost {', '.join(lost)}" if lost else "a segment frame is not orthonormal")
+            + "; choose frames without gaps (--frames START:STOP) or convert without ground "
+            "truth (--no-truth)",
+            path=mocap.path,
+            frame=start + k,
+        )
+    return joints
+
+
+def _backgrounds(subject_dir: Path, names: list[str], cams: list[Camera]) -> dict[str, FrameSource]:
+    """The background plates of every camera that has some, at its calibrated size."""
+    backgrounds = {}
+    for name in names:
+        plate = _background(subject_dir, name)
+        if plate is not None:
+            backgrounds[name] = FrameSource(plate, name, tuple(cams[names.index(name)].size))
+    return backgrounds
+
+
 def open_humaneva(
     subject_dir: str | Path,
     trial: str | None = None,
@@ -210,64 +344,16 @@ def open_humaneva(
     """
     subject_dir = Path(subject_dir)
     trial, with_video = _pick_trial(subject_dir, trial)
-    names = sorted(with_video) if cameras is None else list(cameras)
-    unknown = [c for c in names if c not in with_video]
-    if unknown:
-        raise SequenceError(
-            f"no video of trial {trial} for camera(s) {', '.join(unknown)}; cameras with one: "
-            f"{', '.join(sorted(with_video))}",
-            path=_child(subject_dir, "Image_Data"),
-            camera=unknown[0],
-        )
+    names = _pick_cameras(subject_dir, trial, with_video, cameras)
     images = _child(subject_dir, "Image_Data")
-    calib_dir = _child(subject_dir, "Calibration_Data")
-    sync_dir = _child(subject_dir, "Sync_Data")
-    raw: dict[str, FrameSource] = {}
-    cams = []
-    syncs: dict[str, SyncParameters] = {}
-    for name in names:
-        video = images / f"{trial}_({name}).avi"
-        src = FrameSource(video, name)
-        cal = _child(calib_dir, f"{name}.cal")
-        if cal is None:
-            raise CalibrationError(
-                f"no calibration: expected {calib_dir / (name + '.cal')}",
-                path=calib_dir,
-                camera=name,
-            )
-        cams.append(read_humaneva_cal(cal, name, size=src.size()))
-        ofs = _child(sync_dir, f"{trial}_({name}).ofs") if sync_dir is not None else None
-        syncs[name] = (
-            read_ofs(ofs, name) if ofs is not None else SyncParameters(0, 0, HARDWARE_MOCAP_RATIO)
-        )
-        raw[name] = src
-    software = sync_dir is not None and any(
-        _child(sync_dir, f"{trial}_({n}).ofs") is not None for n in names
-    )
-
-    # Align the cameras on the mocap timeline.
-    start_mocap = max(
-        syncs[n].mocap_frame(max(0.0, math.ceil(syncs[n].video_start))) for n in names
-    )
-    offsets = {n: int(round(syncs[n].video_frame(start_mocap))) for n in names}
+    raw, cams, syncs, software = _open_cameras(subject_dir, trial, names)
+    offsets, spread, count = _align(names, syncs, raw)
     ref = syncs[names[0]]
-    m0 = ref.mocap_frame(offsets[names[0]])
-    spread = max(abs(syncs[n].mocap_frame(offsets[n]) - m0) for n in names)
-    count = min(raw[n].n_frames - offsets[n] for n in names)
-
-    markers = valid = None
-    mocap_path = _child(subject_dir, "Mocap_Data")
-    mat = None if mocap_path is None else _child(mocap_path, f"{trial}.mat")
-    if truth and mat is not None:
-        mocap = read_mocap_mat(mat)
-        actor = read_actor_mp(
-            _child(mocap_path, f"{subject_dir.name}.mp") or mocap_path / f"{subject_dir.name}.mp"
-        )
-        markers, valid = virtual_markers(mocap, actor)
-        ks = np.arange(max(count, 0))
-        in_range = np.floor(ref.mocap_frame(offsets[names[0]] + ks)) + 1 <= mocap.n_frames - 1
-        in_range &= ref.mocap_frame(offsets[names[0]] + ks) >= 0
-        count = int(np.argmin(in_range)) if not in_range.all() else len(ks)
+    mocap = markers = valid = None
+    if truth:
+        mocap, markers, valid = _read_mocap(subject_dir, trial)
+    if markers is not None:
+        count = _mocap_overlap(ref, offsets[names[0]], count, mocap.n_frames)
     start, stop = (0, None) if frames is None else frames
     stop = count if stop is None else stop
     if not 0 <= start < stop <= count:
@@ -281,27 +367,9 @@ def open_humaneva(
     check_sizes(cams, sources)
     truth_table = None
     if markers is not None:
-        times = ref.mocap_frame(offsets[names[0]] + start + np.arange(n))
-        joints, ok = markers_at(markers, valid, times)
-        if not ok.all():
-            k = int(np.argmin(ok))
-            lo = int(np.floor(times[k]))
-            lost = lost_labels(mocap, lo) or lost_labels(mocap, min(lo + 1, mocap.n_frames - 1))
-            raise MocapError(
-                f"no complete markers for video frame {offsets[names[0]] + start + k} (mocap "
-                f"frame {times[k]:g}, 0-based): "
-                + (f"lost {', '.join(lost)}" if lost else "a segment frame is not orthonormal")
-                + "; choose frames without gaps (--frames START:STOP) or convert without ground "
-                "truth (--no-truth)",
-                path=mocap.path,
-                frame=start + k,
-            )
-        truth_table = (np.arange(n), joints)
-    backgrounds = {}
-    for name in names:
-        plate = _background(subject_dir, name)
-        if plate is not None:
-            backgrounds[name] = FrameSource(plate, name, tuple(cams[names.index(name)].size))
+        first = offsets[names[0]] + start
+        truth_table = (np.arange(n), _truth_joints(mocap, markers, valid, ref, first, start, n))
+    backgrounds = _backgrounds(subject_dir, names, cams)
     source = {
         "dataset": "HumanEva",
         "subject": subject_dir.name,
