@@ -242,6 +242,79 @@ def _contours(phi: np.ndarray, inside: np.ndarray, row0: int, col0: int) -> list
     return out
 
 
+def _kernel_arguments(
+    feat: np.ndarray, inside: np.ndarray, config: LevelSetConfig, active: np.ndarray, far: float
+) -> tuple:
+    """The arguments of ``_k._iterate`` before its iteration count, for the ROI's feature
+    ``feat`` (h, w) float64 and mask ``inside`` (h, w) bool (updated in place by the kernel).
+
+    In order: phi (h, w) float64, the truncated signed distance of ``inside`` (updated in
+    place); ``inside``; the first and last columns near the front per row, ``lo`` and ``hi``
+    (h,) int64; ``feat``; the scratch arrays (integral images, force, curvature, band columns,
+    re-initialisation buffers); the settings (radius, band, alpha, Chan-Vese or not, the
+    ``active`` box (4,) int64, ``far`` and the re-initialisation window).
+    """
+    phi = np.empty(feat.shape)
+    redistance = _k.Redistance(feat.shape, far)
+    redistance(np.where(inside, -0.5, 0.5), phi)
+    h_roi, w_roi = feat.shape
+    lo = np.empty(h_roi, dtype=np.int64)
+    hi = np.empty(h_roi, dtype=np.int64)
+    redistance.near_columns(lo, hi)
+    scratch = (
+        cv2.integral(feat, sdepth=cv2.CV_64F),  # sum_all
+        np.empty((h_roi + 1, w_roi + 1)),  # sum_in
+        np.empty((h_roi + 1, w_roi + 1)),  # count_in
+        np.empty(feat.shape),  # force
+        np.empty(feat.shape),  # curv
+        np.empty((h_roi, w_roi + 1), dtype=np.int32),  # band_cols
+        np.empty(feat.shape),  # stepped
+        redistance.foot,
+        redistance.is_front,
+        redistance.front_cols,
+        redistance.front_count,
+    )
+    settings = (
+        int(config.radius),
+        float(config.band),
+        float(config.alpha),
+        config.energy == "chan_vese",
+        active,
+        float(far),
+        redistance.window,
+    )
+    return (phi, inside, lo, hi, feat, *scratch, *settings)
+
+
+def _iterate_reporting(
+    args: tuple,
+    initial: np.ndarray,
+    row0: int,
+    col0: int,
+    iterations: int,
+    callback: Callable[[int, np.ndarray], None],
+) -> int:
+    """Run the kernel one iteration per call, calling ``callback(i, mask)`` after each with the
+    full (H, W) mask (``initial`` with the ROI's mask at (row0, col0)); stops after
+    :data:`PATIENCE` iterations without change. Returns the iterations run."""
+    inside = args[1]
+    done = still = 0
+    for it in range(1, iterations + 1):
+        _, still = _k._iterate(*args, 1, PATIENCE, still)
+        done = it
+        callback(it, _paste(initial, inside, row0, col0))
+        if still >= PATIENCE:
+            break
+    return done
+
+
+def _paste(initial: np.ndarray, inside: np.ndarray, row0: int, col0: int) -> np.ndarray:
+    """A copy of the (H, W) mask ``initial`` with the ROI's mask ``inside`` at (row0, col0)."""
+    mask = initial.copy()
+    mask[row0 : row0 + inside.shape[0], col0 : col0 + inside.shape[1]] = inside
+    return mask
+
+
 def refine(
     feature: np.ndarray,
     initial: np.ndarray,
@@ -318,55 +391,14 @@ def refine(
             field="feature",
         )
     inside = np.array(initial[r0:r1, c0:c1], dtype=np.bool_, order="C")
-    phi = np.empty(feat.shape)
-    redistance = _k.Redistance(feat.shape, far)
-    redistance(np.where(inside, -0.5, 0.5), phi)
-    h_roi, w_roi = feat.shape
-    lo = np.empty(h_roi, dtype=np.int64)
-    hi = np.empty(h_roi, dtype=np.int64)
-    redistance.near_columns(lo, hi)
-    scratch = (
-        cv2.integral(feat, sdepth=cv2.CV_64F),  # sum_all
-        np.empty((h_roi + 1, w_roi + 1)),  # sum_in
-        np.empty((h_roi + 1, w_roi + 1)),  # count_in
-        np.empty(feat.shape),  # force
-        np.empty(feat.shape),  # curv
-        np.empty((h_roi, w_roi + 1), dtype=np.int32),  # band_cols
-        np.empty(feat.shape),  # stepped
-        redistance.foot,
-        redistance.is_front,
-        redistance.front_cols,
-        redistance.front_count,
-    )
-    settings = (
-        int(config.radius),
-        float(config.band),
-        float(config.alpha),
-        config.energy == "chan_vese",
-        active,
-        float(far),
-        redistance.window,
-    )
-
+    args = _kernel_arguments(feat, inside, config, active, far)
+    phi = args[0]
     if callback is None:
-        done, _ = _k._iterate(
-            phi, inside, lo, hi, feat, *scratch, *settings, config.iterations, PATIENCE, 0
-        )
+        done, _ = _k._iterate(*args, config.iterations, PATIENCE, 0)
     else:
-        done = still = 0
-        for it in range(1, config.iterations + 1):
-            _, still = _k._iterate(
-                phi, inside, lo, hi, feat, *scratch, *settings, 1, PATIENCE, still
-            )
-            done = it
-            current = initial.copy()
-            current[r0:r1, c0:c1] = inside
-            callback(it, current)
-            if still >= PATIENCE:
-                break
+        done = _iterate_reporting(args, initial, r0, c0, config.iterations, callback)
 
-    mask = initial.copy()
-    mask[r0:r1, c0:c1] = inside
+    mask = _paste(initial, inside, r0, c0)
     phi_full = np.full((h, w), far, dtype=np.float32)
     phi_full[r0:r1, c0:c1] = phi
     return LevelSetResult(
