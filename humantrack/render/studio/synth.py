@@ -32,7 +32,7 @@ from humantrack.fileio import atomic_write_text
 from humantrack.io import toml_write
 from humantrack.io.acclaim import MocapPositions, load_cmu_clip
 from humantrack.io.placement import place_in_capture_area
-from humantrack.io.retarget import estimate_stature, retarget
+from humantrack.io.retarget import RetargetResult, estimate_stature, retarget
 from humantrack.io.sequence import (
     SequenceInfo,
     frame_file_name,
@@ -162,6 +162,33 @@ def synthesize_clip(
         shutil.rmtree(work)
     work.mkdir(parents=True)
     write_calibration_toml(work / "calibration.toml", cameras)
+    _write_truth(work, truth, n)
+    renderer = StudioRenderer(cameras, config)
+    _film_plates(work, renderer, cameras, config, clip=clip, seed=seed, fps=mocap.rate_hz)
+    _film_frames(
+        work,
+        renderer,
+        cameras,
+        config,
+        mocap,
+        n,
+        clip=clip,
+        seed=seed,
+        stature=stature,
+        capsules=(centre_caps, materials),
+        offsets=offsets,
+        progress=progress,
+    )
+    _write_settings(work, config, cameras, clip=clip, seed=seed, n=n, key=key, fps=mocap.rate_hz)
+    if final.exists():
+        shutil.rmtree(final)
+    work.rename(final)
+    return final
+
+
+def _write_truth(work: Path, truth: RetargetResult, n: int) -> None:
+    """The ground truth of the first ``n`` frames: ``groundtruth/`` joints, states, shape and
+    retargeting residuals, and the first frame's joints ``init_joints.csv``."""
     gt = work / "groundtruth"
     write_joints_csv(gt / "joints.csv", truth.markers[:n])
     write_states_csv(gt / "states.csv", truth.states[:n])
@@ -177,8 +204,20 @@ def synthesize_clip(
         ),
     )
 
-    renderer = StudioRenderer(cameras, config)
-    fps = mocap.rate_hz
+
+def _film_plates(
+    work: Path,
+    renderer: StudioRenderer,
+    cameras: Sequence[Camera],
+    config: StudioConfig,
+    *,
+    clip: str,
+    seed: int,
+    fps: float,
+) -> None:
+    """``background/<camera>.avi``: ``config.plates`` exposures of the empty studio per camera,
+    with the sensor's noise and flicker (random stream 1)."""
+    sensor = config.sensor
     for k, cam in enumerate(cameras):
         plates_rng = _rng(seed, clip, k, 1)
         gains = flicker_gains(config.plates, sensor, plates_rng)
@@ -189,6 +228,36 @@ def synthesize_clip(
             for p in range(config.plates):
                 vw.write(expose(empty, gains[p], sensor, plates_rng))
 
+
+def _film_frames(
+    work: Path,
+    renderer: StudioRenderer,
+    cameras: Sequence[Camera],
+    config: StudioConfig,
+    mocap: MocapPositions,
+    n: int,
+    *,
+    clip: str,
+    seed: int,
+    stature: float,
+    capsules: tuple[np.ndarray, np.ndarray],
+    offsets: np.ndarray,
+    progress: Callable[[int, int], None] | None,
+) -> None:
+    """``video/<camera>.avi`` and the person and shadow masks ``groundtruth/masks`` and
+    ``groundtruth/shadows`` of the first ``n`` frames.
+
+    ``capsules`` are the person's capsules per frame and their materials
+    (:func:`~humantrack.render.studio.person.person_capsules`). ``offsets`` (B,) are the times
+    the exposure samples, in frames from the frame's own time: with more than one (motion blur)
+    the radiance is the mean over the poses at those times, and the masks are those of the
+    frame's own pose. Sensor noise is random stream 0, flicker stream 2.
+    """
+    sensor = config.sensor
+    fps = mocap.rate_hz
+    centre_caps, materials = capsules
+    blur = len(offsets)
+    gt = work / "groundtruth"
     writers = [
         VideoWriter(work / "video" / f"{cam.name}.avi", fps, cam.size, sensor.codec, sensor.quality)
         for cam in cameras
@@ -217,6 +286,19 @@ def synthesize_clip(
         for w in writers:
             w.close()
 
+
+def _write_settings(
+    work: Path,
+    config: StudioConfig,
+    cameras: Sequence[Camera],
+    *,
+    clip: str,
+    seed: int,
+    n: int,
+    key: str,
+    fps: float,
+) -> None:
+    """``studio.toml`` (the settings and the cache key) and ``sequence.toml``."""
     settings = config.to_dict()
     settings["synth"] = {
         "clip": clip,
@@ -234,10 +316,6 @@ def synthesize_clip(
     }
     info = SequenceInfo(f"s2like-{clip}", fps, n, tuple(c.name for c in cameras), source)
     write_sequence_info(work, info)
-    if final.exists():
-        shutil.rmtree(final)
-    work.rename(final)
-    return final
 
 
 def synthesize_clips(
