@@ -138,48 +138,27 @@ def run_demo(
         record=False,
         progress=progress,
     )
-    base = TrackConfig()
-    base = replace(
-        base,
-        tracker=replace(
-            base.tracker,
-            apf=replace(base.tracker.apf, layers=settings.layers, particles=settings.particles),
-            scale=settings.scale,
-        ),
-        run=replace(base.run, max_frames=settings.max_frames or 0),
-    )
+    base = _base_config(settings)
     rows, recordings, figures = [], [], []
     for clip, folder in zip(settings.clips, folders, strict=True):
         n = SequenceFolder(folder).n_frames
         recording = out / f"{clip}.rrd"
-        sink = RerunSink(
-            recording,
-            application_id="humantrack-demo",
-            series=TRACK_SERIES,
-            masks_as_png=True,
-            silhouette_stages=base.output.silhouette_stages,
-            compact=True,
-        )
-        sink.keep_open = True
+        sink = _open_sink(recording, base)
         kinds_recorded: set[str] = set()
         try:
             for k, (method, (kind, fusion)) in enumerate(METHODS.items()):
                 for seed in settings.seeds:
                     slug = method_slug(method)
-                    config = resolve(
-                        replace(
-                            base,
-                            run=replace(base.run, seed=seed, silhouettes=kind),
-                            tracker=replace(base.tracker, fusion=fusion),
-                        )
-                    )
+                    config = _method_config(base, seed, kind, fusion)
                     first_seed = seed == settings.seeds[0]
-                    sink.estimate_name, sink.scalar_group = slug, slug
-                    sink.record_images = sink.record_truth = k == 0 and first_seed
-                    sink.record_silhouettes = first_seed and kind not in kinds_recorded
+                    _aim_sink(
+                        sink,
+                        slug,
+                        images_and_truth=k == 0 and first_seed,
+                        silhouettes=first_seed and kind not in kinds_recorded,
+                    )
                     kinds_recorded.add(kind)
                     run_dir = out / clip / (slug if first_seed else f"{slug}-seed{seed}")
-                    label = f"{clip} {slug}"
                     result = run_track(
                         folder,
                         run_dir,
@@ -187,21 +166,9 @@ def run_demo(
                         force=True,
                         recorder=sink if first_seed else None,
                         console=False,
-                        progress=None
-                        if progress is None
-                        else (lambda _, d, t, lab=label: progress(lab, d, t)),
+                        progress=_labelled(progress, f"{clip} {slug}"),
                     )
-                    metrics = pd.read_csv(run_dir / "metrics.csv")
-                    rows += [
-                        {
-                            "clip": clip,
-                            "method": method,
-                            "seed": seed,
-                            "frame": int(f),
-                            "error_mm": e,
-                        }
-                        for f, e in zip(metrics["frame"], metrics["error_3d_mm"], strict=True)
-                    ]
+                    rows += _error_rows(run_dir, clip, method, seed)
                     log.info(
                         "%s %s seed %d: mean 3-D error %.1f mm (%d frames, %.1f s)",
                         clip, method, seed, result.mean_error_3d_mm, n, result.seconds,
@@ -216,6 +183,89 @@ def run_demo(
         figures.append(figure)
     errors = pd.DataFrame(rows)
     atomic_write_text(out / "errors.csv", errors.to_csv(index=False, float_format="%.4f"))
+    summary = _summary(errors)
+    atomic_write_text(out / "summary.csv", summary.to_csv(index=False, float_format="%.2f"))
+    return DemoResult(out, errors, summary, recordings, figures, list(folders))
+
+
+def _base_config(settings: DemoSettings) -> TrackConfig:
+    """The default tracking configuration with the demo's filter size, resolution divisor and
+    frame limit."""
+    base = TrackConfig()
+    return replace(
+        base,
+        tracker=replace(
+            base.tracker,
+            apf=replace(base.tracker.apf, layers=settings.layers, particles=settings.particles),
+            scale=settings.scale,
+        ),
+        run=replace(base.run, max_frames=settings.max_frames or 0),
+    )
+
+
+def _open_sink(recording: Path, base: TrackConfig) -> RerunSink:
+    """One clip's recording, kept open over all its runs (close it with ``keep_open = False``
+    and ``close()``)."""
+    sink = RerunSink(
+        recording,
+        application_id="humantrack-demo",
+        series=TRACK_SERIES,
+        masks_as_png=True,
+        silhouette_stages=base.output.silhouette_stages,
+        compact=True,
+    )
+    sink.keep_open = True
+    return sink
+
+
+def _method_config(base: TrackConfig, seed: int, kind: str, fusion: str) -> TrackConfig:
+    """``base`` resolved for one run: the tracker's seed, the silhouettes (``kind``) and the
+    fusion of views of a method."""
+    return resolve(
+        replace(
+            base,
+            run=replace(base.run, seed=seed, silhouettes=kind),
+            tracker=replace(base.tracker, fusion=fusion),
+        )
+    )
+
+
+def _aim_sink(sink: RerunSink, slug: str, *, images_and_truth: bool, silhouettes: bool) -> None:
+    """Point the recording at one method's entities (``world/<slug>``, ``metrics/.../<slug>``)
+    and say whether this run also records the shared images and ground truth, and its kind of
+    silhouettes."""
+    sink.estimate_name, sink.scalar_group = slug, slug
+    sink.record_images = sink.record_truth = images_and_truth
+    sink.record_silhouettes = silhouettes
+
+
+def _labelled(
+    progress: Callable[[str, int, int], None] | None, label: str
+) -> Callable[[str, int, int], None] | None:
+    """``run_track``'s ``progress(stage, done, total)`` reported as ``progress(label, done,
+    total)``; None without a callback."""
+    return None if progress is None else (lambda _, d, t, lab=label: progress(lab, d, t))
+
+
+def _error_rows(run_dir: Path, clip: str, method: str, seed: int) -> list[dict]:
+    """One row (clip, method, seed, frame, error_mm) per frame of a run's ``metrics.csv``."""
+    metrics = pd.read_csv(run_dir / "metrics.csv")
+    return [
+        {
+            "clip": clip,
+            "method": method,
+            "seed": seed,
+            "frame": int(f),
+            "error_mm": e,
+        }
+        for f, e in zip(metrics["frame"], metrics["error_3d_mm"], strict=True)
+    ]
+
+
+def _summary(errors: pd.DataFrame) -> pd.DataFrame:
+    """Per clip and method: the mean over seeds of each run's mean 3-D error (``mean_mm``), the
+    number of seeds, the standard deviation over every frame of every seed (``std_mm``) and
+    the number of frames."""
     per_run = errors.groupby(["clip", "method", "seed"], sort=False).error_mm.mean()
     per_frame_count = errors.groupby(["clip", "method"], sort=False).frame.nunique()
     summary = (
@@ -226,6 +276,4 @@ def run_demo(
     frame_std = errors.groupby(["clip", "method"], sort=False).error_mm.std()
     summary["std_mm"] = frame_std
     summary["frames"] = per_frame_count
-    summary = summary.reset_index()
-    atomic_write_text(out / "summary.csv", summary.to_csv(index=False, float_format="%.2f"))
-    return DemoResult(out, errors, summary, recordings, figures, list(folders))
+    return summary.reset_index()
