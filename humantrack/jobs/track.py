@@ -45,14 +45,14 @@ import pandas as pd
 from humantrack import __version__
 from humantrack.body.layout import DOF_NAMES
 from humantrack.body.shape import BodyShape
-from humantrack.config import TrackConfig, config_to_toml
+from humantrack.config import OutputSettings, TrackConfig, config_to_toml
 from humantrack.errors import InputError, SequenceError
 from humantrack.fileio import atomic_write_text
 from humantrack.io import toml_write
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.io.sequence import read_shape_toml, write_shape_toml
 from humantrack.io.tables import joint_columns, read_joints_csv
-from humantrack.pipeline.checkpoint import fingerprint, load_checkpoint
+from humantrack.pipeline.checkpoint import Checkpoint, fingerprint, load_checkpoint
 from humantrack.pipeline.runner import FramePacket, RunContext, Runner
 from humantrack.pipeline.stages import (
     ModelRenderStage,
@@ -284,6 +284,9 @@ def run_track(
 
 
 def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame, recorder):
+    """Stream frames ``start`` to ``inputs.n_frames - 1`` through the silhouette, tracker and
+    pose-error stages (and the outline when recording) into the run folder's tables and
+    checkpoint and the recording; returns the recording's path (None when not recording)."""
     seq, n, out_cfg = inputs.sequence, inputs.n_frames, config.output
     names = list(seq.camera_names)
     backgrounds = sequence_backgrounds(seq, config.silhouette, log=log.info)
@@ -291,23 +294,7 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
     silhouettes = SilhouetteStage(
         backgrounds, config.silhouette, names, deltas, (config.run.silhouettes,)
     )
-    shape, state, first = inputs.shape, inputs.initial_state, None
-    if checkpoint is None:
-        if inputs.start == "auto" or config.tracker.fit_shape:
-            first = _first_masks(seq, silhouettes, config.run.silhouettes)
-        if inputs.start == "auto":
-            state, shape = _auto_start(inputs, first, config, out)
-    elif shape is None:
-        shape = read_shape_toml(out / START_SHAPE)
-    rng = np.random.default_rng(config.run.seed)
-    tracker = BodyTracker(shape, seq.cameras, config.tracker, rng)
-    if checkpoint is None:
-        tracker.initialise(state)
-        if config.tracker.fit_shape:
-            _fit_body(tracker, first, out)
-    else:
-        tracker.load_state_dict(checkpoint.tracker)
-        log.info("resuming from the checkpoint after frame %d", start - 1)
+    tracker = _start_tracker(inputs, silhouettes, config, checkpoint, out, start)
     record = recorder is not None or out_cfg.record
     stages = [
         silhouettes,
@@ -328,18 +315,7 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
         stages.append(outline)
         if recorder is None:
             recording = out / ("track.rrd" if start == 0 else f"track.from{start:06d}.rrd")
-            recorder = RerunSink(
-                recording,
-                application_id="humantrack-track",
-                jpeg_quality=out_cfg.jpeg_quality,
-                series=TRACK_SERIES,
-                record_images=out_cfg.record_images,
-                record_silhouettes=out_cfg.record_silhouettes,
-                recording_id=f"{seq.info.name}-{fp}",
-                masks_as_png=True,
-                silhouette_stages=out_cfg.silhouette_stages,
-                part_frames=out_cfg.recording_part_frames,
-            )
+            recorder = _track_recorder(recording, seq.info.name, fp, out_cfg)
         else:
             recording = recorder.path
         sinks.append(recorder)
@@ -370,6 +346,55 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
 
     Runner(context, sequence_packets(seq, start, n), stages, sinks).run(on_frame=step)
     return recording
+
+
+def _start_tracker(
+    inputs: TrackInputs,
+    silhouettes: SilhouetteStage,
+    config: TrackConfig,
+    checkpoint: Checkpoint | None,
+    out: Path,
+    start: int,
+) -> BodyTracker:
+    """The body tracker at its start: at the ground-truth state or the automatic start's (with
+    the radii fitted on frame 0 when ``tracker.fit_shape``), or restored from ``checkpoint``
+    (a resumed run, which continues after frame ``start - 1``)."""
+    seq = inputs.sequence
+    shape, state, first = inputs.shape, inputs.initial_state, None
+    if checkpoint is None:
+        if inputs.start == "auto" or config.tracker.fit_shape:
+            first = _first_masks(seq, silhouettes, config.run.silhouettes)
+        if inputs.start == "auto":
+            state, shape = _auto_start(inputs, first, config, out)
+    elif shape is None:
+        shape = read_shape_toml(out / START_SHAPE)
+    rng = np.random.default_rng(config.run.seed)
+    tracker = BodyTracker(shape, seq.cameras, config.tracker, rng)
+    if checkpoint is None:
+        tracker.initialise(state)
+        if config.tracker.fit_shape:
+            _fit_body(tracker, first, out)
+    else:
+        tracker.load_state_dict(checkpoint.tracker)
+        log.info("resuming from the checkpoint after frame %d", start - 1)
+    return tracker
+
+
+def _track_recorder(recording: Path, name: str, fp: str, out_cfg: OutputSettings) -> RerunSink:
+    """The run's own Rerun recording at ``recording``, with the recording id
+    ``<sequence name>-<fingerprint>`` that a resumed run shares."""
+    return RerunSink(
+        recording,
+        application_id="humantrack-track",
+        jpeg_quality=out_cfg.jpeg_quality,
+        series=TRACK_SERIES,
+        record_images=out_cfg.record_images,
+        record_silhouettes=out_cfg.record_silhouettes,
+        recording_id=f"{name}-{fp}",
+        masks_as_png=True,
+        silhouette_stages=out_cfg.silhouette_stages,
+        part_frames=out_cfg.recording_part_frames,
+    )
 
 
 def _first_masks(seq, stage: SilhouetteStage, kind: str) -> list[np.ndarray]:
