@@ -234,9 +234,10 @@ def _open_cameras(
 def _align(
     names: list[str], syncs: dict[str, SyncParameters], raw: dict[str, FrameSource]
 ) -> tuple[dict[str, int], float, int]:
-    """Align the cameras on the mocap timeline: each camera's first video frame (the nearest to
-    the latest start), the spread of those frames' mocap times from the first camera's, mocap
-    frames, and the number of frames every camera has from there."""
+    """Align the cameras on the mocap timeline. Returns each camera's first video frame (the
+    one nearest to the latest camera start), the largest difference of those frames' mocap
+    times from the first camera's (mocap frames) and the number of frames every camera has
+    from there."""
     start_mocap = max(
         syncs[n].mocap_frame(max(0.0, math.ceil(syncs[n].video_start))) for n in names
     )
@@ -284,8 +285,8 @@ def _truth_joints(
     n: int,
 ) -> np.ndarray:
     """The 15 markers (n, 15, 3) mm at the mocap times of the reference camera's video frames
-    ``first`` to ``first + n`` (frames ``start`` to ``start + n`` of the sequence); raises
-    MocapError at the first frame without complete markers."""
+    ``first`` to ``first + n - 1`` (frames ``start`` to ``start + n - 1`` of the trial's
+    synchronised timeline); raises MocapError at the first frame without complete markers."""
     times = ref.mocap_frame(first + np.arange(n))
     joints, ok = markers_at(markers, valid, times)
     if not ok.all():
