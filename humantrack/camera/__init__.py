@@ -18,6 +18,7 @@ from humantrack.camera.model import (
     rodrigues_to_matrix,
     validate_camera,
 )
+from humantrack.camera.qualisys import read_qca
 from humantrack.camera.rig import (
     CAPTURE_AREA_MM,
     DESIGN_VOLUME_MM,
@@ -42,6 +43,7 @@ __all__ = [
     "matrix_to_rodrigues",
     "read_calibration_toml",
     "read_humaneva_cal",
+    "read_qca",
     "write_calibration_toml",
     "write_humaneva_cal",
     "rodrigues_to_matrix",
