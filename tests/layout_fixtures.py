@@ -198,3 +198,55 @@ def write_easymocap_folder(root: Path, cameras=("01", "02"), n: int = 4, images:
         else:
             write_video(root / "videos" / f"{cam.name}.avi", n)
     return cams
+
+
+def write_qca(path: Path, cams: list[Camera]) -> Path:
+    """A Qualisys .qca.txt of ``cams`` (no lens distortion): intrinsics in 1/64 pixel, centres
+    in mm, rotations in Qualisys's camera frame (y and z opposite to OpenCV's)."""
+    rows = []
+    for cam in cams:
+        w, h = cam.size
+        m = np.diag([1.0, -1.0, -1.0]) @ cam.R
+        rot = " ".join(f'r{i + 1}{j + 1}="{float(m[i, j])!r}"' for i in range(3) for j in range(3))
+        x, y, z = (float(v) for v in cam.center)
+        fu, fv, cu, cv = (
+            64 * float(v) for v in (cam.K[0, 0], cam.K[1, 1], cam.K[0, 2], cam.K[1, 2])
+        )
+        rows.append(
+            f'<camera active="1" serial="{cam.name}" viewrotation="0">'
+            f'<fov_video left="0" top="0" right="{w - 1}" bottom="{h - 1}"/>'
+            f'<transform x="{x!r}" y="{y!r}" z="{z!r}" {rot}/>'
+            f'<intrinsic focalLengthU="{fu!r}" focalLengthV="{fv!r}" '
+            f'centerPointU="{cu!r}" centerPointV="{cv!r}" '
+            'radialDistortion1="0" radialDistortion2="0" radialDistortion3="0" '
+            'tangentalDistortion1="0" tangentalDistortion2="0"/></camera>'
+        )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(
+        "<?xml version='1.0' encoding='ASCII'?>\n<calibration><cameras>\n"
+        + "\n".join(rows)
+        + "\n</cameras></calibration>\n"
+    )
+    return path
+
+
+def write_pose2sim_session(
+    root: Path,
+    cameras=("cam_01", "cam_02", "cam_03"),
+    videos=("cam01.avi", "cam02.avi", "cam03.avi"),
+    trial: str = "balancing",
+    n: int = 3,
+    sizes: dict[str, tuple[int, int]] | None = None,
+    qca: bool = False,
+) -> list[Camera]:
+    """A Pose2Sim session: ``calibration/Calib.toml`` (metres) or ``calibration/Calib.qca.txt``
+    and ``<trial>/videos/<video>``; ``sizes`` overrides a video's (width, height)."""
+    cams = rig(cameras)
+    if qca:
+        write_qca(root / "calibration" / "Calib.qca.txt", cams)
+    else:
+        write_calibration_toml(root / "calibration" / "Calib.toml", cams, length_unit_mm=1000.0)
+    for video in videos:
+        size = (sizes or {}).get(video, SIZE)
+        write_video(root / trial / "videos" / video, n, size=size)
+    return cams

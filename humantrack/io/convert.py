@@ -55,7 +55,8 @@ def detect_format(src: str | Path) -> str:
     raise SequenceError(
         "cannot tell the layout: expected sequence.toml (humantrack), Image_Data/ and "
         "Calibration_Data/ (a HumanEva subject folder), intri.yml and extri.yml (EasyMocap) or "
-        "a calibration TOML (anipose, Pose2Sim)",
+        "a calibration TOML or Qualisys .qca.txt (anipose, Pose2Sim; for a Pose2Sim trial, in "
+        "the session's calibration/ folder)",
         path=src,
     )
 

@@ -9,6 +9,7 @@ writes one out in our folder format.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
@@ -18,8 +19,23 @@ from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
 from humantrack.errors import SequenceError
 from humantrack.io.sequence import FrameSource, SequenceInfo, StreamedViews
+from humantrack.progress import LOGGER_NAME
 
-__all__ = ["ClippedSource", "ForeignSequence", "check_frame_counts", "check_sizes"]
+__all__ = [
+    "CODEC_BLOCK",
+    "ClippedSource",
+    "ForeignSequence",
+    "check_frame_counts",
+    "check_sizes",
+    "fit_sizes",
+]
+
+#: Side of a video codec's macroblock (H.264, MPEG-4), pixels: an encoder pads the frame to a
+#: multiple of it and a decoder crops the padding off, so a video and a calibration of the same
+#: camera can disagree by less than one block.
+CODEC_BLOCK = 16
+
+log = logging.getLogger(LOGGER_NAME)
 
 
 class ClippedSource:
@@ -99,12 +115,86 @@ def check_sizes(cameras: list[Camera], sources: Mapping[str, Source]) -> None:
         src = sources[cam.name]
         found = src.size()
         if tuple(found) != tuple(cam.size):
-            raise SequenceError(
-                f"frames are {found[0]}x{found[1]} but the calibration says "
-                f"{cam.size[0]}x{cam.size[1]}",
-                path=src.path,
-                camera=cam.name,
+            raise _size_error(cam, found, src.path)
+
+
+def _size_error(cam: Camera, found: tuple[int, int], path: Path, extra: str = "") -> SequenceError:
+    return SequenceError(
+        f"frames are {found[0]}x{found[1]} but the calibration says "
+        f"{cam.size[0]}x{cam.size[1]}{extra}",
+        path=path,
+        camera=cam.name,
+    )
+
+
+def fit_sizes(
+    cameras: list[Camera], sizes: Mapping[str, tuple[int, int]], paths: Mapping[str, Path]
+) -> tuple[list[Camera], list[str]]:
+    """Accept frames up to one codec block narrower or shorter than calibrated.
+
+    A camera whose frames lack fewer than :data:`CODEC_BLOCK` columns and fewer than
+    :data:`CODEC_BLOCK` rows of its calibrated size is taken to have been cropped on the right
+    and at the bottom, where a decoder removes an encoder's padding: the principal point and
+    focal lengths are kept, and the camera gets the frames' size. Each such camera is logged as
+    a warning saying how many columns and rows are missing and where the principal point is.
+
+    Parameters
+    ----------
+    cameras : list of Camera
+    sizes : dict of str to (width, height)
+        The frames' size per camera.
+    paths : dict of str to Path
+        The frames' file or folder per camera, for messages.
+
+    Returns
+    -------
+    cameras : list of Camera
+        With the frames' sizes.
+    notes : list of str
+        One sentence per camera whose size was changed.
+
+    Raises
+    ------
+    SequenceError
+        Frames larger than calibrated, or smaller by :data:`CODEC_BLOCK` pixels or more, naming
+        the camera, its file and both sizes.
+    """
+    out, notes = [], []
+    for cam in cameras:
+        found = (int(sizes[cam.name][0]), int(sizes[cam.name][1]))
+        if found == tuple(cam.size):
+            out.append(cam)
+            continue
+        cols, rows = cam.size[0] - found[0], cam.size[1] - found[1]
+        if cols < 0 or rows < 0:
+            raise _size_error(cam, found, paths[cam.name], ": the frames are larger")
+        if cols >= CODEC_BLOCK or rows >= CODEC_BLOCK:
+            raise _size_error(
+                cam,
+                found,
+                paths[cam.name],
+                f": {cols} columns and {rows} rows are missing, and only fewer than "
+                f"{CODEC_BLOCK} (one codec block, a decoder's cropping) are accepted",
             )
+        missing = " and ".join(
+            part
+            for part, n in (
+                (f"{cols} columns on the right", cols),
+                (f"{rows} rows at the bottom", rows),
+            )
+            if n
+        )
+        note = (
+            f"camera {cam.name}: frames are {found[0]}x{found[1]}, the calibration says "
+            f"{cam.size[0]}x{cam.size[1]}; assuming the {missing} were cropped off (less than "
+            f"one {CODEC_BLOCK}-pixel codec block), so the principal point stays at "
+            f"({cam.K[0, 2]:.2f}, {cam.K[1, 2]:.2f}) px and the camera is used at "
+            f"{found[0]}x{found[1]}"
+        )
+        log.warning("%s (%s)", note, paths[cam.name])
+        notes.append(note)
+        out.append(Camera(cam.name, found, cam.K, cam.dist, cam.R, cam.t))
+    return out, notes
 
 
 def check_frame_counts(counts: Mapping[str, int], paths: Mapping[str, Path]) -> int:

@@ -1,39 +1,46 @@
 """Read the folders peers' users already have: per-camera videos or image folders with an
-anipose / Pose2Sim / FreeMoCap calibration TOML, or EasyMocap's ``intri.yml`` / ``extri.yml``.
+anipose / Pose2Sim / FreeMoCap calibration TOML or a Qualisys ``.qca.txt``, or EasyMocap's
+``intri.yml`` / ``extri.yml``.
 
 Layouts looked for (docs/other-layouts.md):
 
-* calibration: ``calibration.toml``, ``calibration/*.toml`` or a single ``*.toml`` in the folder
-  (anipose, Pose2Sim ``Calib_*.toml``); or ``intri.yml`` + ``extri.yml`` (EasyMocap, OpenCV
+* calibration: ``calibration.toml``, else in ``calibration/``, the folder itself or, for a
+  Pose2Sim trial inside its session, the parent's ``calibration/`` (the first of these holding
+  one): a single ``*.toml`` (anipose, Pose2Sim ``Calib_*.toml``), else a single Qualisys
+  ``*.qca.txt`` (:func:`humantrack.camera.read_qca`; when both are there the TOML is used, as
+  Pose2Sim triangulates with it); or ``intri.yml`` + ``extri.yml`` (EasyMocap, OpenCV
   FileStorage YAML: ``K_<cam>``, ``dist_<cam>``, ``R_<cam>`` Rodrigues or ``Rot_<cam>``,
   ``T_<cam>``);
-* frames: in ``videos-raw/``, ``videos/``, ``video/``, ``images/`` or the folder itself, one
-  video (``.avi .mp4 .mkv .mov``) or image folder per camera, matched to a camera by name: the
-  file stem equals the name, or ends with it after ``cam``, ``-`` or ``_`` (anipose's
-  ``vid-camA.avi`` for camera ``A``).
+* frames: one video or image folder per camera, paired with the cameras by name or else in
+  sorted order (:mod:`humantrack.io.peer_frames`);
+* sizes: frames up to 15 pixels narrower or shorter than calibrated are taken as cropped on the
+  right and bottom (:func:`humantrack.io.multiview.fit_sizes`), with a warning.
 
-Lengths: ``length_unit_mm`` gives the file's translation unit (1 for mm, 1000 for metres); with
+Lengths: ``length_unit_mm`` gives the TOML's translation unit (1 for mm, 1000 for metres); with
 ``"auto"``, translations are taken as metres when every camera lies within 100 units of the
-others (a rig 2-10 m across), and as millimetres otherwise; the choice is recorded in the
-sequence's ``[source]``.
+others (a rig 2-10 m across), and as millimetres otherwise; a ``.qca.txt`` is always mm. The
+choice, the pairing and any size notes are recorded in the sequence's ``[source]``.
 """
 
 from __future__ import annotations
 
-import re
+import logging
 from itertools import combinations
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from humantrack.camera import Camera, read_calibration_toml, rodrigues_to_matrix
+from humantrack.camera import Camera, read_calibration_toml, read_qca, rodrigues_to_matrix
 from humantrack.errors import CalibrationError, SequenceError
-from humantrack.io.multiview import ForeignSequence, check_frame_counts, check_sizes
-from humantrack.io.sequence import IMAGE_EXTENSIONS, VIDEO_EXTENSIONS, FrameSource, SequenceInfo
+from humantrack.io.multiview import ForeignSequence, check_frame_counts, fit_sizes
+from humantrack.io.peer_frames import match_sources, pair_sources, pairing_note
+from humantrack.io.sequence import FrameSource, SequenceInfo
+from humantrack.progress import LOGGER_NAME
 
 __all__ = [
     "AUTO_METRES_BELOW",
+    "QCA_SUFFIXES",
     "read_easymocap_calibration",
     "find_calibration",
     "match_sources",
@@ -42,7 +49,10 @@ __all__ = [
 ]
 
 AUTO_METRES_BELOW = 100.0
-_FRAME_DIRS = ("videos-raw", "videos", "video", "images", ".")
+#: File names read as Qualisys calibration exports.
+QCA_SUFFIXES = (".qca.txt", ".qca")
+
+log = logging.getLogger(LOGGER_NAME)
 
 
 def _node_matrix(fs: cv2.FileStorage, key: str, path: Path, camera: str) -> np.ndarray | None:
@@ -169,93 +179,50 @@ def read_easymocap_calibration(
         fe.release()
 
 
+def _calibration_files(where: Path) -> tuple[list[Path], list[Path]]:
+    """The TOML and Qualisys calibration files directly in ``where``."""
+    if not where.is_dir():
+        return [], []
+    tomls = [p for p in sorted(where.glob("*.toml")) if p.name != "sequence.toml"]
+    qcas = [p for p in sorted(where.iterdir()) if p.is_file() and _is_qca(p)]
+    return tomls, qcas
+
+
+def _is_qca(path: Path) -> bool:
+    return path.name.lower().endswith(QCA_SUFFIXES)
+
+
+def _one_of(found: list[Path], where: Path) -> Path | None:
+    if len(found) > 1:
+        raise CalibrationError(
+            f"several calibration files, keep one: {', '.join(p.name for p in found)}",
+            path=where,
+        )
+    return found[0] if found else None
+
+
 def find_calibration(folder: Path) -> Path:
-    """The calibration TOML of a peer folder (see the module notes)."""
-    for candidate in (folder / "calibration.toml",):
-        if candidate.is_file():
-            return candidate
-    for where in (folder / "calibration", folder):
-        found = sorted(where.glob("*.toml")) if where.is_dir() else []
-        found = [p for p in found if p.name != "sequence.toml"]
-        if len(found) == 1:
-            return found[0]
-        if len(found) > 1:
-            raise CalibrationError(
-                f"several calibration files, keep one: {', '.join(p.name for p in found)}",
-                path=where,
-            )
+    """The calibration of a peer folder (see the module notes): a TOML, else a Qualisys
+    ``.qca.txt``, in the folder, its ``calibration/``, or its parent's ``calibration/`` (a
+    Pose2Sim trial inside its session)."""
+    if (folder / "calibration.toml").is_file():
+        return folder / "calibration.toml"
+    for where in (folder / "calibration", folder, folder.parent / "calibration"):
+        tomls, qcas = _calibration_files(where)
+        chosen = _one_of(tomls, where) or _one_of(qcas, where)
+        if chosen is not None:
+            if tomls and qcas:
+                log.info(
+                    "calibration %s chosen over %s (Pose2Sim triangulates with its TOML)",
+                    chosen.name,
+                    ", ".join(p.name for p in qcas),
+                )
+            return chosen
     raise CalibrationError(
-        "no calibration: expected calibration.toml, calibration/*.toml, or intri.yml and extri.yml",
+        "no calibration: expected calibration.toml, calibration/*.toml or calibration/*.qca.txt "
+        "(here or, for a Pose2Sim trial, in the session folder above), or intri.yml and extri.yml",
         path=folder,
     )
-
-
-def _candidates(folder: Path) -> list[Path]:
-    out = []
-    for sub in _FRAME_DIRS:
-        d = folder / sub if sub != "." else folder
-        if not d.is_dir():
-            continue
-        for p in sorted(d.iterdir()):
-            if p.is_file() and p.suffix.lower() in VIDEO_EXTENSIONS:
-                out.append(p)
-            elif p.is_dir() and any(
-                q.suffix.lower() in IMAGE_EXTENSIONS for q in p.iterdir() if q.is_file()
-            ):
-                out.append(p)
-        if out:
-            return out
-    return out
-
-
-def _matches(stem: str, name: str) -> bool:
-    if stem == name:
-        return True
-    return re.search(rf"(cam|[-_ ]){re.escape(name)}$", stem, flags=re.IGNORECASE) is not None
-
-
-def match_sources(folder: Path, names: list[str]) -> dict[str, Path]:
-    """Map each camera name to its video or image folder under ``folder``.
-
-    Raises
-    ------
-    SequenceError
-        A camera has no frames or several candidates, or frames match no camera of the
-        calibration (naming them and the calibration's cameras).
-    """
-    candidates = _candidates(folder)
-    if not candidates:
-        raise SequenceError(f"no videos or image folders in {', '.join(_FRAME_DIRS)}", path=folder)
-    found: dict[str, Path] = {}
-    for name in names:
-        exact = [p for p in candidates if p.stem == name]
-        hits = exact or [p for p in candidates if _matches(p.stem, name)]
-        if len(hits) > 1:
-            raise SequenceError(
-                f"several frame sources match camera {name}: "
-                f"{', '.join(p.name for p in hits)}; keep one",
-                path=folder,
-                camera=name,
-            )
-        if hits:
-            found[name] = hits[0]
-    unused = [p for p in candidates if p not in found.values()]
-    if unused:
-        raise SequenceError(
-            f"{unused[0].name} matches no camera of the calibration (cameras: "
-            f"{', '.join(names)}): the calibration is missing this camera, or rename the file to "
-            "the camera's name",
-            path=unused[0],
-        )
-    missing = [n for n in names if n not in found]
-    if missing:
-        raise SequenceError(
-            f"no video or image folder for camera {missing[0]} (expected e.g. "
-            f"videos/{missing[0]}.avi or images/{missing[0]}/)",
-            path=folder,
-            camera=missing[0],
-        )
-    return found
 
 
 def _max_spread(cams: list[Camera]) -> float:
@@ -288,14 +255,21 @@ def open_peer_folder(
     fps: float = 60.0,
     name: str | None = None,
 ) -> ForeignSequence:
-    """Open a peer folder (anipose / Pose2Sim / FreeMoCap TOML or EasyMocap YAML) as a sequence.
+    """Open a peer folder (anipose / Pose2Sim / FreeMoCap TOML, a Qualisys ``.qca.txt``, or
+    EasyMocap YAML) as a sequence.
+
+    Cameras whose frames are a little smaller than calibrated get the frames' size (see the
+    module notes); ``info.source`` records the calibration file, the length unit
+    (``length_unit``, ``length_unit_mm``), how frames were paired with cameras (``pairing``)
+    and any size changes (``sizes``).
 
     Parameters
     ----------
     folder : str or Path
     fmt : {"auto", "anipose", "easymocap"}
     length_unit_mm : float or "auto"
-        The calibration's translation unit in mm, or ``"auto"`` (see the module notes).
+        The TOML's translation unit in mm, or ``"auto"`` (see the module notes); a
+        ``.qca.txt`` is always mm (another value than 1 is refused).
     fps : float
         Frame rate when the frames are images (videos give their own).
     name : str, optional
@@ -317,30 +291,28 @@ def open_peer_folder(
             names = _names(fs, intri)
         finally:
             fs.release()
-        where = match_sources(folder, names)
+        where, how = pair_sources(folder, names)
         sizes = {n: FrameSource(p, n).size() for n, p in where.items()}
         cams = read_easymocap_calibration(intri, extri, sizes, length_unit_mm=1.0)
         calib = extri
     elif fmt == "anipose":
         calib = find_calibration(folder)
-        cams = read_calibration_toml(calib)
-        where = match_sources(folder, [c.name for c in cams])
+        if _is_qca(calib):
+            cams = read_qca(calib)
+        else:
+            cams = read_calibration_toml(calib)
+        where, how = pair_sources(folder, [c.name for c in cams])
     else:
         raise SequenceError(
             "not a known layout: expected calibration.toml (anipose, Pose2Sim), or intri.yml "
             "and extri.yml (EasyMocap)",
             path=folder,
         )
-    if length_unit_mm == "auto":
-        spread = _max_spread(cams)
-        unit = 1000.0 if 0 < spread < AUTO_METRES_BELOW else 1.0
-        unit_note = f"{'m' if unit == 1000 else 'mm'} (auto: cameras at most {spread:.4g} apart)"
-    else:
-        unit = float(length_unit_mm)
-        unit_note = f"{unit:g} mm per unit (given)"
+    unit, unit_note = _length_unit(cams, calib, length_unit_mm)
     cams = _with_unit(cams, unit)
+    sizes = {c.name: FrameSource(where[c.name], c.name).size() for c in cams}
+    cams, size_notes = fit_sizes(cams, sizes, where)
     sources = {c.name: FrameSource(where[c.name], c.name, tuple(c.size)) for c in cams}
-    check_sizes(cams, sources)
     n = check_frame_counts(
         {c: s.n_frames for c, s in sources.items()}, {c: s.path for c, s in sources.items()}
     )
@@ -348,6 +320,31 @@ def open_peer_folder(
         cap = cv2.VideoCapture(str(next(s.path for s in sources.values() if s.kind == "video")))
         fps = cap.get(cv2.CAP_PROP_FPS) or fps
         cap.release()
-    source = {"format": fmt, "calibration": str(calib), "length_unit": unit_note}
+    source = {
+        "format": fmt,
+        "calibration": str(calib),
+        "length_unit": unit_note,
+        "length_unit_mm": unit,
+        "pairing": pairing_note(where, how),
+    }
+    if size_notes:
+        source["sizes"] = "; ".join(size_notes)
     info = SequenceInfo(name or folder.name, float(fps), n, tuple(c.name for c in cams), source)
     return ForeignSequence(folder, info, cams, sources)
+
+
+def _length_unit(cams: list[Camera], calib: Path, given: float | str) -> tuple[float, str]:
+    """The calibration's translation unit in mm and a note on how it was chosen."""
+    if _is_qca(calib):
+        if given not in ("auto", 1.0):
+            raise CalibrationError(
+                f"a Qualisys calibration is in millimetres; a length unit of {given:g} mm "
+                "does not apply to it",
+                path=calib,
+            )
+        return 1.0, "mm (Qualisys .qca.txt)"
+    if given == "auto":
+        spread = _max_spread(cams)
+        unit = 1000.0 if 0 < spread < AUTO_METRES_BELOW else 1.0
+        return unit, f"{'m' if unit == 1000 else 'mm'} (auto: cameras at most {spread:.4g} apart)"
+    return float(given), f"{float(given):g} mm per unit (given)"
