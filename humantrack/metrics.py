@@ -4,8 +4,10 @@ Silhouette quality
     :func:`segmentation_scores`: pixel precision, recall and F-measure of a mask.
 Shadow detection
     :func:`shadow_rates`: shadow detection rate eta and discrimination rate xi of Prati et al.
-Pose (to come)
-    The HumanEva 3-D (mm) and 2-D (px) marker errors will join this module.
+Pose
+    :func:`pose_error_3d`, :func:`pose_error_2d`: the HumanEva marker errors against ground truth;
+    :func:`marker_agreement`: agreement with a peer's estimate of the same markers, raw and with
+    each marker's constant offset removed.
 
 Every score also carries its pixel counts, so a sequence's score is computed from counts summed
 over frames (``from_counts``), not by averaging per-frame ratios.
@@ -32,6 +34,8 @@ __all__ = [
     "pose_error_3d",
     "pose_error_2d",
     "sequence_error",
+    "MarkerAgreement",
+    "marker_agreement",
 ]
 
 
@@ -311,3 +315,76 @@ def sequence_error(per_frame: np.ndarray) -> tuple[float, float]:
     if arr.ndim != 1 or arr.size == 0:
         raise ValueError(f"per_frame: expected a non-empty (T,) array, got shape {arr.shape}")
     return float(arr.mean()), float(arr.std())
+
+
+@dataclass(frozen=True)
+class MarkerAgreement:
+    """Distances between two estimates of the same markers, raw and offset-removed.
+
+    Attributes
+    ----------
+    raw : (T, M) ndarray
+        ``|reference - estimate|`` per frame and marker, mm; NaN where either is missing.
+    offset : (M, 3) ndarray
+        Each marker's constant offset: the mean of ``reference - estimate`` over the frames
+        where both exist (NaN for a marker never seen by both).
+    aligned : (T, M) ndarray
+        ``|reference - offset - estimate|``: what remains once the constant offset is removed
+        (two systems placing a joint differently, e.g. a detector's hip against a joint centre,
+        differ by about a constant).
+    """
+
+    raw: np.ndarray
+    offset: np.ndarray
+    aligned: np.ndarray
+
+    @staticmethod
+    def _mean(values: np.ndarray, axis: int) -> np.ndarray:
+        seen = np.isfinite(values)
+        total = np.where(seen, values, 0.0).sum(axis=axis)
+        count = seen.sum(axis=axis)
+        out = np.full(total.shape, np.nan)
+        np.divide(total, count, out=out, where=count > 0)
+        return out
+
+    def per_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """(raw, aligned) mean over the markers present in each frame, (T,) each."""
+        return self._mean(self.raw, 1), self._mean(self.aligned, 1)
+
+    def per_marker(self) -> tuple[np.ndarray, np.ndarray]:
+        """(raw, aligned) mean over the frames where each marker is present, (M,) each."""
+        return self._mean(self.raw, 0), self._mean(self.aligned, 0)
+
+    def frames_seen(self) -> np.ndarray:
+        """Frames where each marker is present in both, (M,) int."""
+        return np.isfinite(self.raw).sum(axis=0)
+
+
+def marker_agreement(estimate: np.ndarray, reference: np.ndarray) -> MarkerAgreement:
+    """Agreement of an estimate with a reference of the same markers (NaN = missing).
+
+    Parameters
+    ----------
+    estimate, reference : (T, M, 3) ndarray
+        The same frames and markers, mm.
+
+    Returns
+    -------
+    MarkerAgreement
+        A reference equal to the estimate shifted by a constant per marker gives the shift's
+        length as ``raw`` and 0 as ``aligned``.
+    """
+    a = _markers("estimate", estimate, 3)
+    b = _markers("reference", reference, 3)
+    if a.shape != b.shape:
+        raise ValueError(f"estimate and reference: shapes differ, {a.shape} and {b.shape}")
+    diff = b - a  # (T, M, 3)
+    seen = np.all(np.isfinite(diff), axis=2)
+    count = seen.sum(axis=0)
+    total = np.where(seen[:, :, None], diff, 0.0).sum(axis=0)
+    offset = np.full(total.shape, np.nan)
+    np.divide(total, count[:, None], out=offset, where=count[:, None] > 0)
+    raw = np.where(seen, np.linalg.norm(np.where(seen[:, :, None], diff, 0.0), axis=2), np.nan)
+    rest = np.where(seen[:, :, None], diff - np.nan_to_num(offset)[None], 0.0)
+    aligned = np.where(seen, np.linalg.norm(rest, axis=2), np.nan)
+    return MarkerAgreement(raw, offset, aligned)
