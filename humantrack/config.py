@@ -125,6 +125,9 @@ class OutputSettings:
     log_level : str
         ``"debug"``, ``"info"`` or ``"warning"``; the log file ``track.log`` always gets
         ``"debug"``.
+    trc_axes : str
+        Axes of ``joints.trc`` (mm either way): ``"y_up"``, OpenSim's convention as Pose2Sim
+        writes it, TRC (X, Y, Z) = world (y, z, x); or ``"z_up"``, the world's axes.
     """
 
     record: bool = True
@@ -137,6 +140,7 @@ class OutputSettings:
     checkpoint_every: int = 1
     recording_part_frames: int = 200
     log_level: str = "info"
+    trc_axes: str = "y_up"
 
 
 @dataclass(frozen=True)
@@ -175,6 +179,7 @@ _LIMITS: dict[str, tuple[float | None, float | None] | tuple[str, ...]] = {
     "output.checkpoint_every": (1, None),
     "output.recording_part_frames": (0, None),
     "output.log_level": ("debug", "info", "warning"),
+    "output.trc_axes": ("y_up", "z_up"),
     "tracker.sigma": (0.0, None),
     "silhouette.background.components": (1, None),
     "silhouette.background.min_variance": (0.0, None),

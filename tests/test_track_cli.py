@@ -11,6 +11,8 @@ from track_helpers import FRAMES, TINY, small_sequence
 
 from humantrack.body.layout import DOF_NAMES, MARKER_NAMES
 from humantrack.cli import main
+from humantrack.config import ConfigError
+from humantrack.io.reference import read_trc
 from humantrack.io.tables import read_joints_csv, read_states_csv
 
 
@@ -75,8 +77,32 @@ def test_trc_header_is_opensims(run):
     rows = [line.split("\t") for line in lines[6:]]
     assert len(rows) == FRAMES and all(len(r) == 2 + 45 for r in rows)
     joints = pd.read_csv(out / "joints.csv")
-    assert float(rows[1][2]) == pytest.approx(joints["pelvis_x"][1])
+    # Y up, as OpenSim and Pose2Sim: TRC (X, Y, Z) = world (y, z, x), in mm.
+    assert [float(v) for v in rows[1][2:5]] == pytest.approx(
+        [joints["pelvis_y"][1], joints["pelvis_z"][1], joints["pelvis_x"][1]]
+    )
+    assert float(rows[1][3]) > 500  # the pelvis is up, on the TRC's Y axis
     assert float(rows[1][1]) == pytest.approx(1 / 60, abs=1e-6)
+    back = read_trc(out / "joints.trc")  # our reader undoes the axes
+    assert back.names == MARKER_NAMES and back.rate == 60.0
+    np.testing.assert_allclose(back.points, read_joints_csv(out / "joints.csv")[1], atol=1e-4)
+
+
+def test_trc_can_keep_z_up(run, tmp_path):
+    _, out = run
+    from humantrack.config import load_config, parse_override
+    from humantrack.pipeline.tables import write_trc
+
+    config = load_config(None, [parse_override("output.trc_axes=z_up")])
+    write_trc(tmp_path / "z.trc", out / "joints.csv", 60.0, axes=config.output.trc_axes)
+    rows = (tmp_path / "z.trc").read_text().splitlines()[6:]
+    joints = pd.read_csv(out / "joints.csv")
+    assert [float(v) for v in rows[0].split("\t")[2:5]] == pytest.approx(
+        [joints["pelvis_x"][0], joints["pelvis_y"][0], joints["pelvis_z"][0]]
+    )
+    with pytest.raises(ConfigError, match="expected one of y_up, z_up, found 'x_up'") as e:
+        load_config(None, [parse_override("output.trc_axes=x_up")])
+    assert e.value.field == "output.trc_axes"
 
 
 def test_evaluate_recomputes_the_same_metrics(run, capsys):

@@ -442,7 +442,7 @@ def _fit_body(tracker: BodyTracker, masks: list[np.ndarray], out: Path) -> None:
 
 def _finish(out: Path, seq, config, n: int, fp: str, with_truth: bool) -> float | None:
     """After the last frame: the TRC, the run info; returns the mean 3-D error."""
-    write_trc(out / "joints.trc", out / "joints.csv", seq.info.fps)
+    write_trc(out / "joints.trc", out / "joints.csv", seq.info.fps, axes=config.output.trc_axes)
     _write_run_info(out, seq, config, n, fp, n)
     if not with_truth:
         return None

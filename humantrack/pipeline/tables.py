@@ -21,7 +21,9 @@ Tables of a run folder
 ``metrics.csv`` (with ground truth)
     ``frame``, ``error_3d_mm`` (HumanEva mean marker distance) and ``error_2d_px_<cam>``.
 ``joints.trc``
-    The joints in OpenSim's TRC format (:func:`write_trc`), written when the run completes.
+    The joints in OpenSim's TRC format (:func:`write_trc`), written when the run completes: mm,
+    Y up by default (TRC (X, Y, Z) = world (y, z, x), as Pose2Sim writes it), or the world's z up
+    with ``output.trc_axes = "z_up"``.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from humantrack.io.tables import joint_columns
 
 __all__ = [
     "JOINT_DECIMALS",
+    "TRC_AXES",
     "AppendingCsv",
     "RunTables",
     "metrics_columns",
@@ -171,18 +174,38 @@ class RunTables:
             table.close()
 
 
+#: Axis orders of a TRC file: which world axes (0 x, 1 y, 2 z) its X, Y, Z columns hold.
+TRC_AXES: dict[str, tuple[int, int, int]] = {"y_up": (1, 2, 0), "z_up": (0, 1, 2)}
+
+
 def write_trc(
-    trc_path: str | Path, joints_csv: str | Path, fps: float, names: Sequence[str] = MARKER_NAMES
+    trc_path: str | Path,
+    joints_csv: str | Path,
+    fps: float,
+    names: Sequence[str] = MARKER_NAMES,
+    axes: str = "y_up",
 ) -> int:
     """Write the joints of ``joints_csv`` (mm, world z up) as an OpenSim TRC file, atomically.
 
     The header is OpenSim's: ``PathFileType 4 (X/Y/Z)``, then ``DataRate, CameraRate, NumFrames,
-    NumMarkers, Units, OrigDataRate, OrigDataStartFrame, OrigNumFrames``, the marker names over
-    ``X<i> Y<i> Z<i>`` column labels, and one row per frame: ``Frame#`` (1-based), ``Time`` (s)
-    and the coordinates. The file is streamed from the CSV; returns the number of frames.
-    Coordinates stay in the world frame (z up); OpenSim models are y up, so rotate by -90
-    degrees about x when importing if your model needs it.
+    NumMarkers, Units, OrigDataRate, OrigDataStartFrame, OrigNumFrames`` (``Units`` is ``mm``),
+    the marker names over ``X<i> Y<i> Z<i>`` column labels, and one row per frame: ``Frame#``
+    (1-based: frame ``f`` of the run is ``Frame# f + 1``), ``Time`` (``f / fps``, s) and the
+    coordinates in mm. The file is streamed from the CSV; returns the number of frames.
+
+    Parameters
+    ----------
+    trc_path, joints_csv : str or Path
+    fps : float
+    names : sequence of str
+        The markers, in the CSV's order.
+    axes : {"y_up", "z_up"}
+        ``"y_up"`` (OpenSim's convention, as Pose2Sim writes it): TRC (X, Y, Z) = world
+        (y, z, x), a rotation of the axes, so Y is up. ``"z_up"``: the world axes unchanged.
     """
+    if axes not in TRC_AXES:
+        raise ValueError(f"axes: expected one of {', '.join(TRC_AXES)}, got {axes!r}")
+    order = TRC_AXES[axes]
     trc_path, joints_csv = Path(trc_path), Path(joints_csv)
     columns = joint_columns(tuple(names))
     with open(joints_csv, encoding="utf-8") as fh:
@@ -195,7 +218,9 @@ def write_trc(
             if len(cells) != len(columns) + 1:
                 raise InputError("incomplete row", path=joints_csv, frame=len(rows))
             frame = int(cells[0])
-            rows.append(f"{frame + 1}\t{frame / fps:.6f}\t" + "\t".join(cells[1:]))
+            xyz = cells[1 : len(columns) + 1]
+            coords = [xyz[3 * m + a] for m in range(len(names)) for a in order]
+            rows.append(f"{frame + 1}\t{frame / fps:.6f}\t" + "\t".join(coords))
     n = len(rows)
     start = rows[0].split("\t", 1)[0] if rows else "1"
     lines = [
