@@ -248,6 +248,16 @@ def _add_evaluate(sub) -> None:
     )
     ev.add_argument("run", type=Path, metavar="RUN_DIR", help="a folder written by `track`")
     ev.add_argument("--no-write", action="store_true", help="print only; keep metrics.csv")
+    ev.add_argument(
+        "--reference",
+        type=Path,
+        default=None,
+        metavar="PEER",
+        help="instead of the ground truth, compare with a peer's 3-D keypoints (a Pose2Sim .trc, "
+        "an anipose .csv, or a trial folder with one in pose-3d/): agreement per marker and frame, "
+        "raw and with each marker's constant offset removed, into reference_*.csv and "
+        "reference.rrd; the peer is another estimate, not ground truth",
+    )
 
 
 def _frame_range(text: str) -> tuple[int, int | None]:
@@ -445,6 +455,11 @@ def _track(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace) -> int:
     from humantrack.jobs.track import evaluate_run
 
+    if args.reference is not None:
+        from humantrack.jobs.reference import compare_with_reference
+
+        print(compare_with_reference(args.run, args.reference, write=not args.no_write).summary)
+        return 0
     result = evaluate_run(args.run, write=not args.no_write)
     print(result.summary)
     return 0
