@@ -4,6 +4,7 @@ map, and `humantrack evaluate RUN --reference PEER`."""
 from __future__ import annotations
 
 import tomllib
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -246,6 +247,15 @@ def test_evaluate_a_run_against_itself_shifted(tmp_path, capsys, rng):
     ]
     info = tomllib.loads((run / "run.toml").read_text())
     assert info["fingerprint"] == "abc123"
+    # A keypoint the peer never triangulated: no frames, no numbers, the others unaffected.
+    table[["elbow_l_x", "elbow_l_y", "elbow_l_z"]] = np.nan
+    table.to_csv(tmp_path / "holes.csv", index=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        holes = compare_with_reference(run, tmp_path / "holes.csv", write=False).markers
+    row = holes.set_index("marker").loc["elbow_l"]
+    assert row["frames"] == 0 and np.isnan(row["raw_mean_mm"]) and np.isnan(row["offset_mm"])
+    np.testing.assert_allclose(holes["offset_removed_max_mm"].dropna(), 0.0, atol=1e-6)
 
 
 def test_evaluate_refuses_another_rate(tmp_path, capsys):

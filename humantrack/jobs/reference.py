@@ -85,13 +85,28 @@ def _sequence_unit_and_cameras(info: dict) -> tuple[float, str, list[Camera]]:
     unit, how = 1.0, "mm (the sequence does not say otherwise)"
     seq_toml = root / "sequence.toml"
     if seq_toml.is_file():
-        source = tomllib.loads(seq_toml.read_text(encoding="utf-8")).get("source", {})
+        try:
+            source = tomllib.loads(seq_toml.read_text(encoding="utf-8")).get("source", {})
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise InputError(f"cannot parse as TOML: {exc}", path=seq_toml) from None
         if isinstance(source.get("length_unit_mm"), int | float):
             unit = float(source["length_unit_mm"])
             how = f"{unit:g} mm per unit (the sequence's calibration)"
     calib = root / "calibration.toml"
     cameras = read_calibration_toml(calib) if calib.is_file() else []
     return unit, how, cameras
+
+
+def _nan_stat(stat, values) -> float:
+    """``stat`` of the finite values (NaN when there are none), without NumPy's warnings."""
+    values = np.asarray(values, dtype=np.float64)
+    finite = values[np.isfinite(values)]
+    return float(stat(finite)) if finite.size else float("nan")
+
+
+def _per_column(stat, values: np.ndarray) -> np.ndarray:
+    """:func:`_nan_stat` of every column of a (T, M) array, (M,)."""
+    return np.array([_nan_stat(stat, values[:, k]) for k in range(values.shape[1])])
 
 
 def _tables(frames, sources, names, agreement) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -103,14 +118,14 @@ def _tables(frames, sources, names, agreement) -> tuple[pd.DataFrame, pd.DataFra
             "reference": ["+".join(sources[m]) for m in names],
             "frames": agreement.frames_seen(),
             "raw_mean_mm": raw_m,
-            "raw_median_mm": np.nanmedian(agreement.raw, axis=0),
-            "raw_max_mm": np.nanmax(agreement.raw, axis=0),
+            "raw_median_mm": _per_column(np.median, agreement.raw),
+            "raw_max_mm": _per_column(np.max, agreement.raw),
             "offset_x_mm": offset[:, 0],
             "offset_y_mm": offset[:, 1],
             "offset_z_mm": offset[:, 2],
             "offset_mm": np.linalg.norm(offset, axis=1),
             "offset_removed_mean_mm": aligned_m,
-            "offset_removed_max_mm": np.nanmax(agreement.aligned, axis=0),
+            "offset_removed_max_mm": _per_column(np.max, agreement.aligned),
         }
     )
     raw_f, aligned_f = agreement.per_frame()
@@ -122,21 +137,20 @@ def _tables(frames, sources, names, agreement) -> tuple[pd.DataFrame, pd.DataFra
 
 
 def _summary(run, peer, note, markers, frames_table, missing, extra) -> str:
+    w = max(12, *(len(r) + 2 for r in markers["reference"]))
     lines = [
         f"{run}: {len(frames_table)} frames compared with {peer.path} ({note})",
         NOT_TRUTH,
         "",
-        f"{'marker':<12}{'reference':<22}{'raw mm':>9}{'offset mm':>11}{'offset removed mm':>19}",
+        f"{'marker':<12}{'reference':<{w}}{'raw mm':>9}{'offset mm':>11}{'offset removed mm':>19}",
     ]
     for row in markers.itertuples():
         lines.append(
-            f"{row.marker:<12}{row.reference:<22}{row.raw_mean_mm:>9.1f}{row.offset_mm:>11.1f}"
+            f"{row.marker:<12}{row.reference:<{w}}{row.raw_mean_mm:>9.1f}{row.offset_mm:>11.1f}"
             f"{row.offset_removed_mean_mm:>19.1f}"
         )
-    lines.append(
-        f"{'all':<34}{np.nanmean(frames_table['raw_mm']):>9.1f}{'':>11}"
-        f"{np.nanmean(frames_table['offset_removed_mm']):>19.1f}"
-    )
+    raw, aligned = (_nan_stat(np.mean, frames_table[c]) for c in ("raw_mm", "offset_removed_mm"))
+    lines.append(f"{'all':<{12 + w}}{raw:>9.1f}{'':>11}{aligned:>19.1f}")
     lines.append("(means over frames; offset: the marker's mean of reference minus run)")
     if missing:
         lines.append(f"no counterpart in the reference, left out: {', '.join(missing)}")
