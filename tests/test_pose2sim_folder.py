@@ -46,6 +46,14 @@ def test_trial_finds_the_session_calibration_and_pairs_in_sorted_order(tmp_path,
     assert seq.n_frames == 3
 
 
+def test_pose2sims_config_files_are_not_calibrations(tmp_path):
+    write_pose2sim_session(tmp_path)
+    for where in (tmp_path, tmp_path / "balancing"):
+        (where / "Config.toml").write_text("[project]\nframe_rate = 60\n")
+    seq = open_peer_folder(tmp_path / "balancing")
+    assert seq.info.source["calibration"] == str(tmp_path / "calibration" / "Calib.toml")
+
+
 def test_sorted_order_compares_numbers_as_numbers(tmp_path):
     for name in ("cam2.avi", "cam10.avi", "cam1.avi"):
         write_video(tmp_path / "videos" / name, 2)

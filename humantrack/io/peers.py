@@ -6,7 +6,8 @@ Layouts looked for (docs/other-layouts.md):
 
 * calibration: ``calibration.toml``, else in ``calibration/``, the folder itself or, for a
   Pose2Sim trial inside its session, the parent's ``calibration/`` (the first of these holding
-  one): a single ``*.toml`` (anipose, Pose2Sim ``Calib_*.toml``), else a single Qualisys
+  one): a single ``*.toml`` (anipose, Pose2Sim ``Calib_*.toml``; never ``config.toml``, their
+  settings), else a single Qualisys
   ``*.qca.txt`` (:func:`humantrack.camera.read_qca`; when both are there the TOML is used, as
   Pose2Sim triangulates with it); or ``intri.yml`` + ``extri.yml`` (EasyMocap, OpenCV
   FileStorage YAML: ``K_<cam>``, ``dist_<cam>``, ``R_<cam>`` Rodrigues or ``Rot_<cam>``,
@@ -51,6 +52,10 @@ __all__ = [
 AUTO_METRES_BELOW = 100.0
 #: File names read as Qualisys calibration exports.
 QCA_SUFFIXES = (".qca.txt", ".qca")
+
+#: TOML files that are never a calibration: ours, and the settings of anipose and Pose2Sim
+#: (``config.toml`` beside the sessions, ``Config.toml`` in Pose2Sim's sessions and trials).
+_NOT_CALIBRATION = ("sequence.toml", "config.toml")
 
 log = logging.getLogger(LOGGER_NAME)
 
@@ -183,7 +188,7 @@ def _calibration_files(where: Path) -> tuple[list[Path], list[Path]]:
     """The TOML and Qualisys calibration files directly in ``where``."""
     if not where.is_dir():
         return [], []
-    tomls = [p for p in sorted(where.glob("*.toml")) if p.name != "sequence.toml"]
+    tomls = [p for p in sorted(where.glob("*.toml")) if p.name.lower() not in _NOT_CALIBRATION]
     qcas = [p for p in sorted(where.iterdir()) if p.is_file() and _is_qca(p)]
     return tomls, qcas
 
