@@ -7,9 +7,9 @@ Layouts looked for (docs/other-layouts.md):
 * calibration: ``calibration.toml``, else in ``calibration/``, the folder itself or, for a
   Pose2Sim trial inside its session, the parent's ``calibration/`` (the first of these holding
   one): a single ``*.toml`` (anipose, Pose2Sim ``Calib_*.toml``; never ``config.toml``, their
-  settings), else a single Qualisys
-  ``*.qca.txt`` (:func:`humantrack.camera.read_qca`; when both are there the TOML is used, as
-  Pose2Sim triangulates with it); or ``intri.yml`` + ``extri.yml`` (EasyMocap, OpenCV
+  settings), else a single Qualisys ``*.qca.txt`` (:func:`humantrack.camera.read_qca`; when
+  both are there the TOML is used, as Pose2Sim triangulates with it); or ``intri.yml`` +
+  ``extri.yml`` (EasyMocap, OpenCV
   FileStorage YAML: ``K_<cam>``, ``dist_<cam>``, ``R_<cam>`` Rodrigues or ``Rot_<cam>``,
   ``T_<cam>``);
 * frames: one video or image folder per camera, paired with the cameras by name or else in
