@@ -193,6 +193,9 @@ class OutputSettings:
     log_level : str
         ``"debug"``, ``"info"`` or ``"warning"``; the log file ``track.log`` always gets
         ``"debug"``.
+    trc_axes : str
+        Axes of ``joints.trc`` (mm either way): ``"y_up"``, OpenSim's convention as Pose2Sim
+        writes it, TRC (X, Y, Z) = world (y, z, x); or ``"z_up"``, the world's axes.
     """
 
     record: bool = True
@@ -207,6 +210,7 @@ class OutputSettings:
     checkpoint_every: int = setting(1, low=1)
     recording_part_frames: int = setting(200, low=0)
     log_level: str = setting("info", choices=("debug", "info", "warning"))
+    trc_axes: str = setting("y_up", choices=("y_up", "z_up"))
 
 
 @dataclass(frozen=True)
