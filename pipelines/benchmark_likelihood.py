@@ -8,10 +8,10 @@ import numpy as np
 from benchmark_common import Clip, median_seconds
 
 from humantrack.body.kinematics import forward_kinematics
-from humantrack.likelihood import _scanline
+from humantrack.likelihood import _counting_kernels
 from humantrack.likelihood.counting import multiview_counts, prepare_silhouettes
 from humantrack.likelihood.silhouette import overlap_counts
-from humantrack.render._kernels import (
+from humantrack.render._rasterize_kernels import (
     _compose,
     _cone_extent,
     _index_span,
@@ -81,8 +81,8 @@ def likelihood_rows(clip: Clip, repeats: int, n: int = 200, n_numpy: int = 3) ->
 
 @nb.njit(cache=False, error_model="numpy")
 def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # noqa: ANN001
-    """``_scanline._count_range`` for all states in one thread, stopped after ``stages`` steps
-    (1: compose and project; 2: and the cones' row extents; 3: and the columns, bits and their
+    """``_counting_kernels._count_range`` for all states in one thread, stopped after ``stages``
+    steps (1: compose and project; 2: and the cones' row extents; 3: and the columns, bits and their
     counts, the whole kernel). Mirrors the library's loop for timing only; stage 3 is checked
     against it."""
     n_parts, m = local.shape[0], local.shape[2]
@@ -123,13 +123,13 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
                     lo[r] = np.inf
                     hi[r] = -np.inf
                     if c0 <= c1:
-                        _scanline._set_bits(bits, r, c0, c1)
+                        _counting_kernels._set_bits(bits, r, c0, c1)
                         wlo[r] = min(wlo[r], c0 >> 6)
                         whi[r] = max(whi[r], c1 >> 6)
                 if r0 <= r1:
                     top, bottom = min(top, r0), max(bottom, r1)
             if stages == 3:
-                out[s, k, 0], out[s, k, 1] = _scanline._union_counts(
+                out[s, k, 0], out[s, k, 1] = _counting_kernels._union_counts(
                     bits, sil_bits[k], top, bottom, wlo, whi
                 )
     return sink

@@ -9,7 +9,7 @@ from humantrack.body import (
     MARKER_NAMES,
     N_DOF,
     BodyShape,
-    _kernels,
+    _kinematics_kernels,
     forward_kinematics,
     lower_limits,
     markers,
@@ -34,7 +34,9 @@ def test_kernel_matches_py_func_and_reference(rng):
     poses = forward_kinematics(x, shape)
     rot = np.empty_like(poses.rotations)
     org = np.empty_like(poses.origins)
-    _kernels._forward_kinematics.py_func(x, _PARENTS, offsets, _PART_DOFS, _DOF_AXES, rot, org)
+    _kinematics_kernels._forward_kinematics.py_func(
+        x, _PARENTS, offsets, _PART_DOFS, _DOF_AXES, rot, org
+    )
     np.testing.assert_allclose(poses.rotations, rot, atol=1e-12)
     np.testing.assert_allclose(poses.origins, org, atol=1e-9)
     ref_rot, ref_org = forward_kinematics_reference(x, offsets)

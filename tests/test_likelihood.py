@@ -11,7 +11,7 @@ from humantrack.camera import humaneva_like_rig
 from humantrack.likelihood import (
     DEFAULT_WEIGHTS,
     ViewWeights,
-    _kernels,
+    _silhouette_kernels,
     equal_weights,
     fuse_equal,
     fuse_weighted,
@@ -21,7 +21,7 @@ from humantrack.likelihood import (
     view_weights,
 )
 from humantrack.pipeline.stages import block_downsample
-from humantrack.render import _kernels as render_kernels
+from humantrack.render import _rasterize_kernels
 from humantrack.render.rasterize import block_downsample as _block_downsample
 from humantrack.render.rasterize import render_masks
 
@@ -49,8 +49,8 @@ def test_kernel_matches_py_func_and_numpy(density: float) -> None:
     s = rng.random((17, 29)) < 0.3
     fm = m.reshape(23, -1).view(np.uint8)
     fs = s.reshape(-1).view(np.uint8)
-    got = _kernels._overlap_counts(fm, fs)
-    np.testing.assert_array_equal(got, _kernels._overlap_counts.py_func(fm, fs))
+    got = _silhouette_kernels._overlap_counts(fm, fs)
+    np.testing.assert_array_equal(got, _silhouette_kernels._overlap_counts.py_func(fm, fs))
     ref = np.stack(
         [m.sum(axis=(1, 2)), np.logical_and(m, s[None]).sum(axis=(1, 2))], axis=1
     ).astype(np.int64)
@@ -78,9 +78,9 @@ def test_cost_kernel_matches_py_func_and_numpy() -> None:
     counts = np.ascontiguousarray(np.stack([m_area, inter.astype(np.int64)], axis=2))
     for w in [(0.5, 0.5), (1.0, 0.0), (0.2, 0.8)]:
         got = np.empty((60, 4))
-        _kernels._bidirectional_costs(counts, s_area, *w, got)
+        _silhouette_kernels._bidirectional_costs(counts, s_area, *w, got)
         py = np.empty((60, 4))
-        _kernels._bidirectional_costs.py_func(counts, s_area, *w, py)
+        _silhouette_kernels._bidirectional_costs.py_func(counts, s_area, *w, py)
         np.testing.assert_array_equal(got, py)
         np.testing.assert_array_equal(got, _numpy_costs(counts, s_area, *w))
         assert np.all(got[:5, 1] == w[0])  # empty model, empty silhouette: term1 = 1, term2 = 0
@@ -217,7 +217,9 @@ def test_block_downsample_matches_stages() -> None:
             _block_downsample(mask, scale), blocks.mean(axis=(1, 3)) >= 0.5
         )
         if scale > 1:  # the kernels' Python bodies give the same
-            kernel = {2: render_kernels._downsample_2, 4: render_kernels._downsample_4}[scale]
+            kernel = {2: _rasterize_kernels._downsample_2, 4: _rasterize_kernels._downsample_4}[
+                scale
+            ]
             out = np.empty((h, w), np.uint8)
             kernel.py_func(mask.view(np.uint8), out)
             np.testing.assert_array_equal(out.view(bool), blocks.mean(axis=(1, 3)) >= 0.5)

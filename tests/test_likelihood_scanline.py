@@ -11,14 +11,14 @@ from humantrack.body import N_DOF, BodyShape, forward_kinematics
 from humantrack.body.kinematics import PartPoses
 from humantrack.body.layout import dof_index, lower_limits, upper_limits
 from humantrack.camera import Camera, humaneva_like_rig
-from humantrack.likelihood import _scanline
+from humantrack.likelihood import _counting_kernels
 from humantrack.likelihood.counting import multiview_counts, prepare_silhouettes
 from humantrack.likelihood.silhouette import (
     pose_overlap_counts,
     row_bits,
     view_costs,
 )
-from humantrack.render import _kernels as render_kernels
+from humantrack.render import _rasterize_kernels as render_kernels
 from humantrack.render.rasterize import (
     _cone_arrays,
     block_downsample,
@@ -129,7 +129,7 @@ def test_counts_equal_drawn_masks_exactly(scene, scale: int) -> None:
     args = _kernel_args(poses, shape, cameras, scale, smalls)
     for chunks in (1, 3, 1000):
         out = np.zeros_like(expected)
-        _scanline._multiview_counts(*args, chunks, out)
+        _counting_kernels._multiview_counts(*args, chunks, out)
         np.testing.assert_array_equal(out, expected)
     # The poses cover every case: some invisible in a view, some cut by the border.
     h, w = scaled_size(cameras[0], scale)
@@ -170,11 +170,11 @@ def test_kernels_match_py_func(scene) -> None:
     smalls = [block_downsample(m, scale) for m in full]
     args = _kernel_args(few, shape, cameras, scale, smalls)
     expected = np.zeros((12, len(cameras), 2), dtype=np.int64)
-    _scanline._multiview_counts(*args, 2, expected)
+    _counting_kernels._multiview_counts(*args, 2, expected)
     for kernel, extra in (
-        (_scanline._multiview_counts.py_func, (2,)),
-        (_scanline._multiview_counts_serial.py_func, ()),
-        (_scanline._multiview_counts_serial, ()),
+        (_counting_kernels._multiview_counts.py_func, (2,)),
+        (_counting_kernels._multiview_counts_serial.py_func, ()),
+        (_counting_kernels._multiview_counts_serial, ()),
     ):
         out = np.zeros_like(expected)
         kernel(*args, *extra, out)
@@ -223,14 +223,16 @@ def test_kernels_match_py_func(scene) -> None:
                 ref = (max(np.ceil(lo[r]), 0), min(np.floor(hi[r]), w - 1))
                 assert (c0, c1) == ref if ref[0] <= ref[1] else c0 > c1  # the same, or none
                 if c0 <= c1:
-                    _scanline._set_bits.py_func(bits, r, c0, c1)
+                    _counting_kernels._set_bits.py_func(bits, r, c0, c1)
                     wlo[r] = min(wlo[r], c0 >> 6)
                     whi[r] = max(whi[r], c1 >> 6)
             if r0 <= r1:
                 top, bottom = min(top, r0), max(bottom, r1)
         union = np.unpackbits(bits.view(np.uint8), axis=1, bitorder="little")[:, :w] > 0
-        got = _scanline._union_counts.py_func(bits.copy(), sil, top, bottom, wlo.copy(), whi.copy())
-        assert got == _scanline._union_counts(bits, sil, top, bottom, wlo, whi)
+        got = _counting_kernels._union_counts.py_func(
+            bits.copy(), sil, top, bottom, wlo.copy(), whi.copy()
+        )
+        assert got == _counting_kernels._union_counts(bits, sil, top, bottom, wlo, whi)
         assert got == tuple(expected[s, 1])
         assert got == (union.sum(), (union & smalls[1]).sum())
         assert not bits.any() and (wlo == sil.shape[1]).all() and (whi == -1).all()
@@ -325,7 +327,7 @@ def test_far_off_points_cannot_overflow_the_row_and_column_bounds() -> None:
 def _popcounts(words: np.ndarray) -> np.ndarray:
     out = np.empty(words.size, np.int64)
     for i in range(words.size):
-        out[i] = _scanline._popcount(words[i])
+        out[i] = _counting_kernels._popcount(words[i])
     return out
 
 
@@ -337,14 +339,14 @@ def test_bit_helpers_match_numpy() -> None:
     counted = _popcounts(words)  # compiled: LLVM's ctpop
     for x, got in zip(words, counted, strict=True):
         expected = int(np.unpackbits(np.array([x]).view(np.uint8)).sum())
-        assert got == expected == _scanline._popcount(x)  # and the Python body
+        assert got == expected == _counting_kernels._popcount(x)  # and the Python body
     for n_words in (1, 3):
         for _ in range(200):
             first = int(rng.integers(0, 64 * n_words))
             last = int(rng.integers(first, 64 * n_words))
             rows = np.zeros((2, n_words), np.uint64)
             rows[1, 0] = np.uint64(1)  # bits already set stay set
-            _scanline._set_bits(rows, 1, first, last)
+            _counting_kernels._set_bits(rows, 1, first, last)
             assert not rows[0].any()
             row = rows[1]
             cols = np.unpackbits(row.view(np.uint8), bitorder="little") > 0
@@ -354,7 +356,7 @@ def test_bit_helpers_match_numpy() -> None:
             np.testing.assert_array_equal(cols, want)
             py_rows = np.zeros((2, n_words), np.uint64)
             py_rows[1, 0] = np.uint64(1)
-            _scanline._set_bits.py_func(py_rows, 1, first, last)
+            _counting_kernels._set_bits.py_func(py_rows, 1, first, last)
             np.testing.assert_array_equal(py_rows[1], row)
     s = rng.random((5, 130)) < 0.5
     bits = row_bits(s)

@@ -9,7 +9,7 @@ from scipy.spatial import ConvexHull
 from humantrack.body import N_DOF, PART_NAMES, BodyShape, forward_kinematics
 from humantrack.body.layout import dof_index
 from humantrack.camera import Camera, humaneva_like_rig
-from humantrack.render import _kernels
+from humantrack.render import _rasterize_kernels
 from humantrack.render._reference import render_masks_reference
 from humantrack.render.rasterize import (
     camera_parameters,
@@ -48,7 +48,7 @@ def test_kernel_matches_py_func(walk_poses):
     for labels in (False, True):
         expected = rasterize_poses(poses, shape, cam, 2, labels=labels)
         out = np.zeros((3, *expected.shape[1:]), dtype=np.uint8)
-        _kernels._rasterize.py_func(
+        _rasterize_kernels._rasterize.py_func(
             poses.rotations,
             poses.origins,
             ends,

@@ -15,7 +15,7 @@ from studio_helpers import clip_loader
 
 from humantrack.camera import humaneva_like_rig, look_at
 from humantrack.camera.model import rodrigues_to_matrix
-from humantrack.render.studio import PersonConfig, RoomConfig, StudioConfig, _kernels
+from humantrack.render.studio import PersonConfig, RoomConfig, StudioConfig, _render_kernels
 from humantrack.render.studio import _reference as ref
 from humantrack.render.studio.person import (
     CAPSULE_GROUPS,
@@ -124,8 +124,8 @@ def close(a, b):
 
 
 def test_background_pass_matches_py_func(tiny):
-    fast = run_background(_kernels._background_pass, tiny)
-    slow = run_background(_kernels._background_pass.py_func, tiny)
+    fast = run_background(_render_kernels._background_pass, tiny)
+    slow = run_background(_render_kernels._background_pass.py_func, tiny)
     np.testing.assert_array_equal(fast["materials"], slow["materials"])
     for k in fast:
         close(fast[k], slow[k])
@@ -137,15 +137,15 @@ def test_background_pass_matches_py_func(tiny):
 
 
 def test_person_and_shadow_passes_match_py_func(tiny):
-    bg = run_background(_kernels._background_pass, tiny)
+    bg = run_background(_render_kernels._background_pass, tiny)
     args = (tiny, bg["depth"], tiny.caps, tiny.mats, tiny.colors, tiny.key, tiny.ambient)
-    rgb, mask = run_person(_kernels._person_pass, *args)
-    rgb_slow, mask_slow = run_person(_kernels._person_pass.py_func, *args)
+    rgb, mask = run_person(_render_kernels._person_pass, *args)
+    rgb_slow, mask_slow = run_person(_render_kernels._person_pass.py_func, *args)
     np.testing.assert_array_equal(mask, mask_slow)
     close(rgb[mask], rgb_slow[mask])
-    out, blocked = run_shadow(_kernels._shadow_pass, tiny, bg, tiny.caps, rgb, mask)
+    out, blocked = run_shadow(_render_kernels._shadow_pass, tiny, bg, tiny.caps, rgb, mask)
     out_slow, blocked_slow = run_shadow(
-        _kernels._shadow_pass.py_func, tiny, bg, tiny.caps, rgb, mask
+        _render_kernels._shadow_pass.py_func, tiny, bg, tiny.caps, rgb, mask
     )
     close(blocked, blocked_slow)
     close(out, out_slow)
@@ -200,7 +200,7 @@ def _helper_cases(rng, caps):
 def test_ray_helpers_match_py_func(rng, tiny):
     results: dict[str, list[bool]] = {}
     for name, args in _helper_cases(rng, tiny.caps):
-        fn = getattr(_kernels, name)
+        fn = getattr(_render_kernels, name)
         fast, slow = fn(*args), fn.py_func(*args)
         np.testing.assert_allclose(np.asarray(fast, float), np.asarray(slow, float), rtol=1e-12)
         results.setdefault(name, []).append(np.all(np.isfinite(np.asarray(fast, float))))
@@ -215,7 +215,7 @@ def test_ray_helpers_match_py_func(rng, tiny):
 def test_background_pass_matches_reference(tiny):
     views = [tiny] + [rig_view(c.scaled(4), tiny) for c in humaneva_like_rig()]
     for s in views:
-        fast = run_background(_kernels._background_pass, s)
+        fast = run_background(_render_kernels._background_pass, s)
         want = ref.background_reference(
             s.origin, s.dirs, s.room, s.boxes, s.box_mat, s.cyls, s.cyl_mat, s.lights
         )
@@ -243,13 +243,13 @@ def test_person_pass_matches_reference(tiny, clip_data):
     ]
     for s, caps in views:
         caps = np.ascontiguousarray(caps)
-        depth = run_background(_kernels._background_pass, s)["depth"]
+        depth = run_background(_render_kernels._background_pass, s)["depth"]
         n = len(caps)
         colors = np.ones((20 + n, 3))
         colors[20:, 1] = (np.arange(n) + 1) / 32
         mats = 20 + np.arange(n)
         rgb, mask = run_person(
-            _kernels._person_pass, s, depth, caps, mats, colors, np.ones(3), np.full(3, 0.5)
+            _render_kernels._person_pass, s, depth, caps, mats, colors, np.ones(3), np.full(3, 0.5)
         )
         want = ref.person_mask_reference(s.origin, s.dirs, depth, caps)
         assert np.count_nonzero(mask != want) <= TIES
@@ -276,11 +276,11 @@ def test_shadow_pass_matches_reference(tiny, clip_data):
     views = [(tiny, tiny.caps), (rig_view(humaneva_like_rig()[2].scaled(4), tiny), walk[80])]
     for s, caps in views:
         caps = np.ascontiguousarray(caps)
-        bg = run_background(_kernels._background_pass, s)
+        bg = run_background(_render_kernels._background_pass, s)
         rgb, mask = run_person(
-            _kernels._person_pass, s, bg["depth"], caps, mats, s.colors, s.key, s.ambient
+            _render_kernels._person_pass, s, bg["depth"], caps, mats, s.colors, s.key, s.ambient
         )
-        out, blocked = run_shadow(_kernels._shadow_pass, s, bg, caps, rgb, mask)
+        out, blocked = run_shadow(_render_kernels._shadow_pass, s, bg, caps, rgb, mask)
         want, vis = ref.shadow_reference(
             bg["points"], bg["ndotl"], bg["visibility"], mask, caps, s.lights, s.boxes, s.cyls
         )
@@ -320,7 +320,7 @@ def test_ray_capsule_hand_made_cases(origin, direction, expected, rng):
         R = np.eye(3) if k == 0 else rodrigues_to_matrix(rng.normal(size=3))
         shift = np.zeros(3) if k == 0 else rng.uniform(-1000, 1000, 3)
         moved = np.concatenate([R @ cap[:3] + shift, R @ cap[3:6] + shift, cap[6:]])
-        for fn in (_kernels._ray_capsule, _kernels._ray_capsule.py_func):
+        for fn in (_render_kernels._ray_capsule, _render_kernels._ray_capsule.py_func):
             t = fn(R @ o + shift, R @ d, moved)
             np.testing.assert_allclose(t, expected, rtol=1e-9)
     tilt = np.array([np.sin(1e-6), 0.0, np.cos(1e-6)])
@@ -328,4 +328,4 @@ def test_ray_capsule_hand_made_cases(origin, direction, expected, rng):
     oc = start - cap[:3]
     b = tilt @ oc
     want = -b - np.sqrt(b * b - (oc @ oc - 20.0**2))
-    np.testing.assert_allclose(_kernels._ray_capsule(start, tilt, cap), want, rtol=1e-9)
+    np.testing.assert_allclose(_render_kernels._ray_capsule(start, tilt, cap), want, rtol=1e-9)

@@ -1,8 +1,9 @@
 """Plain NumPy reference of the body kinematics, for tests of the Numba kernels only.
 
-Written independently of :mod:`humantrack.body._kernels`: rotations from the matrix form of
-Rodrigues' formula, ``I + sin(q) K + (1 - cos(q)) K^2``, on whole batches, read straight from the
-:data:`~humantrack.body.layout.DOFS` table, and the tree walked with batched matrix products.
+Written independently of :mod:`humantrack.body._kinematics_kernels`: rotations from the matrix
+form of Rodrigues' formula, ``I + sin(q) K + (1 - cos(q)) K^2``, on whole batches, read straight
+from the :data:`~humantrack.body.layout.DOFS` table, and the tree walked with batched matrix
+products.
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from humantrack.body import _kernels
+from humantrack.body import _kinematics_kernels
 from humantrack.body.layout import DOFS, MARKER_NAMES, N_DOF, N_PARTS, PARENTS, PART_NAMES
 from humantrack.body.shape import BodyShape, cached_cone_table
 
@@ -113,7 +113,9 @@ def forward_kinematics(states: np.ndarray, shape: BodyShape) -> PartPoses:
     org = np.empty((n, N_PARTS, 3))
     offsets = np.ascontiguousarray(cached_cone_table(shape).offsets)
     kernel = (
-        _kernels._forward_kinematics if n >= _PARALLEL_MIN else _kernels._forward_kinematics_serial
+        _kinematics_kernels._forward_kinematics
+        if n >= _PARALLEL_MIN
+        else _kinematics_kernels._forward_kinematics_serial
     )
     kernel(x, _PARENTS, offsets, _PART_DOFS, _DOF_AXES, rot, org)
     return PartPoses(rot, org)

@@ -6,8 +6,8 @@ projected end centres and semi-axis end points (the approximation of
 :mod:`humantrack.likelihood.edge`), ``S`` points are sampled along each, the edge map is read at
 each point by bilinear interpolation, and the cost is the mean of ``(1 - e)^2`` over the points.
 
-Projection is the rasteriser's (:func:`humantrack.render._kernels._project_local`, the full lens
-model, coordinates of the image scaled by 1/f with pixel centres at integers).
+Projection is the rasteriser's (:func:`humantrack.render._rasterize_kernels._project_local`, the
+full lens model, coordinates of the image scaled by 1/f with pixel centres at integers).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numba as nb
 import numpy as np
 
 from humantrack._jit import kernel
-from humantrack.render._kernels import NEAR_MM, _project_local
+from humantrack.render._rasterize_kernels import NEAR_MM, _project_local
 
 #: Parts whose projected axis is shorter than this (pixels at the edge map's scale) give no
 #: sample points: seen end-on, their outline is the end ring, not two side lines.

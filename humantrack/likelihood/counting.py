@@ -3,8 +3,8 @@
 The bi-directional silhouette likelihood of Sigal, Balan and Black [1]_ (section 5.2), used by
 Liu et al. [2]_ (section 2.3, eqs. 7 and 9), needs per view only ``|M|`` and ``|M and S|``
 of a model mask ``M`` against the observed silhouette ``S``. They are found without drawing
-``M`` pixel by pixel (:mod:`humantrack.likelihood._scanline`): per image row, the pixel spans
-of every part's polygon (the rasteriser's own hulls and row spans) are OR-ed into a bit mask
+``M`` pixel by pixel (:mod:`humantrack.likelihood._counting_kernels`): per image row, the pixel
+spans of every part's polygon (the rasteriser's own hulls and row spans) are OR-ed into a bit mask
 packed 64 columns to a word, and counted with the silhouette packed the same way. The counts
 equal those of the drawn masks (:func:`~humantrack.render.rasterize.rasterize_poses` then
 :func:`~humantrack.likelihood.silhouette.overlap_counts`) exactly.
@@ -35,7 +35,7 @@ from humantrack.body.kinematics import PartPoses
 from humantrack.body.layout import N_PARTS
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
-from humantrack.likelihood import _scanline
+from humantrack.likelihood import _counting_kernels
 from humantrack.render.rasterize import (
     RING_POINTS,
     _cone_arrays,
@@ -328,9 +328,9 @@ def _count(
         parallel = n * len(cameras) >= PARALLEL_MIN and nb.get_num_threads() > 1
     if parallel:
         chunks = min(n, 4 * nb.get_num_threads())
-        _scanline._multiview_counts(*args, views.bits, views.sizes, chunks, out)
+        _counting_kernels._multiview_counts(*args, views.bits, views.sizes, chunks, out)
     else:
-        _scanline._multiview_counts_serial(*args, views.bits, views.sizes, out)
+        _counting_kernels._multiview_counts_serial(*args, views.bits, views.sizes, out)
     return out
 
 

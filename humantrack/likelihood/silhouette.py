@@ -55,7 +55,7 @@ import numpy as np
 from humantrack.body.kinematics import forward_kinematics
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
-from humantrack.likelihood import _kernels
+from humantrack.likelihood import _silhouette_kernels
 from humantrack.likelihood.counting import (
     PreparedSilhouette,
     PreparedViews,
@@ -140,7 +140,7 @@ def overlap_counts(model_masks: np.ndarray, silhouette: np.ndarray) -> np.ndarra
         On a wrong dtype or shape; the message names the argument.
     """
     flat_m, flat_s = _check_masks(model_masks, silhouette)
-    return _kernels._overlap_counts(flat_m, flat_s)
+    return _silhouette_kernels._overlap_counts(flat_m, flat_s)
 
 
 def silhouette_costs(
@@ -174,7 +174,7 @@ def silhouette_costs(
     """
     w_m2i, w_i2m = _check_weights(weights)
     flat_m, flat_s = _check_masks(model_masks, silhouette)
-    counts = _kernels._overlap_counts(flat_m, flat_s)
+    counts = _silhouette_kernels._overlap_counts(flat_m, flat_s)
     s_area = int(np.count_nonzero(flat_s))
     return _costs_from_counts(counts, s_area, w_m2i, w_i2m)
 
@@ -184,14 +184,14 @@ def _costs_from_counts(
 ) -> np.ndarray:
     """Costs from counts (N, 2) or (N, K, 2) (``|M|``, ``|M and S|``) and ``|S|`` (an int for
     one view, (K,) for K views): (N,) or (N, K), by the kernel
-    ``_kernels._bidirectional_costs``."""
+    ``_silhouette_kernels._bidirectional_costs``."""
     c = np.ascontiguousarray(counts, dtype=np.int64)
     single = c.ndim == 2
     if single:
         c = c[:, None, :]
     s = np.ascontiguousarray(np.broadcast_to(np.asarray(s_area, dtype=np.int64), c.shape[1:2]))
     out = np.empty(c.shape[:2])
-    _kernels._bidirectional_costs(c, s, float(w_m2i), float(w_i2m), out)
+    _silhouette_kernels._bidirectional_costs(c, s, float(w_m2i), float(w_i2m), out)
     return out[:, 0] if single else out
 
 

@@ -1,6 +1,6 @@
 """Plain NumPy reference of the model rasteriser, for tests of the Numba kernels only.
 
-Independent of :mod:`humantrack.render._kernels`: ring points through
+Independent of :mod:`humantrack.render._rasterize_kernels`: ring points through
 :meth:`humantrack.camera.Camera.project`, hulls from SciPy's Qhull wrapper, and pixel
 membership by half-plane tests over the whole pixel grid.
 """

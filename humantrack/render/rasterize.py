@@ -45,7 +45,7 @@ from humantrack.body.kinematics import PartPoses, forward_kinematics
 from humantrack.body.layout import N_PARTS
 from humantrack.body.shape import BodyShape, cached_cone_table
 from humantrack.camera import Camera
-from humantrack.render import _kernels
+from humantrack.render import _rasterize_kernels
 
 __all__ = [
     "RING_POINTS",
@@ -112,7 +112,7 @@ def block_downsample(mask: np.ndarray, scale: int) -> np.ndarray:
     h, w = mask.shape[0] // scale, mask.shape[1] // scale
     out = np.empty((h, w), dtype=np.uint8)
     cells = np.ascontiguousarray(mask, dtype=bool).view(np.uint8)
-    kernel = _kernels._downsample_2 if scale == 2 else _kernels._downsample_4
+    kernel = _rasterize_kernels._downsample_2 if scale == 2 else _rasterize_kernels._downsample_4
     kernel(cells, out)
     return out.view(bool)
 
@@ -189,7 +189,7 @@ def rasterize_cones(
         raise ValueError(f"labels: at most 254 cones fit in uint8 labels, got {n_parts}")
     h, w = scaled_size(camera, scale)
     out = np.zeros((rot.shape[0], h, w), dtype=np.uint8)
-    _kernels._rasterize(
+    _rasterize_kernels._rasterize(
         rot,
         org,
         np.ascontiguousarray(ends, dtype=np.float64),

@@ -1,7 +1,7 @@
 """Plain NumPy references of the studio's ray caster and sensor, for tests of the kernels only.
 
-Independent of :mod:`humantrack.render.studio._kernels` and ``_sensor_kernels``: every function
-here works on whole arrays of rays at once and uses other formulations than the kernels.
+Independent of :mod:`humantrack.render.studio._render_kernels` and ``_sensor_kernels``: every
+function here works on whole arrays of rays at once and uses other formulations than the kernels.
 
 * Convex solids are intersections of intervals along the ray: a box is three slabs, a vertical
   cylinder is an infinite cylinder cut by a z slab; the room's exit is the nearest slab exit.

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from humantrack.camera import Camera
-from humantrack.render.studio import _kernels
+from humantrack.render.studio import _render_kernels
 from humantrack.render.studio.config import LightConfig, StudioConfig
 from humantrack.render.studio.person import (
     CAPSULE_GROUPS,
@@ -161,7 +161,7 @@ class StudioRenderer:
         albedo = np.empty((h, w, 3))
         ndotl = np.empty((h, w))
         vis = np.empty((h, w))
-        _kernels._background_pass(
+        _render_kernels._background_pass(
             origin, dirs, sc.room, sc.boxes, sc.box_materials, sc.cylinders,
             sc.cylinder_materials, sc.colors, sc.tile_mm, self.lights,
             depth, points, normals, materials, albedo, ndotl, vis,
@@ -195,12 +195,12 @@ class StudioRenderer:
         rgb = np.empty((h, w, 3))
         person = np.zeros((h, w), dtype=np.uint8)
         blocked = np.zeros((h, w))
-        _kernels._person_pass(
+        _render_kernels._person_pass(
             origin, dirs, layers.depth, caps, mats, capsule_reference_vectors(caps),
             CAPSULE_GROUPS, spheres, sphere,
             self.scene.colors, self.lights[0], self.key, self.ambient, rgb, person,
         )  # fmt: skip
-        _kernels._shadow_pass(
+        _render_kernels._shadow_pass(
             layers.points, layers.albedo, layers.ndotl, layers.visibility, person, caps,
             capsule_spheres(caps), CAPSULE_GROUPS, spheres, sphere,
             self.lights, float(self.config.light.radius_mm), self.scene.boxes,

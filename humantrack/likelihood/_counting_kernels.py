@@ -3,10 +3,10 @@
 
 The counts ``|M|`` and ``|M and S|`` of a model mask ``M`` against a silhouette ``S`` are found
 without drawing ``M`` pixel by pixel, from the rasteriser's own pieces
-(:mod:`humantrack.render._kernels`: the composed camera-from-part transform, the lens model and
-each cone's row extents from its outline edges, ``_cone_extent``), so the counts equal those of
-the drawn masks exactly. Each part's spans are OR-ed into a row-wise bit mask (64 columns per
-word), and the union is counted word by word: ``|M|`` as the bits set, ``|M and S|`` as the
+(:mod:`humantrack.render._rasterize_kernels`: the composed camera-from-part transform, the lens
+model and each cone's row extents from its outline edges, ``_cone_extent``), so the counts equal
+those of the drawn masks exactly. Each part's spans are OR-ed into a row-wise bit mask (64 columns
+per word), and the union is counted word by word: ``|M|`` as the bits set, ``|M and S|`` as the
 bits set in the AND with the silhouette packed the same way. Only the touched words are counted
 and cleared.
 
@@ -25,7 +25,7 @@ from numba import types
 from numba.extending import intrinsic, overload
 
 from humantrack._jit import kernel
-from humantrack.render._kernels import (
+from humantrack.render._rasterize_kernels import (
     NEAR_MM,
     _compose,
     _cone_extent,
