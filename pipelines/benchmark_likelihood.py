@@ -8,24 +8,21 @@ import numpy as np
 from benchmark_common import Clip, median_seconds
 
 from humantrack.body.kinematics import forward_kinematics
+from humantrack.cones import (
+    camera_parameters,
+    compose,
+    cone_arrays,
+    cone_extent,
+    index_span,
+    local_rings,
+    project_rings,
+    ring_samples,
+)
 from humantrack.likelihood import _counting_kernels
 from humantrack.likelihood.counting import multiview_counts, prepare_silhouettes
 from humantrack.likelihood.silhouette import overlap_counts
-from humantrack.render._rasterize_kernels import (
-    _compose,
-    _cone_extent,
-    _index_span,
-    _local_rings,
-    _project_rings,
-)
 from humantrack.render._reference import render_masks_reference
-from humantrack.render.rasterize import (
-    _cone_arrays,
-    block_downsample,
-    camera_parameters,
-    rasterize_poses,
-    ring_samples,
-)
+from humantrack.render.rasterize import block_downsample, rasterize_poses
 
 SCALES = (1, 2, 4)
 
@@ -104,14 +101,14 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
         for s in range(rot.shape[0]):
             top, bottom = h, -1
             for p in range(n_parts):
-                _compose(rot[s, p], org[s, p], cam, mt)
-                near, vmin, vmax = _project_rings(mt, local[p], cam, f, pts)
+                compose(rot[s, p], org[s, p], cam, mt)
+                near, vmin, vmax = project_rings(mt, local[p], cam, f, pts)
                 if near < 10.0:
                     continue
                 if stages == 1:
                     sink += pts[0, 0] + vmin
                     continue
-                r0, r1 = _cone_extent(pts, m // 2, vmin, vmax, h, lo, hi, first, last, turns)
+                r0, r1 = cone_extent(pts, m // 2, vmin, vmax, h, lo, hi, first, last, turns)
                 if stages == 2:  # read and reset the rows, as the column loop does
                     for r in range(r0, r1 + 1):
                         sink += hi[r] - lo[r]
@@ -119,7 +116,7 @@ def _staged_counts(rot, org, local, cams, f, sil_bits, sizes, stages, out):  # n
                         hi[r] = -np.inf
                     continue
                 for r in range(r0, r1 + 1):
-                    c0, c1 = _index_span(lo[r], hi[r], w)
+                    c0, c1 = index_span(lo[r], hi[r], w)
                     lo[r] = np.inf
                     hi[r] = -np.inf
                     if c0 <= c1:
@@ -142,12 +139,12 @@ def kernel_split_rows(clip: Clip, repeats: int, n: int = 200) -> list[dict]:
     poses = forward_kinematics(clip.particles(n), clip.shape)
     rot, org = np.ascontiguousarray(poses.rotations), np.ascontiguousarray(poses.origins)
     cams = np.stack([camera_parameters(c) for c in clip.cameras])
-    ends, axes, radii = _cone_arrays(clip.shape)
+    ends, axes, radii = cone_arrays(clip.shape)
     rows = []
     for scale in SCALES:
         views = prepare_silhouettes(clip.cameras, clip.masks[0], scale)
         for points in (16, 8):
-            local = _local_rings(ends, axes, radii, ring_samples(points))
+            local = local_rings(ends, axes, radii, ring_samples(points))
             out = np.zeros((n, len(cams), 2), np.int64)
             args = (rot, org, local, cams, float(scale), views.bits, views.sizes)
             _staged_counts(*args, 3, out)

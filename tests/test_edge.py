@@ -9,11 +9,12 @@ import pytest
 from humantrack.body import N_DOF, BodyShape, forward_kinematics
 from humantrack.body.layout import dof_index
 from humantrack.camera import humaneva_like_rig
+from humantrack.cones import camera_parameters, cone_arrays
 from humantrack.errors import InputError
 from humantrack.likelihood import _edge_kernels, edge_costs, edge_map, view_costs
 from humantrack.pipeline.runner import FramePacket
 from humantrack.pipeline.stages import TrackerStage
-from humantrack.render.rasterize import _cone_arrays, camera_parameters, render_labels
+from humantrack.render.rasterize import render_labels
 from humantrack.tracking.apf import APFConfig
 from humantrack.tracking.body_model import BodyTrackingModel
 from humantrack.tracking.tracker import BodyTracker, TrackerConfig
@@ -26,7 +27,7 @@ SCALE = 4
 def _reference_edge_costs(states, shape, camera, edge, scale, n_samples):
     """The documented outline and cost, in NumPy with Camera.project (no near-plane parts)."""
     poses = forward_kinematics(np.atleast_2d(states), shape)
-    ends, axes, radii = _cone_arrays(shape)
+    ends, axes, radii = cone_arrays(shape)
     h, w = edge.shape
     half = 0.5 * (scale - 1.0)
     out = []
@@ -191,7 +192,7 @@ def test_edge_map_errors_name_the_argument() -> None:
 
 def _kernel_args(states, shape, camera, edge):
     poses = forward_kinematics(states, shape)
-    ends, axes, radii = _cone_arrays(shape)
+    ends, axes, radii = cone_arrays(shape)
     return (
         np.ascontiguousarray(poses.rotations),
         np.ascontiguousarray(poses.origins),

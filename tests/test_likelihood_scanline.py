@@ -7,10 +7,13 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull, QhullError
 
+from humantrack import cones
 from humantrack.body import N_DOF, BodyShape, forward_kinematics
 from humantrack.body.kinematics import PartPoses
 from humantrack.body.layout import dof_index, lower_limits, upper_limits
 from humantrack.camera import Camera, humaneva_like_rig
+from humantrack.cones import cone_arrays
+from humantrack.cones._projection_kernels import _pixel
 from humantrack.likelihood import _counting_kernels
 from humantrack.likelihood.counting import multiview_counts, prepare_silhouettes
 from humantrack.likelihood.silhouette import (
@@ -18,9 +21,7 @@ from humantrack.likelihood.silhouette import (
     row_bits,
     view_costs,
 )
-from humantrack.render import _rasterize_kernels as render_kernels
 from humantrack.render.rasterize import (
-    _cone_arrays,
     block_downsample,
     camera_parameters,
     rasterize_poses,
@@ -66,7 +67,7 @@ def _numpy_counts(masks: np.ndarray, silhouette: np.ndarray) -> np.ndarray:
 def _kernel_args(poses: PartPoses, shape: BodyShape, cameras, scale: int, silhouettes, k=16):
     """Arguments of the multi-view kernels up to (not including) ``n_chunks`` / ``out``."""
     views = prepare_silhouettes(cameras, silhouettes, scale)
-    ends, axes, radii = _cone_arrays(shape)
+    ends, axes, radii = cone_arrays(shape)
     return (
         np.ascontiguousarray(poses.rotations),
         np.ascontiguousarray(poses.origins),
@@ -182,10 +183,8 @@ def test_kernels_match_py_func(scene) -> None:
     # The pieces, one state and view at a time, through their Python bodies.
     ends, axes, radii = args[2:5]
     ring = args[7]
-    local = render_kernels._local_rings(ends, axes, radii, ring)
-    np.testing.assert_array_equal(
-        render_kernels._local_rings.py_func(ends, axes, radii, ring), local
-    )
+    local = cones.local_rings(ends, axes, radii, ring)
+    np.testing.assert_array_equal(cones.local_rings.py_func(ends, axes, radii, ring), local)
     m = local.shape[2]
     cam = args[5][1]
     sil = row_bits(smalls[1])
@@ -197,20 +196,20 @@ def test_kernels_match_py_func(scene) -> None:
         top, bottom = h, -1
         for p in range(15):
             pts = np.zeros((3, m))
-            render_kernels._compose.py_func(few.rotations[s, p], few.origins[s, p], cam, mt)
-            got = render_kernels._project_rings.py_func(mt, local[p], cam, 4.0, pts)
+            cones.compose.py_func(few.rotations[s, p], few.origins[s, p], cam, mt)
+            got = cones.project_rings.py_func(mt, local[p], cam, 4.0, pts)
             pts_jit = np.zeros_like(pts)
-            assert got == render_kernels._project_rings(mt, local[p], cam, 4.0, pts_jit)
+            assert got == cones.project_rings(mt, local[p], cam, 4.0, pts_jit)
             np.testing.assert_array_equal(pts, pts_jit)
             near, vmin, vmax = got
-            if near < render_kernels.NEAR_MM:
+            if near < cones.NEAR_MM:
                 continue
             assert (vmin, vmax) == (pts[1].min(), pts[1].max())
             lo, hi = np.full(h, np.inf), np.full(h, -np.inf)
             work = (np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m // 2))
-            r0, r1 = render_kernels._cone_extent.py_func(pts, m // 2, vmin, vmax, h, lo, hi, *work)
+            r0, r1 = cones.cone_extent.py_func(pts, m // 2, vmin, vmax, h, lo, hi, *work)
             lo_j, hi_j = np.full(h, np.inf), np.full(h, -np.inf)
-            got_j = render_kernels._cone_extent(pts, m // 2, vmin, vmax, h, lo_j, hi_j, *work)
+            got_j = cones.cone_extent(pts, m // 2, vmin, vmax, h, lo_j, hi_j, *work)
             assert (r0, r1) == got_j
             np.testing.assert_array_equal(lo[r0 : r1 + 1], lo_j[r0 : r1 + 1])
             np.testing.assert_array_equal(hi[r0 : r1 + 1], hi_j[r0 : r1 + 1])
@@ -218,8 +217,8 @@ def test_kernels_match_py_func(scene) -> None:
             outside[r0 : r1 + 1] = False  # rows it does not return stay as they came
             assert (lo_j[outside] == np.inf).all() and (hi_j[outside] == -np.inf).all()
             for r in range(r0, r1 + 1):
-                c0, c1 = render_kernels._index_span.py_func(lo[r], hi[r], w)
-                assert (c0, c1) == render_kernels._index_span(lo[r], hi[r], w)
+                c0, c1 = cones.index_span.py_func(lo[r], hi[r], w)
+                assert (c0, c1) == cones.index_span(lo[r], hi[r], w)
                 ref = (max(np.ceil(lo[r]), 0), min(np.floor(hi[r]), w - 1))
                 assert (c0, c1) == ref if ref[0] <= ref[1] else c0 > c1  # the same, or none
                 if c0 <= c1:
@@ -255,10 +254,10 @@ def _span_pixels(pts: np.ndarray, k: int, h: int, w: int) -> np.ndarray:
     lo, hi = np.full(h, np.inf), np.full(h, -np.inf)
     vmin, vmax = pts[1].min(), pts[1].max()
     work = (np.empty(2 * k, np.int64), np.empty(2 * k, np.int64), np.empty(k))
-    r0, r1 = render_kernels._cone_extent(pts, k, vmin, vmax, h, lo, hi, *work)
+    r0, r1 = cones.cone_extent(pts, k, vmin, vmax, h, lo, hi, *work)
     out = np.zeros((h, w), bool)
     for r in range(r0, r1 + 1):
-        c0, c1 = render_kernels._index_span(lo[r], hi[r], w)
+        c0, c1 = cones.index_span(lo[r], hi[r], w)
         out[r, c0 : c1 + 1] = True
     return out
 
@@ -282,10 +281,10 @@ def test_cone_spans_equal_the_hull_of_the_ring_points(k: int) -> None:
             radii[0, trial % 2] = 0.0  # a point end
         rot = np.linalg.qr(rng.normal(size=(3, 3)))[0]
         org = rng.normal([0.0, 0.0, 900.0], 600.0)
-        local = render_kernels._local_rings(ends, axes, radii, ring)[0]
-        render_kernels._compose(rot, org, cam, mt)
-        near = render_kernels._project_rings(mt, local, cam, 4.0, pts)[0]
-        if near < render_kernels.NEAR_MM:
+        local = cones.local_rings(ends, axes, radii, ring)[0]
+        cones.compose(rot, org, cam, mt)
+        near = cones.project_rings(mt, local, cam, 4.0, pts)[0]
+        if near < cones.NEAR_MM:
             continue
         got = _span_pixels(pts, k, h, w)
         ref = _hull_pixels(pts[:2], h, w)
@@ -309,12 +308,12 @@ def test_far_off_points_cannot_overflow_the_row_and_column_bounds() -> None:
     pts[0, k:], pts[1, k:] = 30.0 + 2.0 * np.cos(angle), 1e25 * (1.0 + 1e-3 * np.sin(angle))
     lo, hi = np.full(h, np.inf), np.full(h, -np.inf)
     work = (np.empty(2 * k, np.int64), np.empty(2 * k, np.int64), np.empty(k))
-    for kernel in (render_kernels._cone_extent, render_kernels._cone_extent.py_func):
+    for kernel in (cones.cone_extent, cones.cone_extent.py_func):
         lo[:], hi[:] = np.inf, -np.inf
         r0, r1 = kernel(pts, k, pts[1].min(), pts[1].max(), h, lo, hi, *work)
         assert (r0, r1) == (8, h - 1)
         assert np.all(lo[r0 : r1 + 1] >= 27.9) and np.all(hi[r0 : r1 + 1] <= 32.1)
-    for kernel in (render_kernels._index_span, render_kernels._index_span.py_func):
+    for kernel in (cones.index_span, cones.index_span.py_func):
         assert kernel(1e25, 2e25, w) == (w, w - 1)  # right of the image: none
         c0, c1 = kernel(-1e25, -1e24, w)
         assert c0 > c1  # left of the image: none
@@ -377,12 +376,12 @@ def test_composed_projection_matches_numpy_camera(scene) -> None:
     mt = np.empty(12)
     for s, p in zip(rng.integers(0, 4, 10), rng.integers(0, 15, 10), strict=True):
         rot, org = poses.rotations[s, p], poses.origins[s, p]
-        render_kernels._compose(rot, org, packed, mt)
+        cones.compose(rot, org, packed, mt)
         local = rng.normal(0.0, 100.0, (3, 6))
         world = (rot @ local).T + org
         for f in (1.0, 4.0):
             pts = np.empty((3, 6))
-            render_kernels._project_rings(mt, local, packed, f, pts)
+            cones.project_rings(mt, local, packed, f, pts)
             camera_frame = world @ cam.R.T + cam.t
             np.testing.assert_allclose(pts[2], camera_frame[:, 2], rtol=0, atol=1e-9)
             pixels = (cam.project(world) - 0.5 * (f - 1.0)) / f
@@ -394,7 +393,7 @@ def test_composed_projection_matches_numpy_camera(scene) -> None:
                 xc = mt[0] * lx + mt[1] * ly + mt[2] * lz + mt[9]
                 yc = mt[3] * lx + mt[4] * ly + mt[5] * lz + mt[10]
                 zc = mt[6] * lx + mt[7] * ly + mt[8] * lz + mt[11]
-                assert render_kernels._pixel.py_func(packed, xc, yc, zc, f) == tuple(pts[:2, i])
+                assert _pixel.py_func(packed, xc, yc, zc, f) == tuple(pts[:2, i])
                 assert zc == pts[2, i]
 
 

@@ -2,16 +2,15 @@
 :func:`humantrack.likelihood.counting.multiview_counts` for the checked public wrapper).
 
 The counts ``|M|`` and ``|M and S|`` of a model mask ``M`` against a silhouette ``S`` are found
-without drawing ``M`` pixel by pixel, from the rasteriser's own pieces
-(:mod:`humantrack.render._rasterize_kernels`: the composed camera-from-part transform, the lens
-model and each cone's row extents from its outline edges, ``_cone_extent``), so the counts equal
-those of the drawn masks exactly. Each part's spans are OR-ed into a row-wise bit mask (64 columns
-per word), and the union is counted word by word: ``|M|`` as the bits set, ``|M and S|`` as the
-bits set in the AND with the silhouette packed the same way. Only the touched words are counted
-and cleared.
+without drawing ``M`` pixel by pixel, from the pieces the rasteriser draws with
+(:mod:`humantrack.cones`: the composed camera-from-part transform, the lens model and each cone's
+row extents from its outline edges, ``cone_extent``), so the counts equal those of the drawn
+masks exactly. Each part's spans are OR-ed into a row-wise bit mask (64 columns per word), and
+the union is counted word by word: ``|M|`` as the bits set, ``|M and S|`` as the bits set in the
+AND with the silhouette packed the same way. Only the touched words are counted and cleared.
 
 The rings' part-frame points are computed once per call, and for each state, part and view the
-two transforms are composed once (``_compose``).
+two transforms are composed once (``compose``).
 
 Where the time goes (``pipelines/benchmark.py`` prints the split): projecting the 2K ring
 points, the spans (growing with the rows the body covers) and the bit counting.
@@ -25,13 +24,13 @@ from numba import types
 from numba.extending import intrinsic, overload
 
 from humantrack._jit import kernel
-from humantrack.render._rasterize_kernels import (
+from humantrack.cones import (
     NEAR_MM,
-    _compose,
-    _cone_extent,
-    _index_span,
-    _local_rings,
-    _project_rings,
+    compose,
+    cone_extent,
+    index_span,
+    local_rings,
+    project_rings,
 )
 
 _ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
@@ -137,7 +136,7 @@ def _count_range(
     first = np.empty(m, dtype=np.int64)
     last = np.empty(m, dtype=np.int64)
     turns = np.empty(m // 2)
-    lo = np.full(h_max, np.inf)  # kept at +-inf between parts (_cone_extent)
+    lo = np.full(h_max, np.inf)  # kept at +-inf between parts (cone_extent)
     hi = np.full(h_max, -np.inf)
     bits = np.zeros((h_max, n_words), dtype=np.uint64)
     wlo = np.full(h_max, n_words, dtype=np.int64)
@@ -151,13 +150,13 @@ def _count_range(
             top = h
             bottom = -1
             for p in range(n_parts):
-                _compose(rot[s, p], org[s, p], cam, mt)
-                near, vmin, vmax = _project_rings(mt, local[p], cam, f, pts)
+                compose(rot[s, p], org[s, p], cam, mt)
+                near, vmin, vmax = project_rings(mt, local[p], cam, f, pts)
                 if near < NEAR_MM:
                     continue
-                r0, r1 = _cone_extent(pts, m // 2, vmin, vmax, h, lo, hi, first, last, turns)
+                r0, r1 = cone_extent(pts, m // 2, vmin, vmax, h, lo, hi, first, last, turns)
                 for r in range(r0, r1 + 1):
-                    c0, c1 = _index_span(lo[r], hi[r], w)
+                    c0, c1 = index_span(lo[r], hi[r], w)
                     lo[r] = np.inf
                     hi[r] = -np.inf
                     if c0 <= c1:
@@ -194,7 +193,7 @@ def _multiview_counts(
     parallel; out (N, V, 2) int64: ``out[i, k] = (|M_ik|, |M_ik and S_k|)``.
     """
     n_states = rot.shape[0]
-    local = _local_rings(ends, axes, radii, ring)
+    local = local_rings(ends, axes, radii, ring)
     for chunk in nb.prange(n_chunks):
         first = chunk * n_states // n_chunks
         last = (chunk + 1) * n_states // n_chunks
@@ -220,5 +219,5 @@ def _multiview_counts_serial(
     A separate function, not ``njit(_multiview_counts.py_func)``: Numba's cache index does not
     tell a parallel compile from a serial one of the same function.
     """
-    local = _local_rings(ends, axes, radii, ring)
+    local = local_rings(ends, axes, radii, ring)
     _count_range(rot, org, local, cams, f, sil_bits, sizes, 0, rot.shape[0], out)

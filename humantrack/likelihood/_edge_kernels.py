@@ -6,8 +6,8 @@ projected end centres and semi-axis end points (the approximation of
 :mod:`humantrack.likelihood.edge`), ``S`` points are sampled along each, the edge map is read at
 each point by bilinear interpolation, and the cost is the mean of ``(1 - e)^2`` over the points.
 
-Projection is the rasteriser's (:func:`humantrack.render._rasterize_kernels._project_local`, the
-full lens model, coordinates of the image scaled by 1/f with pixel centres at integers).
+Projection is the rasteriser's (:func:`humantrack.cones.project_local`, the full lens model,
+coordinates of the image scaled by 1/f with pixel centres at integers).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numba as nb
 import numpy as np
 
 from humantrack._jit import kernel
-from humantrack.render._rasterize_kernels import NEAR_MM, _project_local
+from humantrack.cones import NEAR_MM, project_local
 
 #: Parts whose projected axis is shorter than this (pixels at the edge map's scale) give no
 #: sample points: seen end-on, their outline is the end ring, not two side lines.
@@ -61,8 +61,8 @@ def _part_sides(
     ``MIN_AXIS_PX``: no samples), -1 when a point is nearer than ``NEAR_MM`` to the camera
     plane (every sample counts as off the image).
     """
-    cu0, cv0, depth0 = _project_local(rot, org, cam, ends[0, 0], ends[0, 1], ends[0, 2], f)
-    cu1, cv1, depth1 = _project_local(rot, org, cam, ends[1, 0], ends[1, 1], ends[1, 2], f)
+    cu0, cv0, depth0 = project_local(rot, org, cam, ends[0, 0], ends[0, 1], ends[0, 2], f)
+    cu1, cv1, depth1 = project_local(rot, org, cam, ends[1, 0], ends[1, 1], ends[1, 2], f)
     if depth0 < NEAR_MM or depth1 < NEAR_MM:
         return -1
     du = cu1 - cu0
@@ -78,7 +78,7 @@ def _part_sides(
         extent2 = 0.0
         for a in range(2):
             r = radii[e, a]
-            u, v, depth = _project_local(
+            u, v, depth = project_local(
                 rot,
                 org,
                 cam,

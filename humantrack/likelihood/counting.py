@@ -35,15 +35,11 @@ from humantrack.body.kinematics import PartPoses
 from humantrack.body.layout import N_PARTS
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
+from humantrack.cones import camera_parameters
+from humantrack.cones import cone_arrays as _cone_arrays
+from humantrack.cones import ring_table as _ring_table
 from humantrack.likelihood import _counting_kernels
-from humantrack.render.rasterize import (
-    RING_POINTS,
-    _cone_arrays,
-    _ring_table,
-    block_downsample,
-    camera_parameters,
-    scaled_size,
-)
+from humantrack.render.rasterize import RING_POINTS, block_downsample, scaled_size
 
 __all__ = [
     "PARALLEL_MIN",

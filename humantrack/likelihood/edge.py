@@ -77,9 +77,11 @@ import numpy as np
 from humantrack.body.kinematics import forward_kinematics
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
+from humantrack.cones import camera_parameters
+from humantrack.cones import cone_arrays as _cone_arrays
 from humantrack.likelihood import _edge_kernels
 from humantrack.likelihood.counting import per_camera
-from humantrack.render.rasterize import _cone_arrays, camera_parameters, scaled_size
+from humantrack.render.rasterize import scaled_size
 
 __all__ = [
     "DEFAULT_EDGE_SIGMA",

@@ -29,6 +29,10 @@ points (equal but for a pixel where the lens model bends a ring).
 For part labels, the parts are painted far to near by the mean depth of their ring points (a
 painter's algorithm: exact for parts that do not overlap in depth, approximate where they do).
 
+The ring samples, the packed camera, the cones' arrays and the projection and row-extent kernels
+are shared with the likelihoods in :mod:`humantrack.cones`; :data:`RING_POINTS`,
+:func:`ring_samples` and :func:`camera_parameters` are re-exported here.
+
 References
 ----------
 .. [1] L. Sigal, A. O. Balan and M. J. Black, "HumanEva: Synchronized video and motion capture
@@ -37,14 +41,13 @@ References
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
 from humantrack.body.kinematics import PartPoses, forward_kinematics
 from humantrack.body.layout import N_PARTS
-from humantrack.body.shape import BodyShape, cached_cone_table
+from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
+from humantrack.cones import RING_POINTS, camera_parameters, cone_arrays, ring_samples, ring_table
 from humantrack.render import _rasterize_kernels
 
 __all__ = [
@@ -61,36 +64,10 @@ __all__ = [
     "render_labels",
 ]
 
-#: Samples on each end ring of a cone.
-RING_POINTS = 16
 #: Down-sampling factors the rasteriser accepts (1 is full resolution).
 VALID_SCALES = (1, 2, 4)
 #: Label of pixels no part covers; part p is labelled p + 1.
 BACKGROUND_LABEL = 0
-
-
-def ring_samples(k: int = RING_POINTS) -> np.ndarray:
-    """Unit-circle samples scaled so the inscribed k-gon has the circle's area, shape (k, 2)."""
-    phi = 2.0 * np.pi * np.arange(k) / k
-    gain = np.sqrt(2.0 * np.pi / (k * np.sin(2.0 * np.pi / k)))
-    return np.ascontiguousarray(np.stack([np.cos(phi), np.sin(phi)], axis=1) * gain)
-
-
-@functools.lru_cache(maxsize=8)
-def _ring_table(ring_points: int) -> np.ndarray:
-    """:func:`ring_samples`, made once per ring size for the kernels' wrappers (building it took
-    9 us of every call). Shared by every call: the kernels only read it; do not modify it (a
-    read-only array would make Numba compile the kernels once more for that type)."""
-    return ring_samples(ring_points)
-
-
-def camera_parameters(camera: Camera) -> np.ndarray:
-    """Pack a camera for the kernels: fx, fy, cx, cy, skew, k1 k2 p1 p2 k3, R (9), t (3)."""
-    k = camera.K
-    out = np.concatenate(
-        [[k[0, 0], k[1, 1], k[0, 2], k[1, 2], k[0, 1]], camera.dist, camera.R.ravel(), camera.t]
-    )
-    return np.ascontiguousarray(out, dtype=np.float64)
 
 
 def scaled_size(camera: Camera, scale: int) -> tuple[int, int]:
@@ -115,20 +92,6 @@ def block_downsample(mask: np.ndarray, scale: int) -> np.ndarray:
     kernel = _rasterize_kernels._downsample_2 if scale == 2 else _rasterize_kernels._downsample_4
     kernel(cells, out)
     return out.view(bool)
-
-
-def _cone_arrays(shape: BodyShape) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(ends, axes, radii)`` of the shape's cones for the kernels (from the shape's cached
-    cone table, :func:`~humantrack.body.shape.cached_cone_table`; shared, read only)."""
-    table = cached_cone_table(shape)
-    cached = table.__dict__.get("_kernel_arrays")
-    if cached is not None:
-        return cached
-    ends = np.ascontiguousarray(np.stack([table.proximal, table.distal], axis=1))
-    axes = np.ascontiguousarray(np.stack([table.u, table.v], axis=1))
-    arrays = (ends, axes, np.ascontiguousarray(table.radii))
-    object.__setattr__(table, "_kernel_arrays", arrays)
-    return arrays
 
 
 def rasterize_cones(
@@ -197,7 +160,7 @@ def rasterize_cones(
         np.ascontiguousarray(radii, dtype=np.float64),
         camera_parameters(camera),
         float(scale),
-        _ring_table(int(ring_points)),
+        ring_table(int(ring_points)),
         bool(labels),
         out,
     )
@@ -236,7 +199,7 @@ def rasterize_poses(
         raise ValueError(
             f"poses: expected rotations (N, {N_PARTS}, 3, 3), got {np.shape(poses.rotations)}"
         )
-    ends, axes, radii = _cone_arrays(shape)
+    ends, axes, radii = cone_arrays(shape)
     return rasterize_cones(
         poses.rotations, poses.origins, ends, axes, radii, camera, scale, labels, ring_points
     )
