@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import ast
+import importlib
+import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1] / "humantrack"
@@ -118,3 +121,79 @@ def test_no_private_name_imported_across_packages():
         if private and target != "humantrack._jit" and _unit(module) != _unit(target):
             wrong.append(f"{module}:{line} imports {target}")
     assert wrong == []
+
+
+#: Packages whose ``__init__`` documents its modules and re-exports nothing: each module there is
+#: an entry point of its own (one job per command, one piece of the dataflow).
+NAMESPACES = {"humantrack", "humantrack.jobs", "humantrack.pipeline"}
+
+
+def _bound(tree: ast.Module) -> set[str]:
+    """Names a module binds at its top level (imports, also under ``if TYPE_CHECKING:``,
+    assignments, functions, classes): what type checkers and editors see."""
+    names = set()
+    for node in tree.body:
+        body = node.body if isinstance(node, ast.If) else [node]
+        for item in body:
+            if isinstance(item, ast.Import | ast.ImportFrom):
+                names.update((a.asname or a.name).split(".")[0] for a in item.names)
+            elif isinstance(item, ast.FunctionDef | ast.ClassDef):
+                names.add(item.name)
+            elif isinstance(item, ast.Assign | ast.AnnAssign):
+                targets = item.targets if isinstance(item, ast.Assign) else [item.target]
+                names.update(t.id for t in targets if isinstance(t, ast.Name))
+    return names
+
+
+def _packages() -> list[tuple[str, Path]]:
+    return [
+        (".".join(p.parent.relative_to(ROOT.parent).parts), p)
+        for p in sorted(ROOT.rglob("__init__.py"))
+    ]
+
+
+def test_every_package_shows_its_public_names():
+    """Every package has a docstring and (but for the namespaces) an ``__all__`` whose names its
+    ``__init__`` imports (for the lazy ones, under ``TYPE_CHECKING``) and gives at run time, none
+    of them the name of one of its modules: a function re-exported under its module's name
+    (``cleanup`` of ``silhouette/cleanup.py``) would hide the module."""
+    wrong = []
+    for package, path in _packages():
+        tree = ast.parse(path.read_text())
+        if ast.get_docstring(tree) is None:
+            wrong.append(f"{package}: no docstring")
+        if package in NAMESPACES:
+            continue
+        module = importlib.import_module(package)
+        exported = getattr(module, "__all__", None)
+        if exported is None:
+            wrong.append(f"{package}: no __all__")
+            continue
+        modules = {p.stem for p in path.parent.glob("*.py")}
+        modules |= {p.parent.name for p in path.parent.glob("*/__init__.py")}
+        bound = _bound(tree)
+        lazy = getattr(module, "_EXPORTS", None)
+        if lazy is not None and sorted(n for names in lazy.values() for n in names) != sorted(
+            exported
+        ):
+            wrong.append(f"{package}: _EXPORTS and __all__ differ")
+        for name in exported:
+            if name in modules:
+                wrong.append(f"{package}: {name} hides the module of that name")
+            if name not in bound:
+                wrong.append(f"{package}: {name} of __all__ is not imported there")
+            if not hasattr(module, name):
+                wrong.append(f"{package}: {name} of __all__ is missing at run time")
+    assert wrong == []
+
+
+def test_one_module_of_a_lazy_package_imports_no_other():
+    """What :mod:`humantrack.config` takes from io and silhouette (so what the command line's help
+    waits for) loads those modules only, not the packages' other modules (pandas, OpenCV)."""
+    code = (
+        "import sys, humantrack.io.toml_write, humantrack.silhouette.config\n"
+        "print(sorted(m for m in sys.modules if m.startswith(('humantrack.io', 'humantrack.sil'))))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    expected = ["humantrack.io", "humantrack.io.toml_write", "humantrack.silhouette"]
+    assert out.stdout.strip() == str([*expected, "humantrack.silhouette.config"])
