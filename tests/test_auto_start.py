@@ -83,7 +83,7 @@ def test_auto_start_finds_position_orientation_and_pose(jog, found):
 
 def test_automatic_start_tracks_the_jog_within_bound(jog, found):
     """30 frames from the automatic start, 3 layers x 100 particles (the paper's 5 x 200 in the
-    README's measurement)."""
+    docs/results.md's measurement)."""
     seq, sils = jog
     shape = seq.ground_truth_shape()
     config = TrackerConfig(apf=APFConfig(layers=3, particles=100), scale=4)

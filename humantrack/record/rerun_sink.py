@@ -167,7 +167,7 @@ class RerunSink:
         When > 0, start a new file every ``part_frames`` frames (``<stem>.part<frame>.rrd``
         beside ``path``, same recording id, the static rig and annotations logged again), so
         that a long run's memory stays bounded: the SDK's recording stream grew by 0.1-0.16 MB
-        per tracked frame and gave it back only when replaced (README, memory row). Open all
+        per tracked frame and gave it back only when replaced (docs/performance.md). Open all
         parts together (``rerun <stem>*.rrd``). 0 writes one file.
     compact : bool
         Rewrite the file when the recording ends (:func:`compact_recording`); it holds the

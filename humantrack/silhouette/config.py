@@ -83,7 +83,7 @@ class ShadowConfig:
     (0.3, 1), ``|dH| < 48`` and ``dS < 40``. On the studio those let dark hair, shaded skin and
     shoes in front of warm-coloured surfaces pass as shadow (discrimination rate 0.87); a sweep
     over ``tau_s`` in {10, 20, 40}, ``tau_h`` in {15, 48} and ``omega`` in {0.3, 0.5} on the
-    first 12 walk frames (of the 501 the README's table scores) chose ``omega = 0.5`` and
+    first 12 walk frames (of the 501 docs/results.md's table scores) chose ``omega = 0.5`` and
     ``tau_s = 20``, keeping ``tau_h = 48`` (detection 0.994, discrimination 0.955 there).
 
     Attributes
@@ -121,7 +121,7 @@ class LevelSetConfig:
     energy : str
         ``"mean_separation"`` (Yezzi, the reference code's default) or ``"chan_vese"``
         (localized Chan-Vese, which scored higher on the studio: F 0.917 against 0.908 on the
-        first 12 walk frames; see the README).
+        first 12 walk frames; see docs/results.md).
     band : float
         Half width of the narrow band, pixels; at least 1, since the front's pixels lie up to
         1 px from the contour.

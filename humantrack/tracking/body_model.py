@@ -67,7 +67,7 @@ def default_sigma() -> np.ndarray:
     Measured with the paper's experiment (``pipelines/paper_experiment.py``): the earlier
     guess (30 mm, 0.025 rad pelvis, 0.05 rad joints) was too small for the knees and ankles of
     the jog (they change by up to 0.18 rad per frame) and lost the legs; Sigma from motion
-    capture halved the error there (README, tracking section).
+    capture halved the error there (docs/results.md).
     """
     sigma = np.empty(N_DOF)
     for i, d in enumerate(DOFS):

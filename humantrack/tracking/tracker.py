@@ -60,7 +60,7 @@ class TrackerConfig:
     fit_shape : bool
         Before the first frame is tracked, fit the body's radii to that frame's silhouettes at
         the starting pose (:func:`~humantrack.tracking.shape_fit.fit_radii`); the lengths are
-        kept. Beyond the paper, which uses a fixed body; measured in the README.
+        kept. Beyond the paper, which uses a fixed body; measured in docs/results.md.
     fit_scale : int
         Resolution divisor of that fit (1, 2 or 4) when full-size silhouettes are given.
     edge_weight : float
@@ -74,8 +74,8 @@ class TrackerConfig:
         :data:`TRACKER_RING_POINTS` = 8, where the rasteriser's drawings use 16). A part's cost
         grows with them. Measured on the studio clips (method 3 of the paper's experiment, 5
         seeds, 1/4), 8 points were level with 16 or better on every clip (jog 63.7 against
-        68.2 mm, balance 66.0 against 82.9, walk 59.3 against 58.9) and faster; see the
-        README's performance section.
+        68.2 mm, balance 66.0 against 82.9, walk 59.3 against 58.9) and faster; see
+        docs/performance.md.
     threads : bool
         Score each layer's particles on all of Numba's threads (``NUMBA_NUM_THREADS``); False
         keeps the likelihood in the calling thread (for a machine busy with other work, where
