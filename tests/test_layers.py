@@ -18,6 +18,7 @@ ROOT = Path(__file__).resolve().parents[1] / "humantrack"
 RANK = {
     "humantrack": 0,
     "humantrack.errors": 0,
+    "humantrack.lazy": 0,
     "humantrack.fileio": 0,
     "humantrack.metrics": 0,
     "humantrack.progress": 0,

@@ -18,8 +18,9 @@ builds its help, does not import the others (OpenCV, the level-set kernels and, 
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from humantrack.lazy import lazy_exports
 
 if TYPE_CHECKING:  # the names of __all__ for type checkers and editors; see __getattr__
     from humantrack.silhouette.background import (
@@ -121,15 +122,4 @@ _EXPORTS = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    """Import the module of a name of ``__all__`` on first use (PEP 562) and keep the name."""
-    for module, names in _EXPORTS.items():
-        if name in names:
-            value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-            globals()[name] = value
-            return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, globals(), _EXPORTS)
