@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from humantrack.errors import InputError
+
 __all__ = [
     "SegmentationScores",
     "segmentation_scores",
@@ -47,13 +49,13 @@ def _masks(**named: object) -> list[np.ndarray]:
     for name, mask in named.items():
         arr = np.asarray(mask)
         if arr.ndim != 2:
-            raise ValueError(f"{name}: expected a mask of shape (H, W), got shape {arr.shape}")
+            raise InputError(f"{name}: expected a mask of shape (H, W), got shape {arr.shape}")
         if arr.dtype != np.bool_:
-            raise ValueError(f"{name}: expected dtype bool, got {arr.dtype}")
+            raise InputError(f"{name}: expected dtype bool, got {arr.dtype}")
         if shape is None:
             shape, first = arr.shape, name
         elif arr.shape != shape:
-            raise ValueError(f"{name}: expected the shape of {first} {shape}, got {arr.shape}")
+            raise InputError(f"{name}: expected the shape of {first} {shape}, got {arr.shape}")
         out.append(arr)
     return out
 
@@ -102,7 +104,7 @@ class SegmentationScores:
         """Scores from pixel counts (e.g. summed over the frames of a sequence)."""
         tp, fp, fn = int(tp), int(fp), int(fn)
         if min(tp, fp, fn) < 0:
-            raise ValueError(f"tp, fp, fn: expected counts >= 0, got {tp}, {fp}, {fn}")
+            raise InputError(f"tp, fp, fn: expected counts >= 0, got {tp}, {fp}, {fn}")
         if tp + fp + fn == 0:
             return cls(1.0, 1.0, 1.0, 0, 0, 0)
         precision = tp / (tp + fp) if tp + fp else 0.0
@@ -183,7 +185,7 @@ class ShadowRates:
         """Rates from pixel counts (e.g. summed over the frames of a sequence)."""
         counts = [int(v) for v in (tp_s, fn_s, tp_f, fn_f, tp_f_bar)]
         if min(counts) < 0 or counts[4] > counts[2]:
-            raise ValueError(
+            raise InputError(
                 "tp_s, fn_s, tp_f, fn_f, tp_f_bar: expected counts >= 0 with tp_f_bar <= tp_f, "
                 f"got {counts}"
             )
@@ -261,7 +263,7 @@ def _markers(name: str, value: np.ndarray, dims: int) -> np.ndarray:
     if arr.ndim == 2:
         arr = arr[None]
     if arr.ndim != 3 or arr.shape[2] != dims:
-        raise ValueError(
+        raise InputError(
             f"{name}: expected shape (T, M, {dims}) or (M, {dims}), got {np.shape(value)}"
         )
     return arr
@@ -287,7 +289,7 @@ def pose_error_3d(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """
     a, b = _markers("estimate", estimate, 3), _markers("truth", truth, 3)
     if a.shape != b.shape:
-        raise ValueError(f"estimate and truth: shapes differ, {a.shape} and {b.shape}")
+        raise InputError(f"estimate and truth: shapes differ, {a.shape} and {b.shape}")
     return np.linalg.norm(a - b, axis=2).mean(axis=1)
 
 
@@ -305,7 +307,7 @@ def pose_error_2d(estimate_px: np.ndarray, truth_px: np.ndarray) -> np.ndarray:
     """
     a, b = _markers("estimate_px", estimate_px, 2), _markers("truth_px", truth_px, 2)
     if a.shape != b.shape:
-        raise ValueError(f"estimate_px and truth_px: shapes differ, {a.shape} and {b.shape}")
+        raise InputError(f"estimate_px and truth_px: shapes differ, {a.shape} and {b.shape}")
     return np.linalg.norm(a - b, axis=2).mean(axis=1)
 
 
@@ -313,7 +315,7 @@ def sequence_error(per_frame: np.ndarray) -> tuple[float, float]:
     """Mean and standard deviation over frames of a per-frame error (HumanEva's report)."""
     arr = np.asarray(per_frame, dtype=np.float64)
     if arr.ndim != 1 or arr.size == 0:
-        raise ValueError(f"per_frame: expected a non-empty (T,) array, got shape {arr.shape}")
+        raise InputError(f"per_frame: expected a non-empty (T,) array, got shape {arr.shape}")
     return float(arr.mean()), float(arr.std())
 
 
@@ -377,7 +379,7 @@ def marker_agreement(estimate: np.ndarray, reference: np.ndarray) -> MarkerAgree
     a = _markers("estimate", estimate, 3)
     b = _markers("reference", reference, 3)
     if a.shape != b.shape:
-        raise ValueError(f"estimate and reference: shapes differ, {a.shape} and {b.shape}")
+        raise InputError(f"estimate and reference: shapes differ, {a.shape} and {b.shape}")
     diff = b - a  # (T, M, 3)
     seen = np.all(np.isfinite(diff), axis=2)
     count = seen.sum(axis=0)

@@ -20,7 +20,7 @@ RANK = {
     "humantrack.errors": 0,
     "humantrack.lazy": 0,
     "humantrack.fileio": 0,
-    "humantrack.metrics": 0,
+    "humantrack.metrics": 1,
     "humantrack.progress": 0,
     "humantrack.datasets": 1,
     "humantrack.checks": 1,

@@ -25,6 +25,7 @@ import numpy as np
 from humantrack.body import _kinematics_kernels
 from humantrack.body.layout import DOFS, MARKER_NAMES, N_DOF, N_PARTS, PARENTS, PART_NAMES
 from humantrack.body.shape import BodyShape, cached_cone_table
+from humantrack.errors import InputError
 
 __all__ = [
     "PartPoses",
@@ -79,10 +80,10 @@ def as_states(states: np.ndarray, name: str = "states") -> np.ndarray:
     if arr.ndim == 1:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != N_DOF:
-        raise ValueError(f"{name}: expected shape (N, {N_DOF}), got {np.shape(states)}")
+        raise InputError(f"{name}: expected shape (N, {N_DOF}), got {np.shape(states)}")
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
-        raise ValueError(f"{name}: non-finite value at row {bad[0]}, entry {DOFS[bad[1]].name}")
+        raise InputError(f"{name}: non-finite value at row {bad[0]}, entry {DOFS[bad[1]].name}")
     return np.ascontiguousarray(arr)
 
 

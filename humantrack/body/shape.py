@@ -30,6 +30,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from humantrack.body.layout import N_PARTS, PART_NAMES
+from humantrack.errors import InputError
 
 __all__ = ["BodyShape", "ConeTable", "DEFAULT_RADIUS_RATIOS", "DEFAULT_DEPTH_RATIOS"]
 
@@ -135,20 +136,20 @@ class BodyShape:
         for name in ("hip_offset", "shoulder_offset"):
             arr = np.asarray(getattr(self, name), dtype=np.float64)
             if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-                raise ValueError(f"BodyShape.{name}: expected 3 finite values, got {arr!r}")
+                raise InputError(f"BodyShape.{name}: expected 3 finite values, got {arr!r}")
             object.__setattr__(self, name, arr)
         radii = np.asarray(self.radii, dtype=np.float64)
         if radii.shape != (N_PARTS, 2) or not np.all(radii > 0):
-            raise ValueError(f"BodyShape.radii: expected ({N_PARTS}, 2) positive values")
+            raise InputError(f"BodyShape.radii: expected ({N_PARTS}, 2) positive values")
         depth = np.asarray(self.depth_ratio, dtype=np.float64)
         if depth.shape != (N_PARTS,) or not np.all(depth > 0):
-            raise ValueError(f"BodyShape.depth_ratio: expected ({N_PARTS},) positive values")
+            raise InputError(f"BodyShape.depth_ratio: expected ({N_PARTS},) positive values")
         object.__setattr__(self, "radii", radii)
         object.__setattr__(self, "depth_ratio", depth)
         for name in self.length_names():
             value = float(getattr(self, name))
             if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"BodyShape.{name}: expected a positive length, got {value}")
+                raise InputError(f"BodyShape.{name}: expected a positive length, got {value}")
 
     @staticmethod
     def length_names() -> tuple[str, ...]:

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from humantrack.errors import CalibrationError
+from humantrack.errors import CalibrationError, InputError
 
 __all__ = [
     "Camera",
@@ -224,7 +224,7 @@ def validate_camera(cam: Any, path: str | Path | None = None) -> None:
 def _last_dim(x: ArrayLike, n: int, what: str) -> Float64Array:
     a = np.asarray(x, dtype=np.float64)
     if a.ndim == 0 or a.shape[-1] != n:
-        raise ValueError(f"{what} must have shape (..., {n}), found shape {a.shape}")
+        raise InputError(f"{what} must have shape (..., {n}), found shape {a.shape}")
     return a
 
 
@@ -524,7 +524,7 @@ class Camera:
             ``c_s = (c - (f - 1) / 2) / f``.
         """
         if isinstance(factor, bool) or not isinstance(factor, int | np.integer) or factor < 1:
-            raise ValueError(f"scale factor must be a positive integer, found {factor!r}")
+            raise InputError(f"scale factor must be a positive integer, found {factor!r}")
         f = int(factor)
         if f == 1:
             return self

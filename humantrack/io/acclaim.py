@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from humantrack.errors import MocapError
+from humantrack.errors import InputError, MocapError
 
 __all__ = [
     "CMU_TO_WORLD",
@@ -148,9 +148,9 @@ class MocapPositions:
     def __post_init__(self) -> None:
         shape = self.positions.shape
         if len(shape) != 3 or shape[1:] != (len(self.names), 3):
-            raise ValueError(f"positions must have shape (T, {len(self.names)}, 3), not {shape}")
+            raise InputError(f"positions must have shape (T, {len(self.names)}, 3), not {shape}")
         if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
-            raise ValueError(f"rate_hz must be a positive number, found {self.rate_hz}")
+            raise InputError(f"rate_hz must be a positive number, found {self.rate_hz}")
         object.__setattr__(self, "_index", {n: i for i, n in enumerate(self.names)})
 
     @property
@@ -547,7 +547,7 @@ def resample(positions: MocapPositions, rate_hz: float = 60.0) -> MocapPositions
        IJCV 87(1-2), 2010.
     """
     if not (math.isfinite(rate_hz) and rate_hz > 0):
-        raise ValueError(f"rate_hz must be a positive number, found {rate_hz}")
+        raise InputError(f"rate_hz must be a positive number, found {rate_hz}")
     p = positions.positions
     ratio = positions.rate_hz / rate_hz
     k = round(ratio)

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from humantrack.errors import MocapError
+from humantrack.errors import InputError, MocapError
 
 __all__ = [
     "HEAD_LENGTH_MM",
@@ -109,7 +109,7 @@ def _text(value: Any) -> str:
         if value.size != 1:
             if value.dtype.kind in "US":
                 return "".join(str(v) for v in value.ravel())
-            raise ValueError("not a single string")
+            raise InputError("not a single string")
         value = value.ravel()[0]
     return str(value).strip()
 

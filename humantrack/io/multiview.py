@@ -17,7 +17,7 @@ import numpy as np
 
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
-from humantrack.errors import SequenceError
+from humantrack.errors import InputError, SequenceError
 from humantrack.io.sequence import FrameSource, SequenceInfo, StreamedViews
 from humantrack.progress import LOGGER_NAME
 
@@ -279,5 +279,5 @@ class ForeignSequence(StreamedViews):
     def ground_truth_mask(self, camera: str, frame: int, kind: str = "masks") -> np.ndarray | None:
         """None: other layouts carry no masks."""
         if kind not in ("masks", "shadows"):
-            raise ValueError(f"kind: expected 'masks' or 'shadows', got {kind!r}")
+            raise InputError(f"kind: expected 'masks' or 'shadows', got {kind!r}")
         return None

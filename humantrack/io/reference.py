@@ -178,7 +178,7 @@ def read_trc(path: str | Path, axes: str = "y_up") -> PeerKeypoints:
     """
     path = Path(path)
     if axes not in _WORLD_FROM_TRC:
-        raise ValueError(f"axes: expected one of {', '.join(_WORLD_FROM_TRC)}, got {axes!r}")
+        raise InputError(f"axes: expected one of {', '.join(_WORLD_FROM_TRC)}, got {axes!r}")
     if not path.is_file():
         raise InputError("TRC file not found", path=path)
     lines = path.read_text(encoding="utf-8", errors="replace").splitlines()

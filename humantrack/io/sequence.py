@@ -19,7 +19,7 @@ import numpy as np
 
 from humantrack.body.shape import BodyShape
 from humantrack.camera import read_calibration_toml
-from humantrack.errors import SequenceError
+from humantrack.errors import InputError, SequenceError
 from humantrack.fileio import atomic_write_text
 from humantrack.io import toml_write
 from humantrack.io.tables import read_joints_csv, read_states_csv
@@ -276,7 +276,7 @@ class FrameSource:
     def frames(self, start: int = 0, stop: int | None = None) -> Iterator[tuple[int, np.ndarray]]:
         """Yield ``(index, rgb)`` for frames ``start`` to ``stop`` (exclusive), one at a time."""
         if start < 0 or (stop is not None and stop < 0):
-            raise ValueError(f"frames: expected start, stop >= 0, got {start}, {stop}")
+            raise InputError(f"frames: expected start, stop >= 0, got {start}, {stop}")
         stop = self.n_frames if stop is None else min(stop, self.n_frames)
         if self.kind == "images":
             for i in range(start, stop):
@@ -489,7 +489,7 @@ class Sequence(StreamedViews):
     def ground_truth_mask(self, camera: str, frame: int, kind: str = "masks") -> np.ndarray | None:
         """Boolean (H, W) mask of ``kind`` ("masks" or "shadows") for one view and frame."""
         if kind not in ("masks", "shadows"):
-            raise ValueError(f"kind: expected 'masks' or 'shadows', got {kind!r}")
+            raise InputError(f"kind: expected 'masks' or 'shadows', got {kind!r}")
         path = self.root / "groundtruth" / kind / camera / frame_file_name(frame)
         if not path.is_file():
             return None

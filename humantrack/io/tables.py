@@ -37,7 +37,7 @@ def _frames(frames: np.ndarray | None, n: int) -> np.ndarray:
         return np.arange(n)
     frames = np.asarray(frames, dtype=np.int64)
     if frames.shape != (n,):
-        raise ValueError(f"frames: expected {n} frame numbers, got shape {frames.shape}")
+        raise InputError(f"frames: expected {n} frame numbers, got shape {frames.shape}")
     return frames
 
 
@@ -47,7 +47,7 @@ def write_joints_csv(
     """Write joints (T, 15, 3) mm as a CSV with ``frame`` and anipose-style columns."""
     joints = np.asarray(joints, dtype=np.float64)
     if joints.ndim != 3 or joints.shape[1:] != (len(MARKER_NAMES), 3):
-        raise ValueError(f"joints: expected shape (T, {len(MARKER_NAMES)}, 3), got {joints.shape}")
+        raise InputError(f"joints: expected shape (T, {len(MARKER_NAMES)}, 3), got {joints.shape}")
     table = pd.DataFrame(joints.reshape(len(joints), -1), columns=joint_columns())
     table.insert(0, "frame", _frames(frames, len(joints)))
     atomic_write_text(path, table.to_csv(index=False, float_format="%.4f"))
@@ -110,7 +110,7 @@ def write_states_csv(
     """Write states (T, D) as a CSV with ``frame`` and one column per state entry."""
     states = np.asarray(states, dtype=np.float64)
     if states.ndim != 2 or states.shape[1] != len(DOF_NAMES):
-        raise ValueError(f"states: expected shape (T, {len(DOF_NAMES)}), got {states.shape}")
+        raise InputError(f"states: expected shape (T, {len(DOF_NAMES)}), got {states.shape}")
     table = pd.DataFrame(states, columns=list(DOF_NAMES))
     table.insert(0, "frame", _frames(frames, len(states)))
     atomic_write_text(path, table.to_csv(index=False, float_format="%.9g"))

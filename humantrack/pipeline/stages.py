@@ -13,6 +13,7 @@ import numpy as np
 from humantrack.body.kinematics import forward_kinematics, markers, part_endpoints
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
+from humantrack.errors import InputError
 from humantrack.io.retarget import RetargetResult
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.metrics import pose_error_2d, pose_error_3d, segmentation_scores
@@ -194,7 +195,7 @@ class SilhouetteStage:
     ) -> None:
         unknown = [k for k in kinds if k not in ("baseline", "improved")]
         if unknown or not kinds:
-            raise ValueError(f"kinds: expected some of 'baseline', 'improved', got {kinds}")
+            raise InputError(f"kinds: expected some of 'baseline', 'improved', got {kinds}")
         self.backgrounds = backgrounds
         self.config = config
         self.cameras = list(cameras)
@@ -302,7 +303,7 @@ class TrackerStage:
         if self.tracker.config.edge_weight > 0.0:
             missing = [c for c in self.cameras if c not in packet.images]
             if missing:
-                raise ValueError(
+                raise InputError(
                     f"frame {packet.index}: tracker.edge_weight > 0 needs every camera's image; "
                     f"none for camera(s) {missing}"
                 )

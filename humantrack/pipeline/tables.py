@@ -115,7 +115,7 @@ class AppendingCsv:
             raise RuntimeError(f"{self.path}: append before open")
         values = np.ravel(values)
         if len(values) != len(self.columns):
-            raise ValueError(f"{self.path.name}: expected {len(self.columns)} values")
+            raise InputError(f"{self.path.name}: expected {len(self.columns)} values")
         self._fh.write(format_row(frame, values, self.fmt))
         self._fh.flush()
 
@@ -204,7 +204,7 @@ def write_trc(
         (y, z, x), a rotation of the axes, so Y is up. ``"z_up"``: the world axes unchanged.
     """
     if axes not in TRC_AXES:
-        raise ValueError(f"axes: expected one of {', '.join(TRC_AXES)}, got {axes!r}")
+        raise InputError(f"axes: expected one of {', '.join(TRC_AXES)}, got {axes!r}")
     order = TRC_AXES[axes]
     trc_path, joints_csv = Path(trc_path), Path(joints_csv)
     columns = joint_columns(tuple(names))

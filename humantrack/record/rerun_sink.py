@@ -56,6 +56,7 @@ import rerun.chunk as rrc
 
 from humantrack.body.layout import PART_NAMES, SKELETON_EDGES
 from humantrack.camera import Camera
+from humantrack.errors import InputError
 from humantrack.pipeline.runner import FramePacket, RunContext
 from humantrack.record.frustums import log_camera
 
@@ -203,7 +204,7 @@ class RerunSink:
         part_frames: int = 0,
     ) -> None:
         if part_frames < 0 or (part_frames and compact):
-            raise ValueError(f"part_frames: expected >= 0 (and 0 with compact), got {part_frames}")
+            raise InputError(f"part_frames: expected >= 0 (and 0 with compact), got {part_frames}")
         self.path = Path(path)
         self.part_frames = int(part_frames)
         self.application_id = application_id

@@ -48,6 +48,7 @@ from humantrack.body.layout import N_PARTS
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
 from humantrack.cones import RING_POINTS, camera_parameters, cone_arrays, ring_samples, ring_table
+from humantrack.errors import InputError
 from humantrack.render import _rasterize_kernels
 
 __all__ = [
@@ -73,7 +74,7 @@ BACKGROUND_LABEL = 0
 def scaled_size(camera: Camera, scale: int) -> tuple[int, int]:
     """(height, width) of the image of ``camera`` down-sampled by ``scale``."""
     if scale not in VALID_SCALES:
-        raise ValueError(f"scale: expected one of {VALID_SCALES}, got {scale!r}")
+        raise InputError(f"scale: expected one of {VALID_SCALES}, got {scale!r}")
     width, height = camera.size
     return height // scale, width // scale
 
@@ -83,7 +84,7 @@ def block_downsample(mask: np.ndarray, scale: int) -> np.ndarray:
     (r, c) covers the full-resolution block ``[scale*r, scale*r + scale) x [scale*c, ...)`` and
     is set when at least half of that block is. Returns ``(H // scale, W // scale)``."""
     if scale not in VALID_SCALES:
-        raise ValueError(f"scale: expected one of {VALID_SCALES}, got {scale!r}")
+        raise InputError(f"scale: expected one of {VALID_SCALES}, got {scale!r}")
     if scale == 1:
         return mask
     h, w = mask.shape[0] // scale, mask.shape[1] // scale
@@ -135,21 +136,21 @@ def rasterize_cones(
         ``bool`` masks, or ``uint8`` labels.
     """
     if int(ring_points) < 3:
-        raise ValueError(f"ring_points: expected at least 3, got {ring_points!r}")
+        raise InputError(f"ring_points: expected at least 3, got {ring_points!r}")
     rot = np.ascontiguousarray(rotations, dtype=np.float64)
     org = np.ascontiguousarray(origins, dtype=np.float64)
     n_parts = rot.shape[1] if rot.ndim == 4 else -1
     if rot.ndim != 4 or rot.shape[2:] != (3, 3) or org.shape != rot.shape[:3]:
-        raise ValueError(
+        raise InputError(
             f"expected rotations (N, P, 3, 3) and origins (N, P, 3), got {rot.shape} and "
             f"{org.shape}"
         )
     for name, arr in (("ends", ends), ("axes", axes), ("radii", radii)):
         expected = (n_parts, 2, 2) if name == "radii" else (n_parts, 2, 3)
         if np.shape(arr) != expected:
-            raise ValueError(f"{name}: expected shape {expected}, got {np.shape(arr)}")
+            raise InputError(f"{name}: expected shape {expected}, got {np.shape(arr)}")
     if labels and n_parts > 254:
-        raise ValueError(f"labels: at most 254 cones fit in uint8 labels, got {n_parts}")
+        raise InputError(f"labels: at most 254 cones fit in uint8 labels, got {n_parts}")
     h, w = scaled_size(camera, scale)
     out = np.zeros((rot.shape[0], h, w), dtype=np.uint8)
     _rasterize_kernels._rasterize(
@@ -196,7 +197,7 @@ def rasterize_poses(
         ``bool`` masks, or ``uint8`` labels (0 background, part p is p + 1).
     """
     if np.shape(poses.rotations)[1:] != (N_PARTS, 3, 3):
-        raise ValueError(
+        raise InputError(
             f"poses: expected rotations (N, {N_PARTS}, 3, 3), got {np.shape(poses.rotations)}"
         )
     ends, axes, radii = cone_arrays(shape)

@@ -50,6 +50,7 @@ from humantrack.body.kinematics import forward_kinematics, part_endpoints
 from humantrack.body.layout import DOF_NAMES, N_DOF, dof_index
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
+from humantrack.errors import InputError
 from humantrack.likelihood.fusion import fuse_equal
 from humantrack.likelihood.silhouette import view_costs
 from humantrack.render.rasterize import block_downsample, scaled_size
@@ -227,7 +228,7 @@ def rays_meeting_point(cameras: Sequence[Camera], silhouettes: Sequence[np.ndarr
         b += proj @ origin
         used += 1
     if used < 2:
-        raise ValueError(
+        raise InputError(
             f"silhouettes: {used} of {len(cameras)} views show a person; at least two are needed "
             "to place the body"
         )
@@ -272,7 +273,7 @@ def visual_hull(
         seen += visible
     voxels = grid[inside & (seen >= 2)]
     if len(voxels) == 0:
-        raise ValueError(
+        raise InputError(
             "silhouettes: no point of the capture volume lies inside every view's silhouette; "
             "the views do not show one person consistently with the calibration"
         )
@@ -369,12 +370,12 @@ def auto_start(
         voxel is inside them all), or ``rng`` is missing.
     """
     if rng is None:
-        raise ValueError("rng: pass a numpy.random.Generator (the refinement is random)")
+        raise InputError("rng: pass a numpy.random.Generator (the refinement is random)")
     cfg = AutoStartConfig() if config is None else config
     cameras = list(cameras)
     masks = [np.asarray(m, dtype=bool) for m in silhouettes]
     if len(masks) != len(cameras):
-        raise ValueError(f"silhouettes: expected {len(cameras)} masks, got {len(masks)}")
+        raise InputError(f"silhouettes: expected {len(cameras)} masks, got {len(masks)}")
     hull = visual_hull(cameras, masks, cfg)
     body = default_shape(hull.height) if shape is None else shape
     small = [_small(c, m, scale) for c, m in zip(cameras, masks, strict=True)]

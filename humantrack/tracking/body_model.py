@@ -26,6 +26,7 @@ import numpy as np
 from humantrack.body.layout import DOFS, N_DOF, lower_limits, upper_limits
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
+from humantrack.errors import InputError
 from humantrack.likelihood.edge import edge_costs
 from humantrack.likelihood.fusion import fuse_equal, fuse_weighted
 from humantrack.likelihood.silhouette import (
@@ -105,7 +106,7 @@ def sigma_from_states(
     for x in seqs:
         x = np.asarray(x, dtype=np.float64)
         if x.ndim != 2 or x.shape[1] != N_DOF or len(x) < 2:
-            raise ValueError(f"states: expected (T >= 2, {N_DOF}) arrays, got {x.shape}")
+            raise InputError(f"states: expected (T >= 2, {N_DOF}) arrays, got {x.shape}")
         steps.append(np.diff(x, axis=0))
     d = np.concatenate(steps)
     rms = np.sqrt(np.mean(d**2, axis=0))
@@ -147,7 +148,7 @@ class BodyTrackingModel:
         parallel: bool | None = None,
     ) -> None:
         if not (np.isfinite(edge_weight) and edge_weight >= 0.0):
-            raise ValueError(f"edge_weight: expected a finite number >= 0, got {edge_weight!r}")
+            raise InputError(f"edge_weight: expected a finite number >= 0, got {edge_weight!r}")
         self.shape = shape
         self.cameras = list(cameras)
         self.scale = scale
@@ -179,16 +180,16 @@ class BodyTrackingModel:
             when ``edge_weight > 0``, ignored otherwise.
         """
         if len(silhouettes) != len(self.cameras):
-            raise ValueError(
+            raise InputError(
                 f"silhouettes: expected one per camera ({len(self.cameras)}), "
                 f"got {len(silhouettes)}"
             )
         if edge_maps is not None and len(edge_maps) != len(self.cameras):
-            raise ValueError(
+            raise InputError(
                 f"edge_maps: expected one per camera ({len(self.cameras)}), got {len(edge_maps)}"
             )
         if self.edge_weight > 0.0 and edge_maps is None:
-            raise ValueError(
+            raise InputError(
                 f"edge_maps: edge_weight is {self.edge_weight} > 0, so every frame needs one edge "
                 "map per camera (humantrack.likelihood.edge_map of its image)"
             )

@@ -33,6 +33,7 @@ import numpy as np
 from humantrack.body.layout import PART_NAMES
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
+from humantrack.errors import InputError
 from humantrack.likelihood.fusion import fuse_equal
 from humantrack.likelihood.silhouette import prepare_silhouettes, view_costs
 from humantrack.render.rasterize import RING_POINTS
@@ -134,12 +135,12 @@ def fit_radii(
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
     silhouettes = list(silhouettes)
     if len(silhouettes) != len(states):
-        raise ValueError(
+        raise InputError(
             f"silhouettes: expected one frame of masks per state ({len(states)}), "
             f"got {len(silhouettes)}"
         )
     if sweeps < 1 or steps < 3 or steps % 2 == 0 or not 0.0 < span < 1.0:
-        raise ValueError(
+        raise InputError(
             f"expected sweeps >= 1, odd steps >= 3 and 0 < span < 1; "
             f"got sweeps={sweeps}, steps={steps}, span={span}"
         )

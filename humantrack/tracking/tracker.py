@@ -340,12 +340,12 @@ class BodyTracker:
 
         particles = arr("particles")
         if particles is None or particles.ndim != 2:
-            raise ValueError("state: expected 'particles' of shape (P, D)")
+            raise InputError("state: expected 'particles' of shape (P, D)")
         self.particles = particles
         self.log_weights = arr("log_weights")
         theta = arr("theta")
         if theta is None or theta.shape != (len(self.model.cameras),):
-            raise ValueError(
+            raise InputError(
                 f"state: expected 'theta' of shape ({len(self.model.cameras)},) (one per camera)"
             )
         self.theta = theta

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from humantrack.camera import Camera
+from humantrack.errors import InputError
 from humantrack.render.studio import _render_kernels
 from humantrack.render.studio.config import LightConfig, StudioConfig
 from humantrack.render.studio.person import (
@@ -142,7 +143,7 @@ class StudioRenderer:
             rows, cols = np.mgrid[0 : cam.height, 0 : cam.width].astype(np.float64)
             origins, dirs = cam.backproject(np.stack([cols, rows], axis=-1))
             if not np.all(np.isfinite(dirs)):
-                raise ValueError(f"camera {cam.name!r}: some pixels cannot be undistorted")
+                raise InputError(f"camera {cam.name!r}: some pixels cannot be undistorted")
             self._rays[key] = (np.ascontiguousarray(origins[0, 0]), np.ascontiguousarray(dirs))
         return self._rays[key]
 

@@ -63,7 +63,7 @@ def expose(
     """
     h, w = radiance.shape[:2]
     if radiance.ndim != 3 or radiance.shape[2] != 3 or h % 2 or w % 2:
-        raise ValueError(f"radiance: expected (H, W, 3) with even H and W, got {radiance.shape}")
+        raise InputError(f"radiance: expected (H, W, 3) with even H and W, got {radiance.shape}")
     rad = np.ascontiguousarray(radiance, dtype=np.float64)
     if config.optics_blur_sigma > 0:
         rad = cv2.GaussianBlur(rad, (0, 0), config.optics_blur_sigma)
@@ -122,7 +122,7 @@ class VideoWriter:
     def write(self, rgb: np.ndarray) -> None:
         """Append one (H, W, 3) uint8 RGB frame."""
         if rgb.shape != (self.size[1], self.size[0], 3) or rgb.dtype != np.uint8:
-            raise ValueError(
+            raise InputError(
                 f"{self.path}: expected a ({self.size[1]}, {self.size[0]}, 3) uint8 frame, got "
                 f"{rgb.shape} {rgb.dtype}"
             )
