@@ -190,9 +190,10 @@ def _add_track(sub) -> None:
         description=(
             "Track a multi-view sequence (docs/sequence-format.md) frame by frame: silhouettes "
             "(improved chain by default), the annealed particle filter started at the first "
-            "frame's ground-truth state, and errors against the ground truth when the folder "
-            "has it. Writes joints.csv (15 markers, mm, anipose columns), poses.csv (the body "
-            "state), views.csv (view weights and costs), joints.trc (OpenSim), metrics.csv "
+            "frame's ground-truth state, at its init_joints.csv markers or from its silhouettes "
+            "(run.start), and errors against the ground truth when the folder has it. Writes "
+            "joints.csv (15 markers, mm, anipose columns), poses.csv (the body state), "
+            "views.csv (view weights and costs), joints.trc (OpenSim), metrics.csv "
             "(with ground truth), the resolved config.toml, run.toml, track.log, track.rrd and "
             "checkpoint.npz into the output folder. Settings: defaults < --config < --set < the "
             "dedicated options (see `humantrack config`)."

@@ -78,10 +78,14 @@ class RunSettings:
         ``silhouette.background.log10_delta_baseline``.
     start : str
         Where the tracker starts: ``"truth"`` (the first frame's state in
-        ``groundtruth/states.csv``) or ``"auto"`` (found from frame 0's silhouettes by
-        :func:`humantrack.tracking.auto_start.auto_start`: visual-hull position, then a search
-        over yaw and standard poses refined with the same likelihood). A sequence without
-        ``groundtruth/states.csv`` starts automatically either way.
+        ``groundtruth/states.csv``), ``"joints"`` (the state, and without
+        ``groundtruth/shape.toml`` the segment lengths, fitted to the 15 markers of
+        ``init_joints.csv`` within the joint limits: HumanEva's start) or ``"auto"`` (found from
+        frame 0's silhouettes by :func:`humantrack.tracking.auto_start.auto_start`:
+        visual-hull position, then a search over yaw and standard poses refined with the same
+        likelihood). With ``"truth"``, a sequence without ``groundtruth/states.csv`` starts
+        from ``init_joints.csv`` when it has one, else automatically
+        (:mod:`humantrack.jobs.start`).
     """
 
     seed: int = 0
@@ -168,7 +172,7 @@ _LIMITS: dict[str, tuple[float | None, float | None] | tuple[str, ...]] = {
     "run.seed": (0, None),
     "run.silhouettes": ("improved", "baseline"),
     "run.max_frames": (0, None),
-    "run.start": ("truth", "auto"),
+    "run.start": ("truth", "joints", "auto"),
     "output.jpeg_quality": (1, 100),
     "output.silhouette_stages": ("eq5", "shadow", "improved", "baseline", "contour"),
     "output.outline_scale": ("1", "2", "4"),

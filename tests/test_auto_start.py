@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from humantrack.body.kinematics import markers
+from humantrack.body.kinematics import markers, rest_height
 from humantrack.body.layout import N_DOF, dof_index
 from humantrack.io.sequence import Sequence
 from humantrack.jobs.experiment import clip_silhouettes
@@ -19,7 +19,6 @@ from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.tracking.apf import APFConfig
 from humantrack.tracking.auto_start import (
     AutoStartConfig,
-    _rest_height,
     auto_start,
     default_shape,
     pose_state,
@@ -102,7 +101,7 @@ def test_automatic_start_tracks_the_jog_within_bound(jog, found):
 def test_default_shape_stands_at_the_stature():
     for stature in (1500.0, 1750.0, 1900.0):
         shape = default_shape(stature)
-        assert _rest_height(shape) == pytest.approx(stature, rel=1e-9)
+        assert rest_height(shape) == pytest.approx(stature, rel=1e-9)
     assert default_shape(1750.0).radii[0, 0] > default_shape(1500.0).radii[0, 0]
 
 

@@ -111,9 +111,10 @@ def test_value_out_of_range_or_of_the_wrong_type(seq, tmp_path, capsys, setting,
 
 
 def test_no_start_state_and_no_person_to_start_from(seq, tmp_path, capsys):
-    """Without groundtruth/states.csv the start is automatic; frames that show no one (the
-    empty room) leave nothing to start from, and the message says both."""
+    """Without groundtruth/states.csv and init_joints.csv the start is automatic; frames that
+    show no one (the empty room) leave nothing to start from, and the message says both."""
     (seq / "groundtruth" / "states.csv").unlink()
+    (seq / "init_joints.csv").unlink()
     for cam in ("C1", "C2", "C3", "C4"):
         cap = cv2.VideoCapture(str(seq / "background" / f"{cam}.avi"))
         ok, room = cap.read()
@@ -127,11 +128,62 @@ def test_no_start_state_and_no_person_to_start_from(seq, tmp_path, capsys):
             writer.write(room)
         writer.release()
     err = _track(seq, tmp_path, capsys)
-    assert "groundtruth/states.csv has no first-frame state" in err
+    assert "no first-frame state in groundtruth/states.csv and no init_joints.csv" in err
     assert "automatic start found no person in frame 0" in err
 
 
 def test_start_state_without_a_body_shape(seq, tmp_path, capsys):
     (seq / "groundtruth" / "shape.toml").unlink()
     err = _track(seq, tmp_path, capsys)
-    assert "groundtruth/shape.toml" in err and 'run.start = "auto"' in err
+    assert "groundtruth/shape.toml" in err and 'run.start = "joints"' in err and '"auto"' in err
+
+
+def _edit_init_joints(seq, change) -> None:
+    import pandas as pd
+
+    path = seq / "init_joints.csv"
+    change(pd.read_csv(path)).to_csv(path, index=False)
+
+
+def test_init_joints_with_a_nan(seq, tmp_path, capsys):
+    _edit_init_joints(seq, lambda t: t.assign(knee_l_z=float("nan")))
+    err = _track(seq, tmp_path, capsys, "--set", "run.start=joints")
+    assert "init_joints.csv" in err and "'knee_l_z'" in err and "nan" in err
+
+
+def test_init_joints_missing_a_marker(seq, tmp_path, capsys):
+    _edit_init_joints(seq, lambda t: t.drop(columns=["wrist_r_x", "wrist_r_y", "wrist_r_z"]))
+    err = _track(seq, tmp_path, capsys, "--set", "run.start=joints")
+    assert "init_joints.csv" in err and "missing column(s) wrist_r_x, wrist_r_y, wrist_r_z" in err
+
+
+def test_init_joints_of_an_impossible_height(seq, tmp_path, capsys):
+    """Markers in metres: the default start (no states) goes to them and refuses them."""
+    (seq / "groundtruth" / "states.csv").unlink()
+
+    def to_metres(table):
+        columns = [c for c in table.columns if c != "frame"]
+        table[columns] = table[columns] / 1000.0
+        return table
+
+    _edit_init_joints(seq, to_metres)
+    err = _track(seq, tmp_path, capsys)
+    assert "init_joints.csv" in err and "standing height of 2 mm" in err and "millimetres" in err
+
+
+def test_init_joints_outside_every_view(seq, tmp_path, capsys):
+    def under_the_floor(table):
+        for c in table.columns:
+            if c.endswith("_z"):
+                table[c] = table[c] - 50_000.0
+        return table
+
+    _edit_init_joints(seq, under_the_floor)
+    err = _track(seq, tmp_path, capsys, "--set", "run.start=joints")
+    assert "init_joints.csv" in err and "no camera sees any of the markers (pelvis at (" in err
+
+
+def test_start_from_joints_without_the_file(seq, tmp_path, capsys):
+    (seq / "init_joints.csv").unlink()
+    err = _track(seq, tmp_path, capsys, "--set", "run.start=joints")
+    assert "init_joints.csv" in err and 'run.start = "joints" needs' in err

@@ -99,21 +99,50 @@ def test_same_seed_gives_identical_results_and_a_folder_is_not_overwritten(run, 
     assert "--resume" in capsys.readouterr().err
 
 
-def test_track_without_a_first_frame_state_starts_automatically(tmp_path):
+def _without(tmp_path, *names: str):
     import shutil
 
     seq = tmp_path / "seq"
     shutil.copytree(small_sequence(), seq)
-    (seq / "groundtruth" / "states.csv").unlink()
-    (seq / "groundtruth" / "shape.toml").unlink()
+    for name in names:
+        (seq / name).unlink()
+    return seq
+
+
+def test_track_without_a_first_frame_state_starts_from_the_first_frames_joints(tmp_path):
+    seq = _without(tmp_path, "groundtruth/states.csv", "groundtruth/shape.toml")
     out = tmp_path / "o"
     assert main(["track", str(seq), "--out", str(out), "--no-record", *TINY]) == 0
     log = (out / "track.log").read_text()
-    assert "starting automatically" in log and "automatic start: pelvis at" in log
+    assert "start: joints (no first-frame state in groundtruth/states.csv" in log
+    assert "start from init_joints.csv: fitted the body's segment lengths and the state" in log
     start = tomllib.loads((out / "start.toml").read_text())
+    assert start["start"] == "joints" and start["lengths_fitted"]
+    assert 1400 < start["marker_stature_mm"] < 2000 and start["residual_mean_mm"] < 20
+    assert start["views"] == ["C1", "C2", "C3", "C4"]
+    assert set(start["state"]) == set(DOF_NAMES)
+    assert (out / "start_shape.toml").is_file()
+    info = tomllib.loads((out / "run.toml").read_text())
+    assert info["start"] == "joints" and info["start_warnings"] == []
+    metrics = pd.read_csv(out / "metrics.csv")
+    assert len(metrics) == FRAMES and (metrics["error_3d_mm"] < 300).all()
+
+
+def test_track_without_a_first_frame_state_or_joints_starts_automatically(tmp_path):
+    seq = _without(tmp_path, "groundtruth/states.csv", "groundtruth/shape.toml", "init_joints.csv")
+    out = tmp_path / "o"
+    assert main(["track", str(seq), "--out", str(out), "--no-record", *TINY]) == 0
+    log = (out / "track.log").read_text()
+    assert (
+        "start: auto (no first-frame state in groundtruth/states.csv and no init_joints.csv)" in log
+    )
+    assert "automatic start: pelvis at" in log
+    start = tomllib.loads((out / "start.toml").read_text())
+    assert start["start"] == "auto"
     assert start["default_body"] and 1400 < start["stature_mm"] < 2000
     assert set(start["state"]) == set(DOF_NAMES)
     assert (out / "start_shape.toml").is_file()  # the default body, for --resume
+    assert tomllib.loads((out / "run.toml").read_text())["start"] == "auto"
     metrics = pd.read_csv(out / "metrics.csv")  # the joints' ground truth is still there
     assert len(metrics) == FRAMES and (metrics["error_3d_mm"] < 300).all()
 

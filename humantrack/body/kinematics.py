@@ -32,6 +32,8 @@ __all__ = [
     "part_endpoints",
     "markers_from_endpoints",
     "markers",
+    "lowest_points",
+    "rest_height",
     "MARKER_WEIGHTS",
 ]
 
@@ -184,3 +186,17 @@ def markers_from_endpoints(endpoints: np.ndarray) -> np.ndarray:
 def markers(states: np.ndarray, shape: BodyShape) -> np.ndarray:
     """The 15 HumanEva virtual markers of a batch of states, (N, 15, 3) world mm."""
     return markers_from_endpoints(part_endpoints(forward_kinematics(states, shape), shape))
+
+
+def lowest_points(states: np.ndarray, shape: BodyShape) -> np.ndarray:
+    """Lowest z of every state's parts (cone end points minus their radii), (N,) world mm."""
+    ends = part_endpoints(forward_kinematics(states, shape), shape)  # (N, P, 2, 3)
+    return (ends[..., 2] - shape.radii[None]).min(axis=(1, 2))
+
+
+def rest_height(shape: BodyShape) -> float:
+    """How tall ``shape`` stands at rest (the zero state), mm: the head's top (its distal end)
+    over the lowest point of :func:`lowest_points`."""
+    rest = np.zeros((1, N_DOF))
+    top = part_endpoints(forward_kinematics(rest, shape), shape)[0][..., 2].max()
+    return float(top - lowest_points(rest, shape)[0])

@@ -31,7 +31,18 @@ import numpy as np
 
 from humantrack.body.layout import N_PARTS, PART_NAMES
 
-__all__ = ["BodyShape", "ConeTable", "DEFAULT_RADIUS_RATIOS", "DEFAULT_DEPTH_RATIOS"]
+__all__ = [
+    "BodyShape",
+    "ConeTable",
+    "DEFAULT_RADIUS_RATIOS",
+    "DEFAULT_DEPTH_RATIOS",
+    "STATURE_RANGE_MM",
+]
+
+#: Standing heights (mm, inclusive) the tracker takes for a person: a stature from a visual
+#: hull, a sequence's ``init_joints.csv`` or the configuration outside it is refused or not
+#: used. Adults of the HumanEva kind; a small child or a very tall adult is outside.
+STATURE_RANGE_MM: tuple[float, float] = (1200.0, 2100.0)
 
 #: (proximal, distal) radius as a fraction of stature, per part, in :data:`PART_NAMES` order.
 DEFAULT_RADIUS_RATIOS: dict[str, tuple[float, float]] = {

@@ -8,6 +8,12 @@ state to every frame by damped least squares inside the joint limits. The fitted
 ground truth a tracker is graded against, and the per-marker fit residual is the floor under any
 tracking error measured with it.
 
+The same estimate and fit work on the 15 markers alone (a sequence's ``init_joints.csv``):
+:func:`shape_from_markers` without toe points takes the foot from the default body and the
+stature from the marker chain (:func:`stature_from_markers`), and :func:`fit_points` without end
+points fits the markers only (wrist and ankle angles, which they do not show, stay at the
+damping's zero).
+
 Fit
 ---
 For frame t the state minimises ``sum_m |marker_m(x) - target_m|^2 + w_e^2 sum_e |end_e(x) -
@@ -30,7 +36,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from humantrack.body.kinematics import forward_kinematics, markers_from_endpoints, part_endpoints
+from humantrack.body.kinematics import (
+    forward_kinematics,
+    markers_from_endpoints,
+    part_endpoints,
+    rest_height,
+)
 from humantrack.body.layout import (
     DOFS,
     MARKER_NAMES,
@@ -51,6 +62,8 @@ __all__ = [
     "cmu_targets",
     "estimate_shape",
     "estimate_stature",
+    "shape_from_markers",
+    "stature_from_markers",
     "fit_points",
     "hand_directions_to_ends",
     "fit_states",
@@ -95,6 +108,11 @@ HAND_LENGTH_RATIO = 0.108
 END_WEIGHTS = np.array([0.1, 0.1, 0.5, 0.5])
 #: Damping of joint angles, mm of residual per radian.
 ANGLE_DAMPING_MM = 5.0
+#: Ankle height as a fraction of stature (Winter, same table: 0.039 H), which the 15 markers do
+#: not show: :func:`stature_from_markers` adds it to the head-top-to-ankle chain. Measured on
+#: the bundled CMU subject 02 clips: 1626 mm from the first frame's markers against 1600-1616
+#: mm from head top over the lowest toe point (:func:`estimate_stature`).
+ANKLE_HEIGHT_RATIO = 0.039
 
 
 @dataclass(frozen=True)
@@ -194,11 +212,8 @@ def estimate_stature(mocap: MocapPositions) -> float:
 def estimate_shape(mocap: MocapPositions) -> BodyShape:
     """Estimate the subject's body shape from motion capture.
 
-    Lengths are medians over the clip of distances between the target points (exact for rigid
-    CMU bones; a typical value where the CMU spine or neck bends). The hip offset comes from the
-    rigid root-hip triangle; the shoulder offset is the median of the shoulder midpoint in a
-    torso frame built per frame from the pelvis-thorax axis and the shoulder line. The stature
-    (head top over the lowest toe point of the clip) scales the default radii.
+    :func:`shape_from_markers` on the clip's 15 markers, with the stature of
+    :func:`estimate_stature` and the CMU toe points for the feet.
 
     Parameters
     ----------
@@ -210,9 +225,82 @@ def estimate_shape(mocap: MocapPositions) -> BodyShape:
     BodyShape
     """
     marks, ends = cmu_targets(mocap)
-    g = {name: marks[:, i] for i, name in enumerate(MARKER_NAMES)}
-    toe_l, toe_r = ends[:, 2], ends[:, 3]
-    stature = estimate_stature(mocap)
+    return shape_from_markers(marks, estimate_stature(mocap), toes=ends[:, 2:4])
+
+
+def _chain(g: dict[str, np.ndarray]) -> np.ndarray:
+    """Head top over the ankles along the body at rest, per frame (T,): head, torso, the
+    pelvis-to-hip-line drop, thigh and shin (legs averaged)."""
+    hip_drop = np.linalg.norm(g["pelvis"] - 0.5 * (g["hip_l"] + g["hip_r"]), axis=-1)
+
+    def length(a: str, b: str) -> np.ndarray:
+        return np.linalg.norm(g[a] - g[b], axis=-1)
+
+    return (
+        length("head", "thorax")
+        + length("thorax", "pelvis")
+        + hip_drop
+        + 0.5 * (length("knee_l", "hip_l") + length("knee_r", "hip_r"))
+        + 0.5 * (length("ankle_l", "knee_l") + length("ankle_r", "knee_r"))
+    )
+
+
+def _by_name(markers: np.ndarray) -> dict[str, np.ndarray]:
+    marks = np.asarray(markers, dtype=np.float64)
+    if marks.ndim != 3 or marks.shape[1:] != (len(MARKER_NAMES), 3):
+        raise ValueError(f"markers: expected shape (T, {len(MARKER_NAMES)}, 3), got {marks.shape}")
+    return {name: marks[:, i] for i, name in enumerate(MARKER_NAMES)}
+
+
+def stature_from_markers(markers: np.ndarray) -> float:
+    """Standing height of a subject from its 15 markers, mm, whatever the pose.
+
+    The median over frames of the chain head top - thorax - pelvis - hip line - knee - ankle
+    (the lengths a body stands on at rest), divided by ``1 - ANKLE_HEIGHT_RATIO`` for the ankle's
+    height over the floor.
+
+    Parameters
+    ----------
+    markers : (T, 15, 3) ndarray
+        In MARKER_NAMES order, mm (``head`` is the top of the head).
+    """
+    return float(np.median(_chain(_by_name(markers)))) / (1.0 - ANKLE_HEIGHT_RATIO)
+
+
+def shape_from_markers(
+    markers: np.ndarray, stature: float | None = None, toes: np.ndarray | None = None
+) -> BodyShape:
+    """Estimate a body shape from the 15 markers of one or more frames.
+
+    Lengths are medians over the frames of distances between the markers (exact for rigid
+    bones; a typical value where a mocap spine or neck bends). The hip offset comes from the
+    rigid pelvis-hip triangle; the shoulder offset is the median of the shoulder midpoint in a
+    torso frame built per frame from the pelvis-thorax axis and the shoulder line. The stature
+    scales the default radii, the hand (:data:`HAND_LENGTH_RATIO`) and the pelvis cone below
+    the hips.
+
+    Parameters
+    ----------
+    markers : (T, 15, 3) ndarray
+        In MARKER_NAMES order, mm, z up.
+    stature : float, optional
+        Standing height, mm; default :func:`stature_from_markers`.
+    toes : (T, 2, 3) ndarray, optional
+        Left and right toe points, which give the foot's length and tilt; without them the
+        foot is the default body's, scaled to the stature (its rest height,
+        :func:`~humantrack.body.kinematics.rest_height`).
+
+    Returns
+    -------
+    BodyShape
+
+    Raises
+    ------
+    ValueError
+        When the markers do not have the shape (T, 15, 3), or give a zero or non-finite length.
+    """
+    g = _by_name(markers)
+    stature = stature_from_markers(markers) if stature is None else float(stature)
 
     hip_mid = 0.5 * (g["hip_l"] + g["hip_r"])
     hip_half = 0.5 * _dist(g["hip_l"], g["hip_r"])
@@ -231,10 +319,17 @@ def estimate_shape(mocap: MocapPositions) -> BodyShape:
         ]
     )
 
-    shin = _unit(np.concatenate([g["ankle_l"] - g["knee_l"], g["ankle_r"] - g["knee_r"]]))
-    foot = np.concatenate([toe_l - g["ankle_l"], toe_r - g["ankle_r"]])
-    foot_angle = np.arccos(np.clip(np.sum(shin * _unit(foot), axis=-1), -1.0, 1.0))
-    foot_tilt = float(np.median(foot_angle)) - 0.5 * np.pi
+    if toes is None:
+        base = BodyShape()
+        foot_length = base.foot_length * stature / rest_height(base)
+        foot_tilt = base.foot_tilt
+    else:
+        toe_l, toe_r = toes[:, 0], toes[:, 1]
+        shin = _unit(np.concatenate([g["ankle_l"] - g["knee_l"], g["ankle_r"] - g["knee_r"]]))
+        foot = np.concatenate([toe_l - g["ankle_l"], toe_r - g["ankle_r"]])
+        foot_angle = np.arccos(np.clip(np.sum(shin * _unit(foot), axis=-1), -1.0, 1.0))
+        foot_tilt = float(np.median(foot_angle)) - 0.5 * np.pi
+        foot_length = float(np.median(np.linalg.norm(foot, axis=-1)))
 
     return BodyShape(
         torso_length=_dist(g["thorax"], g["pelvis"]),
@@ -249,7 +344,7 @@ def estimate_shape(mocap: MocapPositions) -> BodyShape:
         hand_length=HAND_LENGTH_RATIO * stature,
         thigh_length=0.5 * (_dist(g["knee_l"], g["hip_l"]) + _dist(g["knee_r"], g["hip_r"])),
         shin_length=0.5 * (_dist(g["ankle_l"], g["knee_l"]) + _dist(g["ankle_r"], g["knee_r"])),
-        foot_length=float(np.median(np.linalg.norm(foot, axis=-1))),
+        foot_length=foot_length,
         foot_tilt=foot_tilt,
         radii=BodyShape.default_radii(stature),
     )
@@ -266,9 +361,11 @@ def _points(states: np.ndarray, shape: BodyShape) -> np.ndarray:
 
 
 def _residual(points: np.ndarray, targets: np.ndarray, states: np.ndarray) -> np.ndarray:
-    """Stacked residual vectors of a batch, (N, R)."""
-    diff = points - targets
-    diff[:, len(MARKER_NAMES) :] *= END_WEIGHTS[:, None]
+    """Stacked residual vectors of a batch, (N, R); ``targets`` (1, 15 or 19, 3) are the
+    markers, then (when given) the end points."""
+    diff = points[:, : targets.shape[1]] - targets
+    if targets.shape[1] > len(MARKER_NAMES):
+        diff[:, len(MARKER_NAMES) :] *= END_WEIGHTS[:, None]
     return np.concatenate(
         [diff.reshape(len(states), -1), ANGLE_DAMPING_MM * states[:, _ANGLE_DOFS]], axis=1
     )
@@ -326,7 +423,7 @@ def _fit_frame(
 
 def fit_points(
     markers: np.ndarray,
-    ends: np.ndarray,
+    ends: np.ndarray | None,
     shape: BodyShape,
     x0: np.ndarray | None = None,
     max_iter: int = 50,
@@ -337,8 +434,9 @@ def fit_points(
     ----------
     markers : (T, 15, 3) ndarray
         Target virtual markers, mm.
-    ends : (T, 4, 3) ndarray
-        Target hand and foot end points (:data:`CMU_END_JOINTS` order), mm.
+    ends : (T, 4, 3) ndarray or None
+        Target hand and foot end points (:data:`CMU_END_JOINTS` order), mm; None fits the
+        markers alone (wrist and ankle angles then stay at the damping's zero).
     shape : BodyShape
     x0 : (D,) ndarray, optional
         Start of the first frame; default a standing pose at the pelvis marker facing the way
@@ -351,7 +449,9 @@ def fit_points(
     (T, D) ndarray
         The fitted states; frame t starts from frame t - 1's solution.
     """
-    targets = np.concatenate([markers, ends], axis=1)
+    targets = np.asarray(markers, dtype=np.float64)
+    if ends is not None:
+        targets = np.concatenate([targets, ends], axis=1)
     lo, hi = lower_limits(), upper_limits()
     states = np.empty((len(markers), N_DOF))
     x = _initial_state(markers[0]) if x0 is None else np.asarray(x0, dtype=np.float64)

@@ -2,9 +2,9 @@
 
 The job streams the sequence (docs/sequence-format.md) frame by frame through the runner:
 reader, silhouette stage (improved chain by default, or the baseline), body tracker (started at
-the ground-truth state of the first frame, or, with ``run.start = "auto"`` and for sequences
-without ``groundtruth/states.csv``, at the state :mod:`humantrack.tracking.auto_start` finds in
-frame 0's silhouettes), pose errors when ground truth exists, and sinks:
+the ground-truth state of the first frame, at the state fitted to ``init_joints.csv``, or at
+the state :mod:`humantrack.tracking.auto_start` finds in frame 0's silhouettes: see
+:mod:`humantrack.jobs.start`), pose errors when ground truth exists, and sinks:
 the Rerun recording and the run folder's tables and checkpoints. Nothing is kept per frame, so
 memory does not grow with the sequence length.
 
@@ -13,16 +13,16 @@ Run folder
 ``config.toml``
     The resolved configuration (every setting, as run).
 ``run.toml``
-    The sequence it tracked, the frames, the method, the settings' fingerprint and whether the
-    run is complete.
+    The sequence it tracked, the frames, the method, the settings' fingerprint, whether the
+    run is complete, and the start (``start``, ``start_warnings``).
 ``joints.csv``, ``poses.csv``, ``views.csv``, ``metrics.csv``, ``joints.trc``
     Results (see :mod:`humantrack.pipeline.tables`).
 ``checkpoint.npz``
     Filter state for ``--resume`` (:mod:`humantrack.pipeline.checkpoint`).
-``start.toml``
-    With an automatic start: the state found, its cost, the hull's stature estimate and, when
-    the sequence has no ``groundtruth/shape.toml``, the body it started with (read back by
-    ``--resume``).
+``start.toml``, ``start_shape.toml``
+    The start (:mod:`humantrack.jobs.start`): which and why, its warnings, the state and what
+    the start measured; when the sequence has no ``groundtruth/shape.toml``, the body it
+    started with (read back by ``--resume``).
 ``track.log``
     Every log line of every (resumed) run.
 ``track.rrd``
@@ -43,7 +43,6 @@ import numpy as np
 import pandas as pd
 
 from humantrack import __version__
-from humantrack.body.layout import DOF_NAMES
 from humantrack.body.shape import BodyShape
 from humantrack.config import TrackConfig, config_to_toml
 from humantrack.errors import InputError, SequenceError
@@ -52,6 +51,17 @@ from humantrack.io import toml_write
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.io.sequence import read_shape_toml, write_shape_toml
 from humantrack.io.tables import joint_columns, read_joints_csv
+from humantrack.jobs.start import (
+    START_FILE,
+    START_SHAPE,
+    StartChoice,
+    choose_start,
+    find_auto,
+    first_masks,
+    log_start,
+    read_start_summary,
+    write_start,
+)
 from humantrack.pipeline.checkpoint import fingerprint, load_checkpoint
 from humantrack.pipeline.runner import FramePacket, RunContext, Runner
 from humantrack.pipeline.stages import (
@@ -74,15 +84,11 @@ from humantrack.progress import LOGGER_NAME, run_logging
 from humantrack.record.rerun_sink import TRACK_SERIES, RerunSink
 from humantrack.record.run_folder import RunFolderSink
 from humantrack.silhouette.delta import calibrate_baseline_delta
-from humantrack.tracking.auto_start import auto_start
 from humantrack.tracking.tracker import BodyTracker
 
 __all__ = ["TrackInputs", "TrackResult", "open_track_inputs", "run_track", "evaluate_run"]
 
 log = logging.getLogger(LOGGER_NAME)
-
-#: The body an automatic start without ``groundtruth/shape.toml`` began with (for ``--resume``).
-START_SHAPE = "start_shape.toml"
 
 
 @dataclass
@@ -93,14 +99,15 @@ class TrackInputs:
     ----------
     sequence : SequenceFolder
     shape : BodyShape or None
-        ``groundtruth/shape.toml``; None when the sequence has none (automatic start only).
+        The body: ``groundtruth/shape.toml``, or the one measured from ``init_joints.csv``;
+        None when an automatic start makes it from the silhouettes.
     initial_state : (D,) ndarray or None
-        Frame 0's ground-truth state; None when the start is automatic.
+        The starting state; None when the start is automatic (found when tracking begins).
     has_truth_joints : bool
     n_frames : int
         Frames to track.
-    start : str
-        ``"truth"`` or ``"auto"``.
+    start : StartChoice
+        The start (:func:`humantrack.jobs.start.choose_start`).
     """
 
     sequence: SequenceFolder
@@ -108,7 +115,7 @@ class TrackInputs:
     initial_state: np.ndarray | None
     has_truth_joints: bool
     n_frames: int
-    start: str = "truth"
+    start: StartChoice
 
 
 @dataclass(frozen=True)
@@ -140,8 +147,8 @@ class TrackResult:
 def open_track_inputs(sequence_dir: str | Path, config: TrackConfig) -> TrackInputs:
     """Open and check a sequence for tracking, before any long work.
 
-    Without a first-frame state in ``groundtruth/states.csv`` (or with ``run.start =
-    "auto"``) the inputs ask for an automatic start, which runs on frame 0's silhouettes
+    The start is chosen here (:func:`humantrack.jobs.start.choose_start`; a start from
+    ``init_joints.csv`` is fitted here too); an automatic start runs on frame 0's silhouettes
     when tracking begins (:func:`run_track`).
 
     Raises
@@ -149,23 +156,14 @@ def open_track_inputs(sequence_dir: str | Path, config: TrackConfig) -> TrackInp
     SequenceError
         The folder does not follow the sequence format, or has a starting state but no body
         shape.
+    InputError
+        ``init_joints.csv`` cannot start the track (its message names the file and the value).
     """
     seq = SequenceFolder(sequence_dir)
-    states = seq.ground_truth_states()
-    shape = seq.ground_truth_shape()
     n = seq.n_frames if config.run.max_frames == 0 else min(config.run.max_frames, seq.n_frames)
     truth_joints = seq.ground_truth_joints() is not None
-    has_start = states is not None and len(states[0]) > 0 and states[0][0] == 0
-    if config.run.start == "auto" or not has_start:
-        return TrackInputs(seq, shape, None, truth_joints, n, "auto")
-    if shape is None:
-        raise SequenceError(
-            "cannot start tracking at the first frame's state of groundtruth/states.csv: the "
-            "body shape is missing (expected groundtruth/shape.toml); remove the states or set "
-            'run.start = "auto" to start from the silhouettes with a default body',
-            path=seq.root / "groundtruth" / "shape.toml",
-        )
-    return TrackInputs(seq, shape, states[1][0], truth_joints, n)
+    choice = choose_start(seq, config)
+    return TrackInputs(seq, choice.shape, choice.state, truth_joints, n, choice)
 
 
 def _fingerprint(seq: SequenceFolder, config: TrackConfig) -> str:
@@ -187,6 +185,7 @@ def _write_run_info(
         "method": config.method,
         "seed": config.run.seed,
         "fingerprint": fp,
+        **read_start_summary(out),
     }
     atomic_write_text(out / "run.toml", toml_write.dumps(info))
 
@@ -255,7 +254,7 @@ def run_track(
             path=out,
         )
     elif force:
-        for name in ("checkpoint.npz", "track.log"):
+        for name in ("checkpoint.npz", "track.log", START_FILE, START_SHAPE):
             (out / name).unlink(missing_ok=True)
         for old in out.glob("track.from*.rrd"):
             old.unlink()
@@ -291,12 +290,16 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
     silhouettes = SilhouetteStage(
         backgrounds, config.silhouette, names, deltas, (config.run.silhouettes,)
     )
-    shape, state, first = inputs.shape, inputs.initial_state, None
+    shape, state, first, choice = inputs.shape, inputs.initial_state, None, inputs.start
     if checkpoint is None:
-        if inputs.start == "auto" or config.tracker.fit_shape:
-            first = _first_masks(seq, silhouettes, config.run.silhouettes)
-        if inputs.start == "auto":
-            state, shape = _auto_start(inputs, first, config, out)
+        if choice.kind == "auto" or config.tracker.fit_shape:
+            first = first_masks(seq, silhouettes, config.run.silhouettes)
+        if choice.kind == "auto":
+            find_auto(choice, seq, first, config)
+            state, shape = choice.state, choice.shape
+        log_start(choice)
+        write_start(out, choice)
+        _write_run_info(out, seq, config, n, fp, start)
     elif shape is None:
         shape = read_shape_toml(out / START_SHAPE)
     rng = np.random.default_rng(config.run.seed)
@@ -370,63 +373,6 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
 
     Runner(context, sequence_packets(seq, start, n), stages, sinks).run(on_frame=step)
     return recording
-
-
-def _first_masks(seq, stage: SilhouetteStage, kind: str) -> list[np.ndarray]:
-    """Frame 0's full-size silhouettes, in camera order."""
-    packet = next(iter(sequence_packets(seq, 0, 1)))
-    stage.process(packet)
-    return [packet.data["silhouettes"][c][kind] for c in seq.camera_names]
-
-
-def _auto_start(inputs: TrackInputs, masks, config: TrackConfig, out: Path):
-    """Find the starting state in frame 0's silhouettes; returns (state, shape), writes
-    ``start.toml`` (and ``START_SHAPE`` when the body is the default one)."""
-    seq = inputs.sequence
-    if inputs.initial_state is None:
-        log.info(
-            "no first-frame state in groundtruth/states.csv: starting automatically from frame "
-            "0's silhouettes"
-        )
-    else:
-        log.info("run.start = auto: starting from frame 0's silhouettes, not the ground truth")
-    rng = np.random.default_rng([config.run.seed, 1])  # apart from the tracker's generator
-    try:
-        found = auto_start(inputs.shape, seq.cameras, masks, scale=config.tracker.scale, rng=rng)
-    except ValueError as exc:
-        where = "has no first-frame state" if inputs.initial_state is None else "is not used"
-        raise SequenceError(
-            f"cannot start tracking: groundtruth/states.csv {where}, and the automatic start "
-            f"found no person in frame 0 ({exc})",
-            path=seq.root,
-        ) from exc
-    state = found.state
-    names = dict(zip(DOF_NAMES, state.tolist(), strict=True))
-    log.info(
-        "automatic start: pelvis at (%.0f, %.0f, %.0f) mm, yaw %.0f deg, from the %s pose; "
-        "cost %.4f; hull %d voxels, %.0f mm tall%s",
-        *state[:3], np.rad2deg(state[3]), found.search_best, found.cost, len(found.hull.voxels),
-        found.stature, "" if inputs.shape is not None else " (default body scaled to it)",
-    )  # fmt: skip
-    if inputs.initial_state is not None:
-        truth = inputs.initial_state
-        log.info(
-            "automatic start against groundtruth/states.csv: pelvis %.0f mm away, yaw %.0f deg",
-            np.linalg.norm(state[:3] - truth[:3]),
-            np.rad2deg(abs((state[3] - truth[3] + np.pi) % (2 * np.pi) - np.pi)),
-        )
-    info = {
-        "cost": found.cost,
-        "stature_mm": found.stature,
-        "search_pose": found.search_best,
-        "default_body": inputs.shape is None,
-        "state": names,
-    }
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "start.toml", toml_write.dumps(info))
-    if inputs.shape is None:
-        write_shape_toml(out / START_SHAPE, found.shape)
-    return state, found.shape
 
 
 def _fit_body(tracker: BodyTracker, masks: list[np.ndarray], out: Path) -> None:

@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from humantrack.body.kinematics import forward_kinematics, part_endpoints
+from humantrack.body.kinematics import lowest_points, rest_height
 from humantrack.body.layout import DOF_NAMES, N_DOF, dof_index
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
@@ -293,24 +293,12 @@ def default_shape(stature: float) -> BodyShape:
     kinematics, so the result stands ``stature`` tall at rest.
     """
     base = BodyShape()
-    factor = float(stature) / _rest_height(base)
+    factor = float(stature) / rest_height(base)
     changes: dict[str, object] = {k: getattr(base, k) * factor for k in base.length_names()}
     changes["hip_offset"] = base.hip_offset * factor
     changes["shoulder_offset"] = base.shoulder_offset * factor
     changes["radii"] = base.radii * factor
     return base.replace(**changes)
-
-
-def _rest_height(shape: BodyShape) -> float:
-    ends = part_endpoints(forward_kinematics(np.zeros((1, N_DOF)), shape), shape)[0]
-    top = ends[..., 2].max() + 0.0  # the head's distal end is its top
-    return float(top - _lowest_points(np.zeros((1, N_DOF)), shape)[0])
-
-
-def _lowest_points(states: np.ndarray, shape: BodyShape) -> np.ndarray:
-    """Lowest z of every state's parts (cone end points minus their radii), (N,)."""
-    ends = part_endpoints(forward_kinematics(states, shape), shape)  # (N, P, 2, 3)
-    return (ends[..., 2] - shape.radii[None]).min(axis=(1, 2))
 
 
 def pose_state(name: str, yaw: float = 0.0) -> np.ndarray:
@@ -383,7 +371,7 @@ def auto_start(
     yaws = np.arange(cfg.yaws) * (2.0 * np.pi / cfg.yaws)
     states = np.stack([pose_state(n, y) for n in names for y in yaws])
     states[:, 0:2] = hull.centre[:2]
-    states[:, 2] = hull.floor_z - _lowest_points(states, body)
+    states[:, 2] = hull.floor_z - lowest_points(states, body)
     costs = _costs(states, body, cameras, small, scale)
 
     picked = _distinct_yaws(states, costs, cfg.keep, np.deg2rad(45.0))

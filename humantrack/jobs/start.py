@@ -1,0 +1,232 @@
+"""Where a track starts: the ground-truth state, the first frame's joints, or the silhouettes.
+
+:func:`choose_start` picks the start of ``humantrack track`` from ``run.start`` and what the
+sequence has, before any long work:
+
+``"truth"`` (the default)
+    The first frame's state of ``groundtruth/states.csv`` (with ``groundtruth/shape.toml``).
+    A sequence without that state starts from ``init_joints.csv`` when it has one, else
+    automatically.
+``"joints"``
+    The state fitted to the 15 markers of ``init_joints.csv``
+    (:func:`humantrack.tracking.joints_start.joints_start`; the body measured from them too when
+    the sequence has no ``groundtruth/shape.toml``): HumanEva's way to start.
+``"auto"``
+    Found from frame 0's silhouettes (:func:`humantrack.tracking.auto_start.auto_start`).
+
+Every start is written to the run folder's ``start.toml`` (``start``, why, its ``warnings``, the
+state and what the start measured) and logged; without ``groundtruth/shape.toml`` the body it
+started with goes to ``start_shape.toml`` (read back by ``--resume``).
+"""
+
+from __future__ import annotations
+
+import logging
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from humantrack.body.layout import DOF_NAMES
+from humantrack.body.shape import BodyShape
+from humantrack.config import TrackConfig
+from humantrack.errors import SequenceError
+from humantrack.fileio import atomic_write_text
+from humantrack.io import toml_write
+from humantrack.io.sequence import Sequence as SequenceFolder
+from humantrack.io.sequence import write_shape_toml
+from humantrack.pipeline.stages import SilhouetteStage, sequence_packets
+from humantrack.progress import LOGGER_NAME
+from humantrack.tracking.auto_start import auto_start
+from humantrack.tracking.joints_start import JointsStart, joints_start
+
+__all__ = ["START_FILE", "START_SHAPE", "StartChoice", "choose_start", "first_masks", "find_auto"]
+
+log = logging.getLogger(LOGGER_NAME)
+
+#: What the start was and found.
+START_FILE = "start.toml"
+#: The body a start without ``groundtruth/shape.toml`` began with (for ``--resume``).
+START_SHAPE = "start_shape.toml"
+
+
+@dataclass
+class StartChoice:
+    """The start of a track, as far as it is known before frame 0 is read.
+
+    Attributes
+    ----------
+    kind : str
+        ``"truth"``, ``"joints"`` or ``"auto"``.
+    reason : str
+        Why this start, for the log and ``start.toml``.
+    shape : BodyShape or None
+        The body (None for an automatic start without ``groundtruth/shape.toml``: it is made
+        from the silhouettes).
+    state : (D,) ndarray or None
+        The starting state (None until an automatic start has run).
+    truth_state : (D,) ndarray or None
+        Frame 0's ground-truth state, when the sequence has one (to log how far a start is).
+    joints : JointsStart or None
+        The fit to ``init_joints.csv`` of a ``"joints"`` start.
+    shape_given : bool
+        Whether ``shape`` is the sequence's ``groundtruth/shape.toml``.
+    warnings : list of str
+        Said in the log and kept in ``start.toml`` and ``run.toml``.
+    info : dict
+        What the start measured, for ``start.toml``.
+    """
+
+    kind: str
+    reason: str
+    shape: BodyShape | None
+    state: np.ndarray | None
+    truth_state: np.ndarray | None = None
+    joints: JointsStart | None = None
+    shape_given: bool = True
+    warnings: list[str] = field(default_factory=list)
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def choose_start(seq: SequenceFolder, config: TrackConfig) -> StartChoice:
+    """The start ``run.start`` asks for on this sequence (module notes); a ``"joints"`` start is
+    fitted here, an automatic one runs later on frame 0's silhouettes (:func:`find_auto`).
+
+    Raises
+    ------
+    InputError
+        ``init_joints.csv`` with a missing column, a cell that is not a finite number, an
+        impossible standing height or markers no camera sees (naming the file and the value);
+        ``run.start = "joints"`` without the file; a first-frame state without a body shape.
+    """
+    states = seq.ground_truth_states()
+    shape = seq.ground_truth_shape()
+    has_state = states is not None and len(states[0]) > 0 and states[0][0] == 0
+    truth = states[1][0] if has_state else None
+    init_path = seq.root / "init_joints.csv"
+    kind = config.run.start
+    reason = f"run.start = {kind!r}"
+    if kind == "truth" and not has_state:
+        kind = "joints" if init_path.is_file() else "auto"
+        reason = "no first-frame state in groundtruth/states.csv" + (
+            ", init_joints.csv is there" if kind == "joints" else " and no init_joints.csv"
+        )
+    if kind == "truth":
+        if shape is None:
+            raise SequenceError(
+                "cannot start tracking at the first frame's state of groundtruth/states.csv: "
+                "the body shape is missing (expected groundtruth/shape.toml); remove the states "
+                'or set run.start = "joints" (from init_joints.csv) or "auto" (from the '
+                "silhouettes)",
+                path=seq.root / "groundtruth" / "shape.toml",
+            )
+        choice = StartChoice(kind, reason, shape, truth.copy(), truth)
+    elif kind == "joints":
+        markers = seq.init_joints()  # checks the columns and cells, naming the file
+        if markers is None:
+            raise SequenceError(
+                'run.start = "joints" needs the first frame\'s 15 markers in init_joints.csv '
+                "(docs/sequence-format.md); the sequence has none",
+                path=init_path,
+            )
+        found = joints_start(markers, seq.cameras, shape, path=init_path)
+        choice = StartChoice(
+            kind, reason, found.shape, found.state, truth, found, shape is not None
+        )
+        choice.info = {
+            "marker_stature_mm": found.marker_stature,
+            "lengths_fitted": found.lengths_fitted,
+            "residual_mean_mm": float(found.residuals.mean()),
+            "residual_max_mm": float(found.residuals.max()),
+            "views": list(found.views),
+        }
+        if found.lengths_fitted:
+            choice.info["stature_mm"] = found.stature
+    else:
+        choice = StartChoice(kind, reason, shape, None, truth, shape_given=shape is not None)
+    return choice
+
+
+def first_masks(seq: SequenceFolder, stage: SilhouetteStage, kind: str) -> list[np.ndarray]:
+    """Frame 0's full-size silhouettes, in camera order."""
+    packet = next(iter(sequence_packets(seq, 0, 1)))
+    stage.process(packet)
+    return [packet.data["silhouettes"][c][kind] for c in seq.camera_names]
+
+
+def find_auto(choice: StartChoice, seq: SequenceFolder, masks, config: TrackConfig) -> None:
+    """Run the automatic start on frame 0's full-size silhouettes ``masks``; fills ``choice``'s
+    state, shape, warnings and info."""
+    rng = np.random.default_rng([config.run.seed, 1])  # apart from the tracker's generator
+    try:
+        found = auto_start(choice.shape, seq.cameras, masks, scale=config.tracker.scale, rng=rng)
+    except ValueError as exc:
+        raise SequenceError(
+            f"cannot start tracking: {choice.reason}, and the automatic start found no person "
+            f"in frame 0 ({exc})",
+            path=seq.root,
+        ) from exc
+    choice.state, choice.shape = found.state, found.shape
+    state = found.state
+    log.info(
+        "automatic start: pelvis at (%.0f, %.0f, %.0f) mm, yaw %.0f deg, from the %s pose; "
+        "cost %.4f; hull %d voxels, %.0f mm tall%s",
+        *state[:3], np.rad2deg(state[3]), found.search_best, found.cost, len(found.hull.voxels),
+        found.stature, "" if choice.shape_given else " (default body scaled to it)",
+    )  # fmt: skip
+    choice.info = {
+        "cost": found.cost,
+        "stature_mm": found.stature,
+        "search_pose": found.search_best,
+        "default_body": not choice.shape_given,
+    }
+
+
+def log_start(choice: StartChoice) -> None:
+    """Say in the log where the track starts, how far that is from the truth, and warnings."""
+    log.info("start: %s (%s)", choice.kind, choice.reason)
+    if choice.joints is not None:
+        found = choice.joints
+        log.info(
+            "start from init_joints.csv: fitted %s; markers %.1f mm off on average (max %.1f); "
+            "standing height of the markers %.0f mm; seen by %s",
+            "the body's segment lengths and the state" if found.lengths_fitted else "the state",
+            found.residuals.mean(), found.residuals.max(), found.marker_stature,
+            ", ".join(found.views),
+        )  # fmt: skip
+    if choice.kind != "truth" and choice.truth_state is not None and choice.state is not None:
+        state, truth = choice.state, choice.truth_state
+        log.info(
+            "%s start against groundtruth/states.csv: pelvis %.0f mm away, yaw %.0f deg",
+            choice.kind,
+            np.linalg.norm(state[:3] - truth[:3]),
+            np.rad2deg(abs((state[3] - truth[3] + np.pi) % (2 * np.pi) - np.pi)),
+        )
+    for text in choice.warnings:
+        log.warning("start: %s", text)
+
+
+def write_start(out: Path, choice: StartChoice) -> None:
+    """``start.toml`` (and ``start_shape.toml`` without a given body) of a chosen start."""
+    info = {
+        "start": choice.kind,
+        "reason": choice.reason,
+        "warnings": list(choice.warnings),
+        **choice.info,
+        "state": dict(zip(DOF_NAMES, np.asarray(choice.state).tolist(), strict=True)),
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / START_FILE, toml_write.dumps(info))
+    if not choice.shape_given:
+        write_shape_toml(out / START_SHAPE, choice.shape)
+
+
+def read_start_summary(out: Path) -> dict[str, Any]:
+    """``start`` and ``start_warnings`` of a run folder's ``start.toml`` (empty without one)."""
+    path = out / START_FILE
+    if not path.is_file():
+        return {}
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    return {"start": data.get("start", ""), "start_warnings": data.get("warnings", [])}
