@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from humantrack.body.shape import STATURE_RANGE_MM, SubjectMeasurements
 from humantrack.errors import InputError
 from humantrack.io import toml_write
 from humantrack.silhouette.config import SilhouetteConfig
@@ -153,12 +154,16 @@ class TrackConfig:
     tracker : TrackerConfig
     silhouette : SilhouetteConfig
     output : OutputSettings
+    subject : SubjectMeasurements
+        What is known of the subject's size (``[subject]``, used without
+        ``groundtruth/shape.toml``).
     """
 
     run: RunSettings = field(default_factory=RunSettings)
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     silhouette: SilhouetteConfig = field(default_factory=SilhouetteConfig)
     output: OutputSettings = field(default_factory=OutputSettings)
+    subject: SubjectMeasurements = field(default_factory=SubjectMeasurements)
 
     @property
     def method(self) -> str:
@@ -180,6 +185,7 @@ _LIMITS: dict[str, tuple[float | None, float | None] | tuple[str, ...]] = {
     "output.recording_part_frames": (0, None),
     "output.log_level": ("debug", "info", "warning"),
     "tracker.sigma": (0.0, None),
+    "subject.height_mm": (0.0, STATURE_RANGE_MM[1]),
     "silhouette.background.components": (1, None),
     "silhouette.background.min_variance": (0.0, None),
     "silhouette.background.median_frames": (1, None),

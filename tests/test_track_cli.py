@@ -110,15 +110,18 @@ def _without(tmp_path, *names: str):
 
 
 def test_track_without_a_first_frame_state_starts_from_the_first_frames_joints(tmp_path):
+    """The segment lengths from the markers, the radii, hands and feet from the given height."""
     seq = _without(tmp_path, "groundtruth/states.csv", "groundtruth/shape.toml")
     out = tmp_path / "o"
-    assert main(["track", str(seq), "--out", str(out), "--no-record", *TINY]) == 0
+    height = ["--set", "subject.height_mm=1700"]
+    assert main(["track", str(seq), "--out", str(out), "--no-record", *height, *TINY]) == 0
     log = (out / "track.log").read_text()
     assert "start: joints (no first-frame state in groundtruth/states.csv" in log
     assert "start from init_joints.csv: fitted the body's segment lengths and the state" in log
     start = tomllib.loads((out / "start.toml").read_text())
     assert start["start"] == "joints" and start["lengths_fitted"]
     assert 1400 < start["marker_stature_mm"] < 2000 and start["residual_mean_mm"] < 20
+    assert start["stature_mm"] == 1700 and start["stature_source"] == "subject.height_mm"
     assert start["views"] == ["C1", "C2", "C3", "C4"]
     assert set(start["state"]) == set(DOF_NAMES)
     assert (out / "start_shape.toml").is_file()

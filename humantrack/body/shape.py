@@ -30,6 +30,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from humantrack.body.layout import N_PARTS, PART_NAMES
+from humantrack.errors import InputError
 
 __all__ = [
     "BodyShape",
@@ -37,6 +38,7 @@ __all__ = [
     "DEFAULT_RADIUS_RATIOS",
     "DEFAULT_DEPTH_RATIOS",
     "STATURE_RANGE_MM",
+    "SubjectMeasurements",
 ]
 
 #: Standing heights (mm, inclusive) the tracker takes for a person: a stature from a visual
@@ -270,3 +272,36 @@ def cached_cone_table(shape: BodyShape) -> ConeTable:
     table = shape.cone_table()
     object.__setattr__(shape, "_cone_table_cache", (key, table))
     return table
+
+
+@dataclass(frozen=True)
+class SubjectMeasurements:
+    """What is known of the subject's size without a ``groundtruth/shape.toml``.
+
+    Attributes
+    ----------
+    height_mm : float
+        Standing height, mm: 0 (unknown) or 1200 to 2100 (:data:`STATURE_RANGE_MM`). Without a
+        body shape, the automatic start scales the default body to it instead of the visual
+        hull's height, and the start from ``init_joints.csv`` sizes the radii, hands and feet
+        with it instead of the markers' estimate (the segment lengths still come from the
+        markers).
+    """
+
+    height_mm: float = 0.0
+
+    def __post_init__(self) -> None:
+        h = self.height_mm
+        lo, hi = STATURE_RANGE_MM
+        number = isinstance(h, int | float) and not isinstance(h, bool)
+        if not number or not (h == 0 or lo <= h <= hi):
+            raise InputError(
+                f"expected 0 (unknown) or a standing height in [{lo:.0f}, {hi:.0f}] mm, found "
+                f"{h!r}",
+                field="height_mm",
+            )
+
+    @property
+    def height(self) -> float | None:
+        """The standing height, mm, or None when it is unknown."""
+        return float(self.height_mm) if self.height_mm else None

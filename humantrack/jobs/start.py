@@ -113,6 +113,7 @@ def choose_start(seq: SequenceFolder, config: TrackConfig) -> StartChoice:
         reason = "no first-frame state in groundtruth/states.csv" + (
             ", init_joints.csv is there" if kind == "joints" else " and no init_joints.csv"
         )
+    height = config.subject.height
     if kind == "truth":
         if shape is None:
             raise SequenceError(
@@ -131,7 +132,7 @@ def choose_start(seq: SequenceFolder, config: TrackConfig) -> StartChoice:
                 "(docs/sequence-format.md); the sequence has none",
                 path=init_path,
             )
-        found = joints_start(markers, seq.cameras, shape, path=init_path)
+        found = joints_start(markers, seq.cameras, shape, height, path=init_path)
         choice = StartChoice(
             kind, reason, found.shape, found.state, truth, found, shape is not None
         )
@@ -144,8 +145,13 @@ def choose_start(seq: SequenceFolder, config: TrackConfig) -> StartChoice:
         }
         if found.lengths_fitted:
             choice.info["stature_mm"] = found.stature
+            choice.info["stature_source"] = "subject.height_mm" if height else "init_joints.csv"
     else:
         choice = StartChoice(kind, reason, shape, None, truth, shape_given=shape is not None)
+    if shape is not None and height is not None:
+        choice.warnings.append(
+            f"subject.height_mm = {height:.0f} is not used: groundtruth/shape.toml gives the body"
+        )
     return choice
 
 
@@ -161,7 +167,14 @@ def find_auto(choice: StartChoice, seq: SequenceFolder, masks, config: TrackConf
     state, shape, warnings and info."""
     rng = np.random.default_rng([config.run.seed, 1])  # apart from the tracker's generator
     try:
-        found = auto_start(choice.shape, seq.cameras, masks, scale=config.tracker.scale, rng=rng)
+        found = auto_start(
+            choice.shape,
+            seq.cameras,
+            masks,
+            scale=config.tracker.scale,
+            rng=rng,
+            height_mm=config.subject.height,
+        )
     except ValueError as exc:
         raise SequenceError(
             f"cannot start tracking: {choice.reason}, and the automatic start found no person "
@@ -172,16 +185,27 @@ def find_auto(choice: StartChoice, seq: SequenceFolder, masks, config: TrackConf
     state = found.state
     log.info(
         "automatic start: pelvis at (%.0f, %.0f, %.0f) mm, yaw %.0f deg, from the %s pose; "
-        "cost %.4f; hull %d voxels, %.0f mm tall%s",
+        "cost %.4f; hull %d voxels, %.0f mm tall; body %s",
         *state[:3], np.rad2deg(state[3]), found.search_best, found.cost, len(found.hull.voxels),
-        found.stature, "" if choice.shape_given else " (default body scaled to it)",
+        found.hull.height, _body_words(found.stature_source, found.stature),
     )  # fmt: skip
     choice.info = {
         "cost": found.cost,
+        "hull_height_mm": found.hull.height,
         "stature_mm": found.stature,
+        "stature_source": found.stature_source,
         "search_pose": found.search_best,
         "default_body": not choice.shape_given,
     }
+
+
+def _body_words(source: str, stature: float) -> str:
+    """How the automatic start's body was sized, for the log."""
+    return {
+        "shape": "of groundtruth/shape.toml",
+        "height": f"the default one scaled to subject.height_mm = {stature:.0f} mm",
+        "hull": f"the default one scaled to the hull's height ({stature:.0f} mm)",
+    }.get(source, f"the default one ({stature:.0f} mm tall)")
 
 
 def log_start(choice: StartChoice) -> None:

@@ -27,9 +27,10 @@ Body shape
 ----------
 The likelihood needs a body. When the caller has none (no ``groundtruth/shape.toml``),
 :func:`default_shape` scales the default :class:`~humantrack.body.shape.BodyShape` (lengths,
-offsets and radii alike) to a stature; :attr:`AutoStart.stature` is the hull's height, which
-over-estimates the stature by up to a voxel (and more where silhouettes bleed into shadows).
-The tracker's radius fit (``BodyTracker.fit_body``) can then run at the found pose.
+offsets and radii alike) to a stature: the subject's height when the caller knows it
+(``subject.height_mm``), else the hull's height, which over-estimates the stature by up to a
+voxel (and more where silhouettes bleed into shadows). The tracker's radius fit
+(``BodyTracker.fit_body``) can then run at the found pose.
 
 References
 ----------
@@ -180,7 +181,11 @@ class AutoStart:
         Its fused silhouette cost (eq. 7) at the search's scale.
     hull : HullEstimate
     stature : float
-        Stature estimate from the hull (mm), used by :func:`default_shape`.
+        Standing height of the body used, mm: the one :func:`default_shape` scaled to, or the
+        given body's rest height.
+    stature_source : str
+        Where that height came from: ``"shape"`` (the body given), ``"height"`` (the
+        ``height_mm`` given) or ``"hull"`` (the hull's height).
     candidates : (C, D) ndarray
         The refined candidates, best first.
     candidate_costs : (C,) ndarray
@@ -196,6 +201,7 @@ class AutoStart:
     cost: float
     hull: HullEstimate
     stature: float
+    stature_source: str
     candidates: np.ndarray
     candidate_costs: np.ndarray
     search_best: str
@@ -330,13 +336,14 @@ def auto_start(
     scale: int = 4,
     rng: np.random.Generator | None = None,
     config: AutoStartConfig | None = None,
+    height_mm: float | None = None,
 ) -> AutoStart:
     """Find the first frame's body state from its silhouettes (see the module notes).
 
     Parameters
     ----------
     shape : BodyShape or None
-        The body; None uses :func:`default_shape` at the hull's stature.
+        The body; None uses :func:`default_shape` at ``height_mm``, else at the hull's height.
     cameras : sequence of K Camera
     silhouettes : sequence of K (H, W) bool ndarray
         Full-size silhouettes of one frame, in camera order.
@@ -345,6 +352,8 @@ def auto_start(
     rng : numpy.random.Generator
         The only source of randomness (the refinement's filter); required.
     config : AutoStartConfig, optional
+    height_mm : float, optional
+        The subject's standing height (mm), when known; used only without ``shape``.
 
     Returns
     -------
@@ -364,7 +373,14 @@ def auto_start(
     if len(masks) != len(cameras):
         raise ValueError(f"silhouettes: expected {len(cameras)} masks, got {len(masks)}")
     hull = visual_hull(cameras, masks, cfg)
-    body = default_shape(hull.height) if shape is None else shape
+    if shape is not None:
+        body, stature, source = shape, rest_height(shape), "shape"
+    elif height_mm is not None:
+        stature, source = float(height_mm), "height"
+        body = default_shape(stature)
+    else:
+        stature, source = hull.height, "hull"
+        body = default_shape(stature)
     small = [_small(c, m, scale) for c, m in zip(cameras, masks, strict=True)]
 
     names = list(STANDARD_POSES)
@@ -398,7 +414,8 @@ def auto_start(
         state=candidates[0].copy(),
         cost=float(candidate_costs[0]),
         hull=hull,
-        stature=hull.height,
+        stature=stature,
+        stature_source=source,
         candidates=candidates,
         candidate_costs=candidate_costs,
         search_best=names[winner // len(yaws)],

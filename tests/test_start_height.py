@@ -1,0 +1,57 @@
+"""The automatic start's body size: the subject's given height, the visual hull's, and a hull no
+person can have. On silhouettes drawn from a known body (no studio rendering), with a quick
+search: the body's size, not the pose, is what these tests check."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from humantrack.body.kinematics import lowest_points
+from humantrack.camera import humaneva_like_rig
+from humantrack.config import ConfigError, load_config, parse_override
+from humantrack.render.rasterize import render_labels
+from humantrack.tracking.apf import APFConfig
+from humantrack.tracking.auto_start import AutoStartConfig, auto_start, default_shape, pose_state
+
+RIG = humaneva_like_rig()
+QUICK = AutoStartConfig(
+    yaws=4, keep=1, refine_runs=1, refine=APFConfig(layers=2, particles=20), fit_radii=False
+)
+
+
+def _silhouettes(stature: float) -> list[np.ndarray]:
+    """Full-size masks of the default body scaled to ``stature``, standing on the floor."""
+    shape = default_shape(stature)
+    state = pose_state("standing", yaw=0.3)
+    state[2] -= lowest_points(state[None], shape)[0]
+    return [render_labels(state[None], shape, cam, 1)[0] > 0 for cam in RIG]
+
+
+@pytest.fixture(scope="module")
+def person():
+    return _silhouettes(1700.0)
+
+
+def test_the_hulls_height_sizes_the_default_body(person):
+    found = auto_start(None, RIG, person, 4, np.random.default_rng(0), QUICK)
+    # Measured: the hull of a 1700 mm body is 1720 mm tall (40 mm voxels).
+    assert found.stature_source == "hull" and found.stature == found.hull.height
+    assert 1650.0 < found.hull.height < 1780.0
+    assert found.shape.allclose(default_shape(found.hull.height))
+
+
+def test_a_given_height_sizes_the_default_body_instead_of_the_hull(person):
+    found = auto_start(None, RIG, person, 4, np.random.default_rng(0), QUICK, height_mm=1550.0)
+    assert found.stature_source == "height" and found.stature == 1550.0
+    assert found.shape.allclose(default_shape(1550.0))
+    assert abs(found.hull.height - 1550.0) > 100.0  # the hull said otherwise
+
+
+def test_subject_height_is_a_setting():
+    config = load_config(overrides=[parse_override("subject.height_mm=1650")])
+    assert config.subject.height == 1650.0
+    assert load_config().subject.height is None  # 0: unknown
+    for bad in ("1000", "2500", "'tall'"):
+        with pytest.raises(ConfigError, match="subject.height_mm"):
+            load_config(overrides=[parse_override(f"subject.height_mm={bad}")])
