@@ -7,7 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from humantrack.body.kinematics import lowest_points
+from humantrack.body import BodyShape
+from humantrack.body.kinematics import lowest_points, rest_height
 from humantrack.camera import humaneva_like_rig
 from humantrack.config import ConfigError, load_config, parse_override
 from humantrack.render.rasterize import render_labels
@@ -55,3 +56,26 @@ def test_subject_height_is_a_setting():
     for bad in ("1000", "2500", "'tall'"):
         with pytest.raises(ConfigError, match="subject.height_mm"):
             load_config(overrides=[parse_override(f"subject.height_mm={bad}")])
+
+
+def test_a_hull_taller_than_a_person_does_not_size_the_body():
+    found = auto_start(None, RIG, _silhouettes(2400.0), 4, np.random.default_rng(0), QUICK)
+    # Measured: the hull of a 2400 mm body is 2440 mm tall.
+    assert found.stature_source == "default" and found.shape.allclose(BodyShape())
+    assert found.stature == pytest.approx(rest_height(BodyShape()))
+    (warning,) = found.warnings
+    assert "the visual hull is 2440 mm tall, outside the 1200-2100 mm" in warning
+    assert f"the default body ({rest_height(BodyShape()):.0f} mm tall) is used" in warning
+
+
+def test_a_hull_shorter_than_a_person_gives_way_to_the_given_height():
+    silhouettes = _silhouettes(1000.0)
+    found = auto_start(None, RIG, silhouettes, 4, np.random.default_rng(0), QUICK, height_mm=1650)
+    assert found.stature_source == "height" and found.shape.allclose(default_shape(1650.0))
+    (warning,) = found.warnings
+    assert "the visual hull is 1000 mm tall" in warning and "given height, 1650 mm" in warning
+
+
+def test_a_hull_a_person_can_have_gives_no_warning(person):
+    found = auto_start(None, RIG, person, 4, np.random.default_rng(0), QUICK, height_mm=1650)
+    assert found.warnings == ()

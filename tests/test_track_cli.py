@@ -150,6 +150,19 @@ def test_track_without_a_first_frame_state_or_joints_starts_automatically(tmp_pa
     assert len(metrics) == FRAMES and (metrics["error_3d_mm"] < 300).all()
 
 
+def test_start_warnings_go_to_the_log_start_toml_and_run_toml(tmp_path):
+    """A height given beside groundtruth/shape.toml is not used, and the run says so."""
+    seq = small_sequence()
+    out = tmp_path / "o"
+    extra = ["--frames", "1", "--set", "subject.height_mm=1700"]
+    assert main(["track", str(seq), "--out", str(out), "--no-record", *extra, *TINY]) == 0
+    said = "subject.height_mm = 1700 is not used: groundtruth/shape.toml gives the body"
+    assert f"start: {said}" in (out / "track.log").read_text()
+    info = tomllib.loads((out / "run.toml").read_text())
+    assert info["start"] == "truth" and info["start_warnings"] == [said]
+    assert tomllib.loads((out / "start.toml").read_text())["warnings"] == [said]
+
+
 def test_progress_is_quiet_off_a_terminal():
     import io
 

@@ -182,6 +182,7 @@ def find_auto(choice: StartChoice, seq: SequenceFolder, masks, config: TrackConf
             path=seq.root,
         ) from exc
     choice.state, choice.shape = found.state, found.shape
+    choice.warnings.extend(found.warnings)
     state = found.state
     log.info(
         "automatic start: pelvis at (%.0f, %.0f, %.0f) mm, yaw %.0f deg, from the %s pose; "
@@ -205,7 +206,8 @@ def _body_words(source: str, stature: float) -> str:
         "shape": "of groundtruth/shape.toml",
         "height": f"the default one scaled to subject.height_mm = {stature:.0f} mm",
         "hull": f"the default one scaled to the hull's height ({stature:.0f} mm)",
-    }.get(source, f"the default one ({stature:.0f} mm tall)")
+        "default": f"the default one as it is ({stature:.0f} mm tall)",
+    }[source]
 
 
 def log_start(choice: StartChoice) -> None:

@@ -29,8 +29,11 @@ The likelihood needs a body. When the caller has none (no ``groundtruth/shape.to
 :func:`default_shape` scales the default :class:`~humantrack.body.shape.BodyShape` (lengths,
 offsets and radii alike) to a stature: the subject's height when the caller knows it
 (``subject.height_mm``), else the hull's height, which over-estimates the stature by up to a
-voxel (and more where silhouettes bleed into shadows). The tracker's radius fit
-(``BodyTracker.fit_body``) can then run at the found pose.
+voxel (and more where silhouettes bleed into shadows). A hull no person can have (outside
+:data:`~humantrack.body.shape.STATURE_RANGE_MM`: silhouettes that take in a shadow, a second
+person or a bad calibration) does not size the body: the given height does, or else the
+default body as it is, and :attr:`AutoStart.warnings` says what was found and what was used.
+The tracker's radius fit (``BodyTracker.fit_body``) can then run at the found pose.
 
 References
 ----------
@@ -49,7 +52,7 @@ import numpy as np
 
 from humantrack.body.kinematics import lowest_points, rest_height
 from humantrack.body.layout import DOF_NAMES, N_DOF, dof_index
-from humantrack.body.shape import BodyShape
+from humantrack.body.shape import STATURE_RANGE_MM, BodyShape
 from humantrack.camera import Camera
 from humantrack.likelihood.fusion import fuse_equal
 from humantrack.likelihood.silhouette import view_costs
@@ -185,7 +188,10 @@ class AutoStart:
         given body's rest height.
     stature_source : str
         Where that height came from: ``"shape"`` (the body given), ``"height"`` (the
-        ``height_mm`` given) or ``"hull"`` (the hull's height).
+        ``height_mm`` given), ``"hull"`` (the hull's height) or ``"default"`` (the default
+        body, the hull's height being no person's).
+    warnings : tuple of str
+        What a caller should tell: a hull outside what a person can be, and what was used.
     candidates : (C, D) ndarray
         The refined candidates, best first.
     candidate_costs : (C,) ndarray
@@ -206,6 +212,7 @@ class AutoStart:
     candidate_costs: np.ndarray
     search_best: str
     shape: BodyShape
+    warnings: tuple[str, ...] = ()
 
 
 def rays_meeting_point(cameras: Sequence[Camera], silhouettes: Sequence[np.ndarray]) -> np.ndarray:
@@ -373,14 +380,7 @@ def auto_start(
     if len(masks) != len(cameras):
         raise ValueError(f"silhouettes: expected {len(cameras)} masks, got {len(masks)}")
     hull = visual_hull(cameras, masks, cfg)
-    if shape is not None:
-        body, stature, source = shape, rest_height(shape), "shape"
-    elif height_mm is not None:
-        stature, source = float(height_mm), "height"
-        body = default_shape(stature)
-    else:
-        stature, source = hull.height, "hull"
-        body = default_shape(stature)
+    body, stature, source, warnings = _choose_body(shape, height_mm, hull.height)
     small = [_small(c, m, scale) for c, m in zip(cameras, masks, strict=True)]
 
     names = list(STANDARD_POSES)
@@ -420,7 +420,37 @@ def auto_start(
         candidate_costs=candidate_costs,
         search_best=names[winner // len(yaws)],
         shape=body,
+        warnings=warnings,
     )
+
+
+def _choose_body(
+    shape: BodyShape | None, height_mm: float | None, hull_height: float
+) -> tuple[BodyShape, float, str, tuple[str, ...]]:
+    """The search's body, its stature, where that came from, and warnings (module notes)."""
+    lo, hi = STATURE_RANGE_MM
+    if shape is not None:
+        body, stature, source = shape, rest_height(shape), "shape"
+        used = "the body given is used as it is"
+    elif height_mm is not None:
+        stature, source = float(height_mm), "height"
+        body = default_shape(stature)
+        used = f"the default body is scaled to the given height, {stature:.0f} mm"
+    elif lo <= hull_height <= hi:
+        stature, source = hull_height, "hull"
+        body = default_shape(stature)
+    else:
+        body = BodyShape()
+        stature, source = rest_height(body), "default"
+        used = f"the body is not scaled to it: the default body ({stature:.0f} mm tall) is used"
+    if lo <= hull_height <= hi:
+        return body, stature, source, ()
+    warning = (
+        f"the visual hull is {hull_height:.0f} mm tall, outside the {lo:.0f}-{hi:.0f} mm a "
+        "person can be (silhouettes taking in a shadow or another person, or a calibration "
+        f"off?); {used}"
+    )
+    return body, stature, source, (warning,)
 
 
 def _refine(
