@@ -11,7 +11,12 @@ from track_helpers import FRAMES, TINY, small_sequence
 
 from humantrack.body.layout import DOF_NAMES, MARKER_NAMES
 from humantrack.cli import main
-from humantrack.io.tables import read_joints_csv, read_states_csv
+from humantrack.io.tables import (
+    joint_columns,
+    read_confidence_csv,
+    read_joints_csv,
+    read_states_csv,
+)
 
 
 @pytest.fixture(scope="module")
@@ -30,10 +35,16 @@ def test_track_writes_every_output(run):
     ):  # fmt: skip
         assert (out / name).is_file(), name
     joints = pd.read_csv(out / "joints.csv")
-    assert list(joints.columns[:4]) == ["frame", "pelvis_x", "pelvis_y", "pelvis_z"]
-    assert len(joints.columns) == 1 + 3 * len(MARKER_NAMES) and len(joints) == FRAMES
+    assert list(joints.columns) == ["frame", *joint_columns(), "cost", "explained"]
+    assert len(joints.columns) == 1 + 3 * len(MARKER_NAMES) + 2 and len(joints) == FRAMES
     poses = pd.read_csv(out / "poses.csv")
-    assert list(poses.columns) == ["frame", *DOF_NAMES]
+    assert list(poses.columns) == ["frame", *DOF_NAMES, "cost", "explained"]
+    # The confidence: the same in both tables, the cost the mean of the views' (eq. 7).
+    frames, cost, explained = read_confidence_csv(out / "poses.csv")
+    assert list(frames) == list(range(FRAMES))
+    np.testing.assert_allclose(joints["cost"], cost, atol=1e-4)
+    np.testing.assert_allclose(joints["explained"], explained, atol=1e-4)
+    assert np.all((explained > 0.5) & (explained <= 1.0)) and np.all((cost > 0) & (cost < 0.5))
     metrics = pd.read_csv(out / "metrics.csv")
     assert list(metrics.columns) == ["frame", "error_3d_mm"] + [
         f"error_2d_px_C{k}" for k in range(1, 5)
@@ -41,6 +52,9 @@ def test_track_writes_every_output(run):
     assert (metrics["error_3d_mm"] > 0).all() and (metrics["error_3d_mm"] < 300).all()
     views = pd.read_csv(out / "views.csv")
     assert np.allclose(views[[f"theta_C{k}" for k in range(1, 5)]].sum(axis=1), 1.0)
+    np.testing.assert_allclose(
+        views[[f"cost_C{k}" for k in range(1, 5)]].mean(axis=1), cost, atol=1e-5
+    )
     # The project's own readers accept the tables.
     frames, markers = read_joints_csv(out / "joints.csv")
     assert markers.shape == (FRAMES, 15, 3) and list(frames) == list(range(FRAMES))

@@ -121,3 +121,35 @@ def test_ring_points_and_threads_are_checked_and_threads_do_not_change_results(w
         tracker.initialise(clip.states[0])
         results.append(np.stack([tracker.step(s).state for s in sils[:3]]))
     np.testing.assert_array_equal(results[0], results[1])  # threads split states, nothing else
+
+
+def test_confidence_of_an_estimate():
+    """The explained share is |M and S| / |S| per view, counted as the cost counts: 1 at the
+    state the silhouettes were drawn from (same ring points), NaN in an empty view, left out
+    of the fused share; with every view empty the share is 0 and the cost w_m2i (0.5)."""
+    from humantrack.body import BodyShape
+    from humantrack.tracking.auto_start import pose_state
+    from humantrack.tracking.body_model import BodyTrackingModel
+    from humantrack.tracking.tracker import FrameEstimate
+
+    cams, shape = humaneva_like_rig(), BodyShape()
+    state = pose_state("walk_left_forward", 0.4)
+    state[2] = 1000.0
+    sils = [render_masks(state, shape, c, 4)[0] for c in cams]
+    model = BodyTrackingModel(shape, cams, scale=4)  # the rasteriser's 16 ring points
+    model.set_frame(sils)
+    np.testing.assert_array_equal(model.explained(state[None]), np.ones((1, 4)))
+    sils[1] = np.zeros_like(sils[1])
+    model.set_frame(sils)
+    share = model.explained(state[None])[0]
+    assert np.isnan(share[1]) and np.all(share[[0, 2, 3]] == 1.0)
+    est = FrameEstimate(state, model.view_costs(state[None])[0], np.full(4, 0.25), None, share)
+    assert est.explained_share == 1.0
+    assert est.cost == pytest.approx(0.5 / 4)  # the empty view costs w_m2i, the others 0
+
+    tracker = BodyTracker(shape, cams, TrackerConfig(apf=APFConfig(layers=2, particles=20)),
+                          np.random.default_rng(0))  # fmt: skip
+    tracker.initialise(state)
+    blank = tracker.step([np.zeros_like(s) for s in sils])
+    assert np.all(np.isnan(blank.explained)) and blank.explained_share == 0.0
+    assert blank.cost == pytest.approx(0.5)

@@ -2,9 +2,10 @@
 
 Joints follow anipose's 3D output layout: a ``frame`` column, then ``{marker}_x``,
 ``{marker}_y``, ``{marker}_z`` for each of the 15 HumanEva markers in millimetres (anipose adds
-error and score columns; we write none and ignore any extra columns on reading). States have a
-``frame`` column and one column per state entry, named as in
-:data:`humantrack.body.layout.DOF_NAMES` (mm and radians).
+error and score columns; the readers ignore any extra columns). States have a ``frame`` column
+and one column per state entry, named as in :data:`humantrack.body.layout.DOF_NAMES` (mm and
+radians). A tracking run's tables add the confidence of every frame,
+:data:`CONFIDENCE_COLUMNS` (docs/confidence.md), read by :func:`read_confidence_csv`.
 """
 
 from __future__ import annotations
@@ -19,12 +20,19 @@ from humantrack.errors import InputError
 from humantrack.fileio import atomic_write_text
 
 __all__ = [
+    "CONFIDENCE_COLUMNS",
     "joint_columns",
     "write_joints_csv",
     "read_joints_csv",
     "write_states_csv",
     "read_states_csv",
+    "read_confidence_csv",
 ]
+
+#: Per-frame confidence columns of a run's ``joints.csv`` and ``poses.csv`` (after the joints or
+#: the state): the estimate's cost fused over the views (eq. 7) and the share of the silhouette
+#: pixels its body covers, fused the same way (docs/confidence.md).
+CONFIDENCE_COLUMNS: tuple[str, ...] = ("cost", "explained")
 
 
 def joint_columns(names: tuple[str, ...] = MARKER_NAMES) -> list[str]:
@@ -119,3 +127,10 @@ def write_states_csv(
 def read_states_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Read a states CSV: returns frame numbers (T,) and states (T, D)."""
     return _read_csv(Path(path), list(DOF_NAMES), "states")
+
+
+def read_confidence_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Read the confidence of a run's ``joints.csv`` or ``poses.csv``: frame numbers (T,), the
+    fused cost (T,) and the explained share (T,) (:data:`CONFIDENCE_COLUMNS`)."""
+    frames, values = _read_csv(Path(path), list(CONFIDENCE_COLUMNS), "confidence")
+    return frames, values[:, 0], values[:, 1]

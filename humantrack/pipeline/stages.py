@@ -256,23 +256,25 @@ class LayerSnapshot:
 class TrackerStage:
     """Track one frame with a :class:`~humantrack.tracking.tracker.BodyTracker`.
 
-    Reads ``silhouettes[cam][kind]`` (full-resolution bool masks, from
-    :class:`SilhouetteStage`) and, when the tracker's ``config.edge_weight > 0``, the frame's
-    images ``packet.images[cam]`` (for the edge term); adds ``estimate`` (the
-    :class:`~humantrack.tracking.tracker.FrameEstimate`), ``est_state`` (D,), ``est_markers``
-    (15, 3) mm, ``est_parts`` (15, 2, 3) mm (proximal and distal end of every part),
-    ``scalars["theta/<cam>"]`` and ``scalars["view_cost/<cam>"]``, and with ``record_layers``
-    ``layers``: a list of :class:`LayerSnapshot`, layer M first.
+        Reads ``silhouettes[cam][kind]`` (full-resolution bool masks, from
+        :class:`SilhouetteStage`) and, when the tracker's ``config.edge_weight > 0``, the frame's
+        images ``packet.images[cam]`` (for the edge term); adds ``estimate`` (the
+        :class:`~humantrack.tracking.tracker.FrameEstimate`), ``est_state`` (D,), ``est_markers``
+        (15, 3) mm, ``est_parts`` (15, 2, 3) mm (proximal and distal end of every part),
+        ``scalars["theta/<cam>"]``, ``scalars["view_cost/<cam>"]`` and the frame's confidence
+    ``scalars["confidence/cost"]`` and ``scalars["confidence/explained"]`` (docs/confidence.md),
+    and with ``record_layers``
+        ``layers``: a list of :class:`LayerSnapshot`, layer M first.
 
-    Parameters
-    ----------
-    tracker : BodyTracker
-        Initialised (or restored from a checkpoint) before the first frame.
-    cameras : sequence of str
-        Camera order of the tracker.
-    kind : {"baseline", "improved"}
-        Which silhouettes to fit.
-    record_layers : bool
+        Parameters
+        ----------
+        tracker : BodyTracker
+            Initialised (or restored from a checkpoint) before the first frame.
+        cameras : sequence of str
+            Camera order of the tracker.
+        kind : {"baseline", "improved"}
+            Which silhouettes to fit.
+        record_layers : bool
     """
 
     def __init__(
@@ -317,6 +319,8 @@ class TrackerStage:
         for k, cam in enumerate(self.cameras):
             scalars[f"theta/{cam}"] = float(est.theta[k])
             scalars[f"view_cost/{cam}"] = float(est.view_costs[k])
+        scalars["confidence/cost"] = est.cost
+        scalars["confidence/explained"] = est.explained_share
         if self.record_layers:
             packet.data["layers"] = layers
 

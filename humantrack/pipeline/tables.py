@@ -11,10 +11,13 @@ Tables of a run folder
 ----------------------
 ``joints.csv``
     ``frame`` then ``{marker}_x, {marker}_y, {marker}_z`` (mm) for the 15 HumanEva markers:
-    anipose's layout, read by :func:`humantrack.io.tables.read_joints_csv`.
+    anipose's layout, read by :func:`humantrack.io.tables.read_joints_csv`; then the frame's
+    confidence, ``cost`` and ``explained`` (:data:`~humantrack.io.tables.CONFIDENCE_COLUMNS`,
+    docs/confidence.md, read by :func:`humantrack.io.tables.read_confidence_csv`).
 ``poses.csv``
     ``frame`` then one column per state entry (:data:`humantrack.body.layout.DOF_NAMES`, mm and
-    radians), read by :func:`humantrack.io.tables.read_states_csv`.
+    radians), read by :func:`humantrack.io.tables.read_states_csv`; then ``cost`` and
+    ``explained`` as in ``joints.csv``.
 ``views.csv``
     ``frame``, ``theta_<cam>`` (the view weights used for the frame) and ``cost_<cam>`` (the
     estimate's per-view cost E_k, eq. 8).
@@ -35,7 +38,7 @@ import numpy as np
 from humantrack.body.layout import DOF_NAMES, MARKER_NAMES
 from humantrack.errors import InputError
 from humantrack.fileio import atomic_write_text
-from humantrack.io.tables import joint_columns
+from humantrack.io.tables import CONFIDENCE_COLUMNS, joint_columns
 
 __all__ = [
     "JOINT_DECIMALS",
@@ -145,8 +148,12 @@ class RunTables:
     def __init__(self, folder: str | Path, cameras: Sequence[str], with_metrics: bool) -> None:
         folder = Path(folder)
         self.tables = {
-            "joints": AppendingCsv(folder / "joints.csv", joint_columns(), f"%.{JOINT_DECIMALS}f"),
-            "poses": AppendingCsv(folder / "poses.csv", list(DOF_NAMES), "%.9g"),
+            "joints": AppendingCsv(
+                folder / "joints.csv",
+                [*joint_columns(), *CONFIDENCE_COLUMNS],
+                f"%.{JOINT_DECIMALS}f",
+            ),
+            "poses": AppendingCsv(folder / "poses.csv", [*DOF_NAMES, *CONFIDENCE_COLUMNS], "%.9g"),
             "views": AppendingCsv(folder / "views.csv", views_columns(cameras), "%.6g"),
         }
         if with_metrics:
@@ -192,10 +199,11 @@ def write_trc(
         rows = []
         for line in fh:
             cells = line.rstrip("\n").split(",")
-            if len(cells) != len(columns) + 1:
+            if len(cells) != len(header):
                 raise InputError("incomplete row", path=joints_csv, frame=len(rows))
             frame = int(cells[0])
-            rows.append(f"{frame + 1}\t{frame / fps:.6f}\t" + "\t".join(cells[1:]))
+            coordinates = cells[1 : len(columns) + 1]  # not the confidence columns after them
+            rows.append(f"{frame + 1}\t{frame / fps:.6f}\t" + "\t".join(coordinates))
     n = len(rows)
     start = rows[0].split("\t", 1)[0] if rows else "1"
     lines = [

@@ -104,6 +104,7 @@ TRACK_SERIES: tuple[tuple[str, str], ...] = (
     ("3-D error (mm)", "metrics/error_3d_mm"),
     ("2-D error (px)", "metrics/error_2d_px"),
     ("view weights theta", "metrics/theta"),
+    ("confidence: cost, explained share", "metrics/confidence"),
 )
 
 

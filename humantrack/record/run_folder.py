@@ -8,7 +8,8 @@ The checkpoint is written after the rows it covers, atomically, so a crash at an
 checkpoint whose tables hold at least its rows; resuming cuts them back to exactly those rows.
 
 Packet entries it reads: ``est_markers`` (15, 3), ``est_state`` (D,), ``estimate`` (its
-``theta`` and ``view_costs``, (K,)) and, for ``metrics.csv``, ``errors`` ((K + 1,), from
+``theta`` and ``view_costs``, (K,), and its confidence ``cost`` and ``explained_share``) and,
+for ``metrics.csv``, ``errors`` ((K + 1,), from
 :class:`humantrack.pipeline.stages.PoseErrorStage`; frames without it get NaN).
 """
 
@@ -71,8 +72,9 @@ class RunFolderSink:
     def write(self, packet: FramePacket) -> None:
         t = packet.index
         est = packet.data["estimate"]
-        self.tables.append("joints", t, packet.data["est_markers"])
-        self.tables.append("poses", t, packet.data["est_state"])
+        confidence = [est.cost, est.explained_share]
+        self.tables.append("joints", t, np.append(packet.data["est_markers"], confidence))
+        self.tables.append("poses", t, np.append(packet.data["est_state"], confidence))
         self.tables.append("views", t, np.concatenate([est.theta, est.view_costs]))
         if "metrics" in self.tables.tables:
             n = len(self.tables.tables["metrics"].columns)

@@ -23,9 +23,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from humantrack.body.kinematics import forward_kinematics
 from humantrack.body.layout import DOFS, N_DOF, lower_limits, upper_limits
 from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
+from humantrack.likelihood.counting import multiview_counts
 from humantrack.likelihood.edge import edge_costs
 from humantrack.likelihood.fusion import fuse_equal, fuse_weighted
 from humantrack.likelihood.silhouette import (
@@ -217,6 +219,26 @@ class BodyTrackingModel:
             edges = edge_costs(states, self.shape, self.cameras, self.edge_maps, self.scale)
             costs += self.edge_weight * edges
         return costs
+
+    def explained(self, states: np.ndarray) -> np.ndarray:
+        """Share of each view's silhouette pixels the body covers, ``|M and S| / |S|``, (N, K).
+
+        One minus the image-to-model term of the silhouette cost (before its weight); NaN in a
+        view whose silhouette is empty (there is nothing to explain). Counted as the cost
+        counts (same scale and ring points), for the confidence of an estimate.
+        """
+        if self.silhouettes is None:
+            raise RuntimeError("BodyTrackingModel: call set_frame before scoring states")
+        states = np.atleast_2d(np.asarray(states, dtype=np.float64))
+        poses = forward_kinematics(states, self.shape)
+        counts = multiview_counts(
+            poses, self.shape, self.cameras, self.silhouettes, self.ring_points, self.parallel
+        )
+        areas = self.silhouettes.areas
+        share = np.full(counts.shape[:2], np.nan)
+        seen = areas > 0
+        share[:, seen] = counts[:, seen, 1] / areas[seen]
+        return share
 
     def log_likelihood(self, states: np.ndarray) -> np.ndarray:
         """Fused log-likelihood of a batch of states (N, D) -> (N,) (eq. 7 or eq. 9)."""

@@ -24,7 +24,7 @@ from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
 from humantrack.errors import InputError
 from humantrack.likelihood.edge import edge_map
-from humantrack.likelihood.fusion import view_weights
+from humantrack.likelihood.fusion import fuse_equal, view_weights
 from humantrack.render.rasterize import scaled_size
 from humantrack.tracking.apf import AnnealedParticleFilter, APFConfig, LayerCallback
 from humantrack.tracking.body_model import BodyTrackingModel, default_sigma
@@ -142,12 +142,29 @@ class FrameEstimate:
         View weights used for this frame (equal for eq. 7).
     betas : (M,) ndarray
         Annealing exponents of the layers, layer M first.
+    explained : (K,) ndarray
+        Share of each view's silhouette pixels the estimate's body covers, ``|M and S| / |S|``
+        (NaN where the silhouette is empty).
     """
 
     state: np.ndarray
     view_costs: np.ndarray
     theta: np.ndarray
     betas: np.ndarray
+    explained: np.ndarray
+
+    @property
+    def cost(self) -> float:
+        """The estimate's cost fused over the views with equal weights (eq. 7), whatever the
+        fusion the filter used, so that runs of every method compare (docs/confidence.md)."""
+        return float(fuse_equal(self.view_costs[None])[0])
+
+    @property
+    def explained_share(self) -> float:
+        """:attr:`explained` fused over the views with equal weights, those with an empty
+        silhouette left out; 0 when every silhouette is empty (nothing seen is explained)."""
+        seen = np.isfinite(self.explained)
+        return float(self.explained[seen].mean()) if seen.any() else 0.0
 
 
 class BodyTracker:
@@ -283,7 +300,8 @@ class BodyTracker:
         costs = self.model.view_costs(result.estimate[None])[0]
         if adaptive:
             self.theta = view_weights(costs)
-        return FrameEstimate(result.estimate, costs, theta, result.betas)
+        explained = self.model.explained(result.estimate[None])[0]
+        return FrameEstimate(result.estimate, costs, theta, result.betas, explained)
 
     def _edge_maps(self, images: Sequence[np.ndarray] | None) -> list[np.ndarray]:
         """Edge maps of one full-size image per camera at ``config.scale``."""
