@@ -35,16 +35,20 @@ def test_track_writes_every_output(run):
     ):  # fmt: skip
         assert (out / name).is_file(), name
     joints = pd.read_csv(out / "joints.csv")
-    assert list(joints.columns) == ["frame", *joint_columns(), "cost", "explained"]
-    assert len(joints.columns) == 1 + 3 * len(MARKER_NAMES) + 2 and len(joints) == FRAMES
+    confidence = ["cost", "explained", "lost", "restarted"]
+    assert list(joints.columns) == ["frame", *joint_columns(), *confidence]
+    assert len(joints.columns) == 1 + 3 * len(MARKER_NAMES) + 4 and len(joints) == FRAMES
     poses = pd.read_csv(out / "poses.csv")
-    assert list(poses.columns) == ["frame", *DOF_NAMES, "cost", "explained"]
+    assert list(poses.columns) == ["frame", *DOF_NAMES, *confidence]
     # The confidence: the same in both tables, the cost the mean of the views' (eq. 7).
-    frames, cost, explained = read_confidence_csv(out / "poses.csv")
+    frames, conf = read_confidence_csv(out / "poses.csv")
+    cost, explained = conf["cost"], conf["explained"]
     assert list(frames) == list(range(FRAMES))
     np.testing.assert_allclose(joints["cost"], cost, atol=1e-4)
     np.testing.assert_allclose(joints["explained"], explained, atol=1e-4)
-    assert np.all((explained > 0.5) & (explained <= 1.0)) and np.all((cost > 0) & (cost < 0.5))
+    # Measured (seed 3): cost 0.10-0.15, explained 0.83-0.88; a lost track is past 0.35 / 0.55.
+    assert np.all((explained > 0.55) & (explained <= 1.0)) and np.all((cost > 0) & (cost < 0.35))
+    assert not conf["lost"].any() and not conf["restarted"].any()
     metrics = pd.read_csv(out / "metrics.csv")
     assert list(metrics.columns) == ["frame", "error_3d_mm"] + [
         f"error_2d_px_C{k}" for k in range(1, 5)
@@ -162,6 +166,25 @@ def test_track_without_a_first_frame_state_or_joints_starts_automatically(tmp_pa
     assert tomllib.loads((out / "run.toml").read_text())["start"] == "auto"
     metrics = pd.read_csv(out / "metrics.csv")  # the joints' ground truth is still there
     assert len(metrics) == FRAMES and (metrics["error_3d_mm"] < 300).all()
+
+
+def test_a_lost_track_restarts_from_the_automatic_start(tmp_path):
+    """A first-frame state 400 mm off the person: frame 0's estimate is lost (lost_frames = 1),
+    the tracker restarts there from the automatic start, and the tables and the log say so."""
+    seq = _without(tmp_path)
+    states = pd.read_csv(seq / "groundtruth" / "states.csv")
+    states.loc[0, "root_tx"] += 400.0
+    states.to_csv(seq / "groundtruth" / "states.csv", index=False)
+    out = tmp_path / "o"
+    extra = ["--frames", "2", "--set", "tracker.lost_frames=1"]
+    assert main(["track", str(seq), "--out", str(out), "--no-record", *extra, *TINY]) == 0
+    frames, conf = read_confidence_csv(out / "joints.csv")
+    assert list(conf["restarted"]) == [True, False]
+    log = (out / "track.log").read_text()
+    assert "frame 0: the track is lost" in log and "frame 0: restarted at pelvis" in log
+    metrics = pd.read_csv(out / "metrics.csv")
+    # Measured (seed 0): 64 mm at frame 0 after the restart; 350 with tracker.restart_lost=false.
+    assert metrics["error_3d_mm"][0] < 200.0, metrics
 
 
 def test_start_warnings_go_to_the_log_start_toml_and_run_toml(tmp_path):

@@ -153,3 +153,62 @@ def test_confidence_of_an_estimate():
     blank = tracker.step([np.zeros_like(s) for s in sils])
     assert np.all(np.isnan(blank.explained)) and blank.explained_share == 0.0
     assert blank.cost == pytest.approx(0.5)
+
+
+def _own_model_frames():
+    from humantrack.body import BodyShape
+    from humantrack.tracking.auto_start import pose_state
+
+    cams, shape = humaneva_like_rig(), BodyShape()
+    state = pose_state("standing", 0.4)
+    state[2] = 1000.0
+    full = [render_masks(state, shape, c, 1)[0] for c in cams]
+    return cams, shape, state, full
+
+
+def test_a_track_is_lost_after_lost_frames_doubtful_frames():
+    """Silhouettes blanked in every view from frame 2 on: each blank frame is doubtful (cost
+    0.5 > 0.35, share 0 < 0.55), so with lost_frames = 2 the track is lost from frame 3; a
+    restart forgets the count and goes back to the body given (the radii fitted at the first
+    frame are dropped), with no fit pending."""
+    cams, shape, state, full = _own_model_frames()
+    config = TrackerConfig(apf=APFConfig(layers=2, particles=20), lost_frames=2)
+    tracker = BodyTracker(shape, cams, config, np.random.default_rng(0))
+    tracker.initialise(state)
+    blank = [np.zeros_like(m) for m in full]
+    lost = [tracker.step(full if t < 2 else blank).lost for t in range(5)]
+    assert lost == [False, False, False, True, True]
+    assert not np.array_equal(tracker.shape.radii, shape.radii)  # fitted on frame 0
+    tracker.restart(state)
+    assert tracker.doubtful_run == 0 and tracker.shape is shape
+    est = tracker.step(full)
+    assert not est.lost and est.cost < 0.35
+    assert tracker.shape is shape and tracker.state_dict()["doubtful_run"] == 0
+
+
+def test_the_tracker_stage_restarts_a_lost_track_where_on_lost_says():
+    from humantrack.pipeline.runner import FramePacket
+    from humantrack.pipeline.stages import TrackerStage
+
+    cams, shape, state, full = _own_model_frames()
+    config = TrackerConfig(apf=APFConfig(layers=2, particles=20), lost_frames=2)
+    tracker = BodyTracker(shape, cams, config, np.random.default_rng(0))
+    tracker.initialise(state)
+    calls = []
+
+    def on_lost(frame, masks):
+        calls.append((frame, sum(int(m.sum()) for m in masks)))
+        return state
+
+    stage = TrackerStage(tracker, [c.name for c in cams], "improved", on_lost=on_lost)
+    blank = [np.zeros_like(m) for m in full]
+    marks = []
+    for t, masks in enumerate([full, blank, blank, full]):
+        packet = FramePacket(index=t, data={"silhouettes": {
+            c.name: {"improved": m} for c, m in zip(cams, masks, strict=True)}})  # fmt: skip
+        stage.process(packet)
+        marks.append((packet.data["estimate"].lost, packet.data["restarted"]))
+    # Lost at frame 2 (the second blank one), restarted there, tracked again from the state
+    # on_lost gave (the count starts again, so that frame is no longer lost).
+    assert calls == [(2, 0)]
+    assert marks == [(False, False), (False, False), (False, True), (False, False)]

@@ -30,9 +30,10 @@ __all__ = [
 ]
 
 #: Per-frame confidence columns of a run's ``joints.csv`` and ``poses.csv`` (after the joints or
-#: the state): the estimate's cost fused over the views (eq. 7) and the share of the silhouette
-#: pixels its body covers, fused the same way (docs/confidence.md).
-CONFIDENCE_COLUMNS: tuple[str, ...] = ("cost", "explained")
+#: the state): the estimate's cost fused over the views (eq. 7), the share of the silhouette
+#: pixels its body covers, fused the same way, then 1 where the track was lost and 1 where the
+#: tracker restarted (else 0; docs/confidence.md).
+CONFIDENCE_COLUMNS: tuple[str, ...] = ("cost", "explained", "lost", "restarted")
 
 
 def joint_columns(names: tuple[str, ...] = MARKER_NAMES) -> list[str]:
@@ -129,8 +130,11 @@ def read_states_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return _read_csv(Path(path), list(DOF_NAMES), "states")
 
 
-def read_confidence_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Read the confidence of a run's ``joints.csv`` or ``poses.csv``: frame numbers (T,), the
-    fused cost (T,) and the explained share (T,) (:data:`CONFIDENCE_COLUMNS`)."""
+def read_confidence_csv(path: str | Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Read the confidence of a run's ``joints.csv`` or ``poses.csv``: frame numbers (T,) and
+    each of :data:`CONFIDENCE_COLUMNS` (T,) by name (``lost`` and ``restarted`` as bool)."""
     frames, values = _read_csv(Path(path), list(CONFIDENCE_COLUMNS), "confidence")
-    return frames, values[:, 0], values[:, 1]
+    out = {name: values[:, i] for i, name in enumerate(CONFIDENCE_COLUMNS)}
+    for name in ("lost", "restarted"):
+        out[name] = out[name] != 0
+    return frames, out

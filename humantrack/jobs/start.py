@@ -14,6 +14,10 @@ sequence has, before any long work:
 ``"auto"``
     Found from frame 0's silhouettes (:func:`humantrack.tracking.auto_start.auto_start`).
 
+A track lost on the way (:attr:`humantrack.tracking.tracker.FrameEstimate.lost`) restarts, with
+``tracker.restart_lost``, from the automatic start on that frame's silhouettes
+(:func:`lost_track_restart`).
+
 Every start is written to the run folder's ``start.toml`` (``start``, why, its ``warnings``, the
 state and what the start measured) and logged; without ``groundtruth/shape.toml`` the body it
 started with goes to ``start_shape.toml`` (read back by ``--resume``).
@@ -23,6 +27,7 @@ from __future__ import annotations
 
 import logging
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,8 +46,17 @@ from humantrack.pipeline.stages import SilhouetteStage, sequence_packets
 from humantrack.progress import LOGGER_NAME
 from humantrack.tracking.auto_start import auto_start
 from humantrack.tracking.joints_start import JointsStart, joints_start
+from humantrack.tracking.tracker import BodyTracker
 
-__all__ = ["START_FILE", "START_SHAPE", "StartChoice", "choose_start", "first_masks", "find_auto"]
+__all__ = [
+    "START_FILE",
+    "START_SHAPE",
+    "StartChoice",
+    "choose_start",
+    "first_masks",
+    "find_auto",
+    "lost_track_restart",
+]
 
 log = logging.getLogger(LOGGER_NAME)
 
@@ -256,3 +270,34 @@ def read_start_summary(out: Path) -> dict[str, Any]:
         return {}
     data = tomllib.loads(path.read_text(encoding="utf-8"))
     return {"start": data.get("start", ""), "start_warnings": data.get("warnings", [])}
+
+
+def lost_track_restart(
+    seq: SequenceFolder, tracker: BodyTracker, config: TrackConfig
+) -> Callable[[int, list[np.ndarray]], np.ndarray | None]:
+    """What the tracker stage calls when the track is lost: the automatic start on the frame's
+    full-size silhouettes, with the body the tracker was given (radii fitted at a lost pose
+    are not kept) and a generator of its own per frame (so a resumed run restarts identically);
+    None, and a warning, when it finds no one."""
+    cfg = config.tracker
+
+    def restart(frame: int, masks: list[np.ndarray]) -> np.ndarray | None:
+        log.warning(
+            "frame %d: the track is lost (doubtful frames in a row: %d, a cost above %.2f or an "
+            "explained share below %.2f); restarting from the automatic start",
+            frame, cfg.lost_frames, cfg.lost_cost, cfg.lost_explained,
+        )  # fmt: skip
+        rng = np.random.default_rng([config.run.seed, 2, frame])
+        try:
+            found = auto_start(tracker.base_shape, seq.cameras, masks, scale=cfg.scale, rng=rng)
+        except ValueError as exc:
+            log.warning("frame %d: no restart, the automatic start found no one (%s)", frame, exc)
+            return None
+        log.info(
+            "frame %d: restarted at pelvis (%.0f, %.0f, %.0f) mm, yaw %.0f deg, from the %s "
+            "pose; cost %.4f",
+            frame, *found.state[:3], np.rad2deg(found.state[3]), found.search_best, found.cost,
+        )  # fmt: skip
+        return found.state
+
+    return restart

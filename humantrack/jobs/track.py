@@ -59,6 +59,7 @@ from humantrack.jobs.start import (
     find_auto,
     first_masks,
     log_start,
+    lost_track_restart,
     read_start_summary,
     write_start,
 )
@@ -314,7 +315,13 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
     record = recorder is not None or out_cfg.record
     stages = [
         silhouettes,
-        TrackerStage(tracker, names, config.run.silhouettes, record and out_cfg.record_particles),
+        TrackerStage(
+            tracker,
+            names,
+            config.run.silhouettes,
+            record and out_cfg.record_particles,
+            lost_track_restart(seq, tracker, config) if config.tracker.restart_lost else None,
+        ),
         PoseErrorStage(seq.cameras, decimals=JOINT_DECIMALS),
     ]
     sinks = []
@@ -366,6 +373,12 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
     def step(packet: FramePacket) -> None:
         err = packet.data.get("scalars", {}).get("error_3d_mm")
         log.debug("frame %d: 3-D error %s mm", packet.index, "-" if err is None else f"{err:.1f}")
+        est = packet.data["estimate"]
+        if est.lost:
+            log.warning(
+                "frame %d: track lost (cost %.3f, explained share %.3f)",
+                packet.index, est.cost, est.explained_share,
+            )  # fmt: skip
         if progress is not None:
             progress("tracked", packet.index + 1, n)
         if on_frame is not None:

@@ -62,6 +62,7 @@ def save_checkpoint(path: str | Path, checkpoint: Checkpoint) -> None:
         "next_frame": int(checkpoint.next_frame),
         "table_sizes": {k: int(v) for k, v in checkpoint.table_sizes.items()},
         "rng": checkpoint.tracker["rng"],
+        "doubtful_run": int(checkpoint.tracker.get("doubtful_run", 0)),
         "fingerprint": checkpoint.fingerprint,
     }
     buffer = io.BytesIO()
@@ -83,6 +84,7 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
     except (OSError, ValueError, KeyError) as exc:
         raise InputError(f"not a readable checkpoint: {exc}", path=path) from None
     tracker["rng"] = meta["rng"]
+    tracker["doubtful_run"] = int(meta.get("doubtful_run", 0))
     return Checkpoint(
         next_frame=int(meta["next_frame"]),
         table_sizes={k: int(v) for k, v in meta["table_sizes"].items()},

@@ -5,7 +5,7 @@ Each stage documents the ``packet.data`` entries it reads and adds.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -256,25 +256,32 @@ class LayerSnapshot:
 class TrackerStage:
     """Track one frame with a :class:`~humantrack.tracking.tracker.BodyTracker`.
 
-        Reads ``silhouettes[cam][kind]`` (full-resolution bool masks, from
-        :class:`SilhouetteStage`) and, when the tracker's ``config.edge_weight > 0``, the frame's
-        images ``packet.images[cam]`` (for the edge term); adds ``estimate`` (the
-        :class:`~humantrack.tracking.tracker.FrameEstimate`), ``est_state`` (D,), ``est_markers``
-        (15, 3) mm, ``est_parts`` (15, 2, 3) mm (proximal and distal end of every part),
-        ``scalars["theta/<cam>"]``, ``scalars["view_cost/<cam>"]`` and the frame's confidence
-    ``scalars["confidence/cost"]`` and ``scalars["confidence/explained"]`` (docs/confidence.md),
-    and with ``record_layers``
-        ``layers``: a list of :class:`LayerSnapshot`, layer M first.
+    Reads ``silhouettes[cam][kind]`` (full-resolution bool masks, from
+    :class:`SilhouetteStage`) and, when the tracker's ``config.edge_weight > 0``, the frame's
+    images ``packet.images[cam]`` (for the edge term); adds ``estimate`` (the
+    :class:`~humantrack.tracking.tracker.FrameEstimate`), ``est_state`` (D,), ``est_markers``
+    (15, 3) mm, ``est_parts`` (15, 2, 3) mm (proximal and distal end of every part),
+    ``scalars["theta/<cam>"]``, ``scalars["view_cost/<cam>"]``, the frame's confidence
+    ``scalars["confidence/<cost, explained, lost, restarted>"]`` (docs/confidence.md) and
+    ``restarted`` (bool), and with ``record_layers`` ``layers``: a list of
+    :class:`LayerSnapshot`, layer M first.
 
-        Parameters
-        ----------
-        tracker : BodyTracker
-            Initialised (or restored from a checkpoint) before the first frame.
-        cameras : sequence of str
-            Camera order of the tracker.
-        kind : {"baseline", "improved"}
-            Which silhouettes to fit.
-        record_layers : bool
+    When the estimate says the track is lost (``FrameEstimate.lost``) and ``on_lost`` is
+    given, ``on_lost(frame, silhouettes)`` (the frame's full-size masks in camera order)
+    may return a state to restart from: the tracker restarts there
+    (``BodyTracker.restart``) and tracks the frame again.
+
+    Parameters
+    ----------
+    tracker : BodyTracker
+        Initialised (or restored from a checkpoint) before the first frame.
+    cameras : sequence of str
+        Camera order of the tracker.
+    kind : {"baseline", "improved"}
+        Which silhouettes to fit.
+    record_layers : bool
+    on_lost : callable, optional
+        ``on_lost(frame, silhouettes) -> (D,) ndarray or None``.
     """
 
     def __init__(
@@ -283,11 +290,13 @@ class TrackerStage:
         cameras: Sequence[str],
         kind: str = "improved",
         record_layers: bool = False,
+        on_lost: Callable[[int, list[np.ndarray]], np.ndarray | None] | None = None,
     ) -> None:
         self.tracker = tracker
         self.cameras = list(cameras)
         self.kind = kind
         self.record_layers = record_layers
+        self.on_lost = on_lost
 
     def process(self, packet: FramePacket) -> None:
         scale = self.tracker.config.scale
@@ -309,7 +318,20 @@ class TrackerStage:
                     f"none for camera(s) {missing}"
                 )
             images = [packet.images[c] for c in self.cameras]
-        est = self.tracker.step(sils, on_layer if self.record_layers else None, images)
+        callback = on_layer if self.record_layers else None
+        est = self.tracker.step(sils, callback, images)
+        restarted = False
+        if est.lost and self.on_lost is not None:
+            full = [packet.data["silhouettes"][c][self.kind] for c in self.cameras]
+            state = self.on_lost(packet.index, full)
+            if state is not None:
+                self.tracker.restart(state)
+                if self.tracker.config.fit_shape:
+                    self.tracker.fit_body(full)
+                layers.clear()
+                est = self.tracker.step(sils, callback, images)
+                restarted = True
+        packet.data["restarted"] = restarted
         shape = self.tracker.model.shape
         packet.data["estimate"] = est
         packet.data["est_state"] = est.state
@@ -321,6 +343,8 @@ class TrackerStage:
             scalars[f"view_cost/{cam}"] = float(est.view_costs[k])
         scalars["confidence/cost"] = est.cost
         scalars["confidence/explained"] = est.explained_share
+        scalars["confidence/lost"] = float(est.lost)
+        scalars["confidence/restarted"] = float(restarted)
         if self.record_layers:
             packet.data["layers"] = layers
 

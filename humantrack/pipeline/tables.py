@@ -12,12 +12,13 @@ Tables of a run folder
 ``joints.csv``
     ``frame`` then ``{marker}_x, {marker}_y, {marker}_z`` (mm) for the 15 HumanEva markers:
     anipose's layout, read by :func:`humantrack.io.tables.read_joints_csv`; then the frame's
-    confidence, ``cost`` and ``explained`` (:data:`~humantrack.io.tables.CONFIDENCE_COLUMNS`,
-    docs/confidence.md, read by :func:`humantrack.io.tables.read_confidence_csv`).
+    confidence, ``cost``, ``explained``, ``lost`` and ``restarted``
+    (:data:`~humantrack.io.tables.CONFIDENCE_COLUMNS`, docs/confidence.md, read by
+    :func:`humantrack.io.tables.read_confidence_csv`).
 ``poses.csv``
     ``frame`` then one column per state entry (:data:`humantrack.body.layout.DOF_NAMES`, mm and
-    radians), read by :func:`humantrack.io.tables.read_states_csv`; then ``cost`` and
-    ``explained`` as in ``joints.csv``.
+    radians), read by :func:`humantrack.io.tables.read_states_csv`; then the confidence
+    columns as in ``joints.csv``.
 ``views.csv``
     ``frame``, ``theta_<cam>`` (the view weights used for the frame) and ``cost_<cam>`` (the
     estimate's per-view cost E_k, eq. 8).

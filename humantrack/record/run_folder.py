@@ -8,9 +8,9 @@ The checkpoint is written after the rows it covers, atomically, so a crash at an
 checkpoint whose tables hold at least its rows; resuming cuts them back to exactly those rows.
 
 Packet entries it reads: ``est_markers`` (15, 3), ``est_state`` (D,), ``estimate`` (its
-``theta`` and ``view_costs``, (K,), and its confidence ``cost`` and ``explained_share``) and,
-for ``metrics.csv``, ``errors`` ((K + 1,), from
-:class:`humantrack.pipeline.stages.PoseErrorStage`; frames without it get NaN).
+``theta`` and ``view_costs``, (K,), and its confidence ``cost``, ``explained_share`` and
+``lost``), ``restarted`` (bool, from the tracker stage) and, for ``metrics.csv``, ``errors``
+((K + 1,), from :class:`humantrack.pipeline.stages.PoseErrorStage`; frames without it get NaN).
 """
 
 from __future__ import annotations
@@ -72,7 +72,8 @@ class RunFolderSink:
     def write(self, packet: FramePacket) -> None:
         t = packet.index
         est = packet.data["estimate"]
-        confidence = [est.cost, est.explained_share]
+        restarted = bool(packet.data.get("restarted", False))
+        confidence = [est.cost, est.explained_share, float(est.lost), float(restarted)]
         self.tables.append("joints", t, np.append(packet.data["est_markers"], confidence))
         self.tables.append("poses", t, np.append(packet.data["est_state"], confidence))
         self.tables.append("views", t, np.concatenate([est.theta, est.view_costs]))

@@ -15,7 +15,7 @@ References
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -80,6 +80,19 @@ class TrackerConfig:
         Score each layer's particles on all of Numba's threads (``NUMBA_NUM_THREADS``); False
         keeps the likelihood in the calling thread (for a machine busy with other work, where
         waiting for a second thread costs more than it gives).
+    lost_cost, lost_explained : float
+        A frame is doubtful when its estimate's fused cost is above ``lost_cost`` or its
+        explained share below ``lost_explained`` (:attr:`FrameEstimate.cost`,
+        :attr:`FrameEstimate.explained_share`). Measured on the studio clips
+        (docs/confidence.md): every tracked frame had cost <= 0.27 and share >= 0.67, every
+        state 200 mm or more off cost >= 0.43 and share <= 0.554; the defaults lie between.
+    lost_frames : int
+        The track is lost after this many doubtful frames in a row (:attr:`FrameEstimate.lost`);
+        a choice, not a measurement (3 frames are 50 ms at 60 Hz).
+    restart_lost : bool
+        When the track is lost, ``humantrack track`` restarts it from the automatic start
+        (:mod:`humantrack.tracking.auto_start`) on that frame's silhouettes and tracks the
+        frame again from there; the tables and the log mark the frame.
     """
 
     apf: APFConfig = field(default_factory=APFConfig)
@@ -92,6 +105,10 @@ class TrackerConfig:
     edge_weight: float = 0.0
     ring_points: int = TRACKER_RING_POINTS
     threads: bool = True
+    lost_cost: float = 0.35
+    lost_explained: float = 0.55
+    lost_frames: int = 3
+    restart_lost: bool = True
 
     def __post_init__(self) -> None:
         if self.fusion not in FUSIONS:
@@ -116,8 +133,20 @@ class TrackerConfig:
                 f"expected an integer 3 <= ring_points <= 64, found {points!r}",
                 field="ring_points",
             )
-        if not isinstance(self.threads, bool):
-            raise InputError(f"expected true or false, found {self.threads!r}", field="threads")
+        for name in ("threads", "restart_lost"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(
+                    f"expected true or false, found {getattr(self, name)!r}", field=name
+                )
+        for name in ("lost_cost", "lost_explained"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (isinstance(value, int | float) and 0 <= value <= 1):
+                raise InputError(f"expected 0 <= {name} <= 1, found {value!r}", field=name)
+        frames = self.lost_frames
+        if isinstance(frames, bool) or not (isinstance(frames, int) and frames >= 1):
+            raise InputError(
+                f"expected an integer lost_frames >= 1, found {frames!r}", field="lost_frames"
+            )
         if self.sigma is not None:
             sigma = np.asarray(self.sigma, dtype=np.float64)
             if sigma.shape != (N_DOF,) or not np.all(np.isfinite(sigma) & (sigma >= 0)):
@@ -145,6 +174,9 @@ class FrameEstimate:
     explained : (K,) ndarray
         Share of each view's silhouette pixels the estimate's body covers, ``|M and S| / |S|``
         (NaN where the silhouette is empty).
+    lost : bool
+        This frame ends ``config.lost_frames`` doubtful frames in a row (see
+        :class:`TrackerConfig`).
     """
 
     state: np.ndarray
@@ -152,6 +184,7 @@ class FrameEstimate:
     theta: np.ndarray
     betas: np.ndarray
     explained: np.ndarray
+    lost: bool = False
 
     @property
     def cost(self) -> float:
@@ -183,6 +216,8 @@ class BodyTracker:
     ----------
     shape : BodyShape
         The body in use (after the fit, once the first frame is tracked).
+    base_shape : BodyShape
+        The body given, before any radius fit.
     shape_fit : ShapeFit or None
         The radius fit, when it ran in this process.
     """
@@ -196,6 +231,7 @@ class BodyTracker:
     ) -> None:
         self.config = config
         self.shape = shape
+        self.base_shape = shape
         self.shape_fit: ShapeFit | None = None
         self._fit_pending = False
         self.model = self._model(shape, cameras)
@@ -208,16 +244,31 @@ class BodyTracker:
         self.log_weights: np.ndarray | None = None
         self.velocity: np.ndarray | None = None
         self.last_estimate: np.ndarray | None = None
+        self.doubtful_run = 0
 
     def initialise(self, state: np.ndarray) -> None:
         """Start from one known state (D,) (for example the first frame's ground truth)."""
+        self._start(state)
+        self._fit_pending = self.config.fit_shape
+
+    def restart(self, state: np.ndarray) -> None:
+        """Start again from ``state`` (D,) after a lost track, before the frame is tracked
+        again, on the body given at construction (:attr:`base_shape`: radii fitted at a lost
+        pose are not kept). No radius fit is pending: call :meth:`fit_body` to fit at
+        ``state``."""
+        if self.shape is not self.base_shape:
+            self._set_shape(self.base_shape)
+        self._start(state)
+        self._fit_pending = False
+
+    def _start(self, state: np.ndarray) -> None:
         self.particles = np.asarray(state, dtype=np.float64)[None].copy()
         self.log_weights = None
         k = len(self.model.cameras)
         self.theta = np.full(k, 1.0 / k)
         self.last_estimate = self.particles[0].copy()
         self.velocity = np.zeros_like(self.last_estimate)
-        self._fit_pending = self.config.fit_shape
+        self.doubtful_run = 0
 
     def _model(self, shape: BodyShape, cameras: Sequence[Camera]) -> BodyTrackingModel:
         return BodyTrackingModel(
@@ -301,7 +352,13 @@ class BodyTracker:
         if adaptive:
             self.theta = view_weights(costs)
         explained = self.model.explained(result.estimate[None])[0]
-        return FrameEstimate(result.estimate, costs, theta, result.betas, explained)
+        est = FrameEstimate(result.estimate, costs, theta, result.betas, explained)
+        cfg = self.config
+        doubtful = est.cost > cfg.lost_cost or est.explained_share < cfg.lost_explained
+        self.doubtful_run = self.doubtful_run + 1 if doubtful else 0
+        if self.doubtful_run >= cfg.lost_frames:
+            est = replace(est, lost=True)
+        return est
 
     def _edge_maps(self, images: Sequence[np.ndarray] | None) -> list[np.ndarray]:
         """Edge maps of one full-size image per camera at ``config.scale``."""
@@ -334,8 +391,9 @@ class BodyTracker:
 
         Returns arrays (``particles`` (P, D), ``log_weights`` (P,) or None, ``theta`` (K,),
         ``velocity`` (D,), ``last_estimate`` (D,), ``radii`` (15, 2) of the body in use, None
-        while a shape fit is pending) and ``rng``, the generator's ``bit_generator.state``
-        dict. Restore with :meth:`load_state_dict`.
+        while a shape fit is pending), ``doubtful_run`` (doubtful frames in a row, for the lost
+        track) and ``rng``, the generator's ``bit_generator.state`` dict. Restore with
+        :meth:`load_state_dict`.
         """
         if self.particles is None:
             raise RuntimeError("BodyTracker: nothing to save before initialise")
@@ -346,6 +404,7 @@ class BodyTracker:
             "velocity": None if self.velocity is None else self.velocity.copy(),
             "last_estimate": None if self.last_estimate is None else self.last_estimate.copy(),
             "radii": None if self._fit_pending else self.shape.radii.copy(),
+            "doubtful_run": self.doubtful_run,
             "rng": self.rng.bit_generator.state,
         }
 
@@ -375,4 +434,5 @@ class BodyTracker:
         else:
             self._set_shape(self.shape.replace(radii=radii))
             self._fit_pending = False
+        self.doubtful_run = int(state.get("doubtful_run", 0))
         self.rng.bit_generator.state = state["rng"]
