@@ -135,8 +135,8 @@ def test_pose_state_uses_the_layout():
 
 @pytest.mark.slow
 def test_track_without_any_ground_truth_start_resumes_identically(tmp_path):
-    """`humantrack track` with neither states nor shape: default body from the hull; --resume
-    rebuilds that body from start_shape.toml and continues bit-identically."""
+    """`humantrack track` with neither states, shape nor init_joints.csv: default body from the
+    hull; --resume rebuilds that body from start_shape.toml and continues bit-identically."""
     import shutil
 
     from track_helpers import TINY, small_sequence
@@ -147,6 +147,7 @@ def test_track_without_any_ground_truth_start_resumes_identically(tmp_path):
     shutil.copytree(small_sequence(), seq)
     (seq / "groundtruth" / "states.csv").unlink()
     (seq / "groundtruth" / "shape.toml").unlink()
+    (seq / "init_joints.csv").unlink()
     whole, part = tmp_path / "whole", tmp_path / "part"
     assert main(["track", str(seq), "--out", str(whole), "--no-record", *TINY]) == 0
     assert main(["track", str(seq), "--out", str(part), "--no-record", "--frames", "3", *TINY]) == 0
