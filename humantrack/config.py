@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from humantrack import settings
+from humantrack.body.shape import SubjectMeasurements
 from humantrack.errors import ConfigError, InputError
 from humantrack.io import toml_write
 from humantrack.settings import setting
@@ -146,17 +147,21 @@ class RunSettings:
         ``silhouette.background.log10_delta_baseline``.
     start : str
         Where the tracker starts: ``"truth"`` (the first frame's state in
-        ``groundtruth/states.csv``) or ``"auto"`` (found from frame 0's silhouettes by
-        :func:`humantrack.tracking.auto_start.auto_start`: visual-hull position, then a search
-        over yaw and standard poses refined with the same likelihood). A sequence without
-        ``groundtruth/states.csv`` starts automatically either way.
+        ``groundtruth/states.csv``), ``"joints"`` (the state, and without
+        ``groundtruth/shape.toml`` the segment lengths, fitted to the 15 markers of
+        ``init_joints.csv`` within the joint limits: HumanEva's start) or ``"auto"`` (found from
+        frame 0's silhouettes by :func:`humantrack.tracking.auto_start.auto_start`:
+        visual-hull position, then a search over yaw and standard poses refined with the same
+        likelihood). With ``"truth"``, a sequence without ``groundtruth/states.csv`` starts
+        from ``init_joints.csv`` when it has one, else automatically
+        (:mod:`humantrack.jobs.start`).
     """
 
     seed: int = setting(0, low=0)
     silhouettes: str = setting("improved", choices=SILHOUETTES)
     max_frames: int = setting(0, low=0)
     calibrate_baseline_delta: bool = True
-    start: str = setting("truth", choices=("truth", "auto"))
+    start: str = setting("truth", choices=("truth", "joints", "auto"))
 
 
 @dataclass(frozen=True)
@@ -223,12 +228,16 @@ class TrackConfig:
     tracker : TrackerConfig
     silhouette : SilhouetteConfig
     output : OutputSettings
+    subject : SubjectMeasurements
+        What is known of the subject's size (``[subject]``, used without
+        ``groundtruth/shape.toml``).
     """
 
     run: RunSettings = field(default_factory=RunSettings)
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     silhouette: SilhouetteConfig = field(default_factory=SilhouetteConfig)
     output: OutputSettings = field(default_factory=OutputSettings)
+    subject: SubjectMeasurements = field(default_factory=SubjectMeasurements)
 
     @property
     def method(self) -> str:

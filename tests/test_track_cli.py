@@ -13,7 +13,12 @@ from humantrack.body.layout import DOF_NAMES, MARKER_NAMES
 from humantrack.cli import main
 from humantrack.config import ConfigError
 from humantrack.io.reference import read_trc
-from humantrack.io.tables import read_joints_csv, read_states_csv
+from humantrack.io.tables import (
+    joint_columns,
+    read_confidence_csv,
+    read_joints_csv,
+    read_states_csv,
+)
 
 
 @pytest.fixture(scope="module")
@@ -32,10 +37,20 @@ def test_track_writes_every_output(run):
     ):  # fmt: skip
         assert (out / name).is_file(), name
     joints = pd.read_csv(out / "joints.csv")
-    assert list(joints.columns[:4]) == ["frame", "pelvis_x", "pelvis_y", "pelvis_z"]
-    assert len(joints.columns) == 1 + 3 * len(MARKER_NAMES) and len(joints) == FRAMES
+    confidence = ["cost", "explained", "lost", "restarted"]
+    assert list(joints.columns) == ["frame", *joint_columns(), *confidence]
+    assert len(joints.columns) == 1 + 3 * len(MARKER_NAMES) + 4 and len(joints) == FRAMES
     poses = pd.read_csv(out / "poses.csv")
-    assert list(poses.columns) == ["frame", *DOF_NAMES]
+    assert list(poses.columns) == ["frame", *DOF_NAMES, *confidence]
+    # The confidence: the same in both tables, the cost the mean of the views' (eq. 7).
+    frames, conf = read_confidence_csv(out / "poses.csv")
+    cost, explained = conf["cost"], conf["explained"]
+    assert list(frames) == list(range(FRAMES))
+    np.testing.assert_allclose(joints["cost"], cost, atol=1e-4)
+    np.testing.assert_allclose(joints["explained"], explained, atol=1e-4)
+    # Measured (seed 3): cost 0.10-0.15, explained 0.83-0.88; a lost track is past 0.35 / 0.55.
+    assert np.all((explained > 0.55) & (explained <= 1.0)) and np.all((cost > 0) & (cost < 0.35))
+    assert not conf["lost"].any() and not conf["restarted"].any()
     metrics = pd.read_csv(out / "metrics.csv")
     assert list(metrics.columns) == ["frame", "error_3d_mm"] + [
         f"error_2d_px_C{k}" for k in range(1, 5)
@@ -43,6 +58,9 @@ def test_track_writes_every_output(run):
     assert (metrics["error_3d_mm"] > 0).all() and (metrics["error_3d_mm"] < 300).all()
     views = pd.read_csv(out / "views.csv")
     assert np.allclose(views[[f"theta_C{k}" for k in range(1, 5)]].sum(axis=1), 1.0)
+    np.testing.assert_allclose(
+        views[[f"cost_C{k}" for k in range(1, 5)]].mean(axis=1), cost, atol=1e-5
+    )
     # The project's own readers accept the tables.
     frames, markers = read_joints_csv(out / "joints.csv")
     assert markers.shape == (FRAMES, 15, 3) and list(frames) == list(range(FRAMES))
@@ -125,23 +143,87 @@ def test_same_seed_gives_identical_results_and_a_folder_is_not_overwritten(run, 
     assert "--resume" in capsys.readouterr().err
 
 
-def test_track_without_a_first_frame_state_starts_automatically(tmp_path):
+def _without(tmp_path, *names: str):
     import shutil
 
     seq = tmp_path / "seq"
     shutil.copytree(small_sequence(), seq)
-    (seq / "groundtruth" / "states.csv").unlink()
-    (seq / "groundtruth" / "shape.toml").unlink()
+    for name in names:
+        (seq / name).unlink()
+    return seq
+
+
+def test_track_without_a_first_frame_state_starts_from_the_first_frames_joints(tmp_path):
+    """The segment lengths from the markers, the radii, hands and feet from the given height."""
+    seq = _without(tmp_path, "groundtruth/states.csv", "groundtruth/shape.toml")
+    out = tmp_path / "o"
+    height = ["--set", "subject.height_mm=1700"]
+    assert main(["track", str(seq), "--out", str(out), "--no-record", *height, *TINY]) == 0
+    log = (out / "track.log").read_text()
+    assert "start: joints (no first-frame state in groundtruth/states.csv" in log
+    assert "start from init_joints.csv: fitted the body's segment lengths and the state" in log
+    start = tomllib.loads((out / "start.toml").read_text())
+    assert start["start"] == "joints" and start["lengths_fitted"]
+    assert 1400 < start["marker_stature_mm"] < 2000 and start["residual_mean_mm"] < 20
+    assert start["stature_mm"] == 1700 and start["stature_source"] == "subject.height_mm"
+    assert start["views"] == ["C1", "C2", "C3", "C4"]
+    assert set(start["state"]) == set(DOF_NAMES)
+    assert (out / "start_shape.toml").is_file()
+    info = tomllib.loads((out / "run.toml").read_text())
+    assert info["start"] == "joints" and info["start_warnings"] == []
+    metrics = pd.read_csv(out / "metrics.csv")
+    assert len(metrics) == FRAMES and (metrics["error_3d_mm"] < 300).all()
+
+
+def test_track_without_a_first_frame_state_or_joints_starts_automatically(tmp_path):
+    seq = _without(tmp_path, "groundtruth/states.csv", "groundtruth/shape.toml", "init_joints.csv")
     out = tmp_path / "o"
     assert main(["track", str(seq), "--out", str(out), "--no-record", *TINY]) == 0
     log = (out / "track.log").read_text()
-    assert "starting automatically" in log and "automatic start: pelvis at" in log
+    assert (
+        "start: auto (no first-frame state in groundtruth/states.csv and no init_joints.csv)" in log
+    )
+    assert "automatic start: pelvis at" in log
     start = tomllib.loads((out / "start.toml").read_text())
+    assert start["start"] == "auto"
     assert start["default_body"] and 1400 < start["stature_mm"] < 2000
     assert set(start["state"]) == set(DOF_NAMES)
     assert (out / "start_shape.toml").is_file()  # the default body, for --resume
+    assert tomllib.loads((out / "run.toml").read_text())["start"] == "auto"
     metrics = pd.read_csv(out / "metrics.csv")  # the joints' ground truth is still there
     assert len(metrics) == FRAMES and (metrics["error_3d_mm"] < 300).all()
+
+
+def test_a_lost_track_restarts_from_the_automatic_start(tmp_path):
+    """A first-frame state 400 mm off the person: frame 0's estimate is lost (lost_frames = 1),
+    the tracker restarts there from the automatic start, and the tables and the log say so."""
+    seq = _without(tmp_path)
+    states = pd.read_csv(seq / "groundtruth" / "states.csv")
+    states.loc[0, "root_tx"] += 400.0
+    states.to_csv(seq / "groundtruth" / "states.csv", index=False)
+    out = tmp_path / "o"
+    extra = ["--frames", "2", "--set", "tracker.lost_frames=1"]
+    assert main(["track", str(seq), "--out", str(out), "--no-record", *extra, *TINY]) == 0
+    frames, conf = read_confidence_csv(out / "joints.csv")
+    assert list(conf["restarted"]) == [True, False]
+    log = (out / "track.log").read_text()
+    assert "frame 0: the track is lost" in log and "frame 0: restarted at pelvis" in log
+    metrics = pd.read_csv(out / "metrics.csv")
+    # Measured (seed 0): 64 mm at frame 0 after the restart; 350 with tracker.restart_lost=false.
+    assert metrics["error_3d_mm"][0] < 200.0, metrics
+
+
+def test_start_warnings_go_to_the_log_start_toml_and_run_toml(tmp_path):
+    """A height given beside groundtruth/shape.toml is not used, and the run says so."""
+    seq = small_sequence()
+    out = tmp_path / "o"
+    extra = ["--frames", "1", "--set", "subject.height_mm=1700"]
+    assert main(["track", str(seq), "--out", str(out), "--no-record", *extra, *TINY]) == 0
+    said = "subject.height_mm = 1700 is not used: groundtruth/shape.toml gives the body"
+    assert f"start: {said}" in (out / "track.log").read_text()
+    info = tomllib.loads((out / "run.toml").read_text())
+    assert info["start"] == "truth" and info["start_warnings"] == [said]
+    assert tomllib.loads((out / "start.toml").read_text())["warnings"] == [said]
 
 
 def test_progress_is_quiet_off_a_terminal():
