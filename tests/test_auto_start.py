@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from humantrack.body.kinematics import markers
+from humantrack.body.kinematics import markers, rest_height
 from humantrack.body.layout import N_DOF, dof_index
 from humantrack.io.sequence import Sequence
 from humantrack.jobs.experiment import clip_silhouettes
@@ -19,7 +19,6 @@ from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.tracking.apf import APFConfig
 from humantrack.tracking.auto_start import (
     AutoStartConfig,
-    _rest_height,
     auto_start,
     default_shape,
     pose_state,
@@ -102,7 +101,7 @@ def test_automatic_start_tracks_the_jog_within_bound(jog, found):
 def test_default_shape_stands_at_the_stature():
     for stature in (1500.0, 1750.0, 1900.0):
         shape = default_shape(stature)
-        assert _rest_height(shape) == pytest.approx(stature, rel=1e-9)
+        assert rest_height(shape) == pytest.approx(stature, rel=1e-9)
     assert default_shape(1750.0).radii[0, 0] > default_shape(1500.0).radii[0, 0]
 
 
@@ -136,8 +135,8 @@ def test_pose_state_uses_the_layout():
 
 @pytest.mark.slow
 def test_track_without_any_ground_truth_start_resumes_identically(tmp_path):
-    """`humantrack track` with neither states nor shape: default body from the hull; --resume
-    rebuilds that body from start_shape.toml and continues bit-identically."""
+    """`humantrack track` with neither states, shape nor init_joints.csv: default body from the
+    hull; --resume rebuilds that body from start_shape.toml and continues bit-identically."""
     import shutil
 
     from track_helpers import TINY, small_sequence
@@ -148,6 +147,7 @@ def test_track_without_any_ground_truth_start_resumes_identically(tmp_path):
     shutil.copytree(small_sequence(), seq)
     (seq / "groundtruth" / "states.csv").unlink()
     (seq / "groundtruth" / "shape.toml").unlink()
+    (seq / "init_joints.csv").unlink()
     whole, part = tmp_path / "whole", tmp_path / "part"
     assert main(["track", str(seq), "--out", str(whole), "--no-record", *TINY]) == 0
     assert main(["track", str(seq), "--out", str(part), "--no-record", "--frames", "3", *TINY]) == 0

@@ -27,8 +27,12 @@ Body shape
 ----------
 The likelihood needs a body. When the caller has none (no ``groundtruth/shape.toml``),
 :func:`default_shape` scales the default :class:`~humantrack.body.shape.BodyShape` (lengths,
-offsets and radii alike) to a stature; :attr:`AutoStart.stature` is the hull's height, which
-over-estimates the stature by up to a voxel (and more where silhouettes bleed into shadows).
+offsets and radii alike) to a stature: the subject's height when the caller knows it
+(``subject.height_mm``), else the hull's height, which over-estimates the stature by up to a
+voxel (and more where silhouettes bleed into shadows). A hull no person can have (outside
+:data:`~humantrack.body.shape.STATURE_RANGE_MM`: silhouettes that take in a shadow, a second
+person or a bad calibration) does not size the body: the given height does, or else the
+default body as it is, and :attr:`AutoStart.warnings` says what was found and what was used.
 The tracker's radius fit (``BodyTracker.fit_body``) can then run at the found pose.
 
 References
@@ -46,9 +50,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from humantrack.body.kinematics import forward_kinematics, part_endpoints
+from humantrack.body.kinematics import lowest_points, rest_height
 from humantrack.body.layout import DOF_NAMES, N_DOF, dof_index
-from humantrack.body.shape import BodyShape
+from humantrack.body.shape import STATURE_RANGE_MM, BodyShape
 from humantrack.camera import Camera
 from humantrack.errors import InputError
 from humantrack.likelihood.fusion import fuse_equal
@@ -181,7 +185,14 @@ class AutoStart:
         Its fused silhouette cost (eq. 7) at the search's scale.
     hull : HullEstimate
     stature : float
-        Stature estimate from the hull (mm), used by :func:`default_shape`.
+        Standing height of the body used, mm: the one :func:`default_shape` scaled to, or the
+        given body's rest height.
+    stature_source : str
+        Where that height came from: ``"shape"`` (the body given), ``"height"`` (the
+        ``height_mm`` given), ``"hull"`` (the hull's height) or ``"default"`` (the default
+        body, the hull's height being no person's).
+    warnings : tuple of str
+        What a caller should tell: a hull outside what a person can be, and what was used.
     candidates : (C, D) ndarray
         The refined candidates, best first.
     candidate_costs : (C,) ndarray
@@ -197,10 +208,12 @@ class AutoStart:
     cost: float
     hull: HullEstimate
     stature: float
+    stature_source: str
     candidates: np.ndarray
     candidate_costs: np.ndarray
     search_best: str
     shape: BodyShape
+    warnings: tuple[str, ...] = ()
 
 
 def rays_meeting_point(cameras: Sequence[Camera], silhouettes: Sequence[np.ndarray]) -> np.ndarray:
@@ -294,24 +307,12 @@ def default_shape(stature: float) -> BodyShape:
     kinematics, so the result stands ``stature`` tall at rest.
     """
     base = BodyShape()
-    factor = float(stature) / _rest_height(base)
+    factor = float(stature) / rest_height(base)
     changes: dict[str, object] = {k: getattr(base, k) * factor for k in base.length_names()}
     changes["hip_offset"] = base.hip_offset * factor
     changes["shoulder_offset"] = base.shoulder_offset * factor
     changes["radii"] = base.radii * factor
     return base.replace(**changes)
-
-
-def _rest_height(shape: BodyShape) -> float:
-    ends = part_endpoints(forward_kinematics(np.zeros((1, N_DOF)), shape), shape)[0]
-    top = ends[..., 2].max() + 0.0  # the head's distal end is its top
-    return float(top - _lowest_points(np.zeros((1, N_DOF)), shape)[0])
-
-
-def _lowest_points(states: np.ndarray, shape: BodyShape) -> np.ndarray:
-    """Lowest z of every state's parts (cone end points minus their radii), (N,)."""
-    ends = part_endpoints(forward_kinematics(states, shape), shape)  # (N, P, 2, 3)
-    return (ends[..., 2] - shape.radii[None]).min(axis=(1, 2))
 
 
 def pose_state(name: str, yaw: float = 0.0) -> np.ndarray:
@@ -343,13 +344,14 @@ def auto_start(
     scale: int = 4,
     rng: np.random.Generator | None = None,
     config: AutoStartConfig | None = None,
+    height_mm: float | None = None,
 ) -> AutoStart:
     """Find the first frame's body state from its silhouettes (see the module notes).
 
     Parameters
     ----------
     shape : BodyShape or None
-        The body; None uses :func:`default_shape` at the hull's stature.
+        The body; None uses :func:`default_shape` at ``height_mm``, else at the hull's height.
     cameras : sequence of K Camera
     silhouettes : sequence of K (H, W) bool ndarray
         Full-size silhouettes of one frame, in camera order.
@@ -358,6 +360,8 @@ def auto_start(
     rng : numpy.random.Generator
         The only source of randomness (the refinement's filter); required.
     config : AutoStartConfig, optional
+    height_mm : float, optional
+        The subject's standing height (mm), when known; used only without ``shape``.
 
     Returns
     -------
@@ -377,14 +381,14 @@ def auto_start(
     if len(masks) != len(cameras):
         raise InputError(f"silhouettes: expected {len(cameras)} masks, got {len(masks)}")
     hull = visual_hull(cameras, masks, cfg)
-    body = default_shape(hull.height) if shape is None else shape
+    body, stature, source, warnings = _choose_body(shape, height_mm, hull.height)
     small = [_small(c, m, scale) for c, m in zip(cameras, masks, strict=True)]
 
     names = list(STANDARD_POSES)
     yaws = np.arange(cfg.yaws) * (2.0 * np.pi / cfg.yaws)
     states = np.stack([pose_state(n, y) for n in names for y in yaws])
     states[:, 0:2] = hull.centre[:2]
-    states[:, 2] = hull.floor_z - _lowest_points(states, body)
+    states[:, 2] = hull.floor_z - lowest_points(states, body)
     costs = _costs(states, body, cameras, small, scale)
 
     picked = _distinct_yaws(states, costs, cfg.keep, np.deg2rad(45.0))
@@ -411,12 +415,43 @@ def auto_start(
         state=candidates[0].copy(),
         cost=float(candidate_costs[0]),
         hull=hull,
-        stature=hull.height,
+        stature=stature,
+        stature_source=source,
         candidates=candidates,
         candidate_costs=candidate_costs,
         search_best=names[winner // len(yaws)],
         shape=body,
+        warnings=warnings,
     )
+
+
+def _choose_body(
+    shape: BodyShape | None, height_mm: float | None, hull_height: float
+) -> tuple[BodyShape, float, str, tuple[str, ...]]:
+    """The search's body, its stature, where that came from, and warnings (module notes)."""
+    lo, hi = STATURE_RANGE_MM
+    if shape is not None:
+        body, stature, source = shape, rest_height(shape), "shape"
+        used = "the body given is used as it is"
+    elif height_mm is not None:
+        stature, source = float(height_mm), "height"
+        body = default_shape(stature)
+        used = f"the default body is scaled to the given height, {stature:.0f} mm"
+    elif lo <= hull_height <= hi:
+        stature, source = hull_height, "hull"
+        body = default_shape(stature)
+    else:
+        body = BodyShape()
+        stature, source = rest_height(body), "default"
+        used = f"the body is not scaled to it: the default body ({stature:.0f} mm tall) is used"
+    if lo <= hull_height <= hi:
+        return body, stature, source, ()
+    warning = (
+        f"the visual hull is {hull_height:.0f} mm tall, outside the {lo:.0f}-{hi:.0f} mm a "
+        "person can be (silhouettes taking in a shadow or another person, or a calibration "
+        f"off?); {used}"
+    )
+    return body, stature, source, (warning,)
 
 
 def _refine(
