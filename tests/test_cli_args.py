@@ -12,7 +12,17 @@ from humantrack.cli import COMMANDS, build_parser, main
 from humantrack.cli import argtypes as types
 
 #: The commands in the order ``humantrack --help`` has always listed them.
-HELP_ORDER = ("demo", "synth", "silhouettes", "track", "evaluate", "convert", "check", "config")
+HELP_ORDER = (
+    "demo",
+    "synth",
+    "silhouettes",
+    "track",
+    "batch",
+    "evaluate",
+    "convert",
+    "check",
+    "config",
+)
 
 
 def _refused(argv: list[str], capsys) -> str:

@@ -16,13 +16,23 @@ import sys
 
 from humantrack import __version__
 from humantrack._jit import tune_openmp
-from humantrack.cli import check, config, convert, demo, evaluate, silhouettes, synth, track
+from humantrack.cli import (
+    batch,
+    check,
+    config,
+    convert,
+    demo,
+    evaluate,
+    silhouettes,
+    synth,
+    track,
+)
 from humantrack.errors import HumantrackError
 
 __all__ = ["main", "build_parser"]
 
 #: The command modules, in the order ``--help`` lists them.
-COMMANDS = (demo, synth, silhouettes, track, evaluate, convert, check, config)
+COMMANDS = (demo, synth, silhouettes, track, batch, evaluate, convert, check, config)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from humantrack.cli.argtypes import (
     existing_file,
@@ -20,13 +21,14 @@ from humantrack.cli.argtypes import (
 )
 from humantrack.progress import Progress
 
-__all__ = ["add_parser", "run"]
+if TYPE_CHECKING:
+    from humantrack.config import TrackConfig
+
+__all__ = ["add_parser", "run", "settings_from_args", "add_settings_options"]
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add the ``track`` command and its options to the subcommands ``sub``."""
-    from humantrack.config import METHOD_NAMES
-
     track = sub.add_parser(
         "track",
         help="track the person in a sequence folder",
@@ -49,34 +51,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     track.add_argument(
         "--out", type=Path, default=None, help="output folder (default: out/track/<sequence name>)"
     )
-    track.add_argument(
-        "--config", type=existing_file, default=None, help="settings TOML (any subset)"
-    )
-    track.add_argument(
-        "--set",
-        dest="overrides",
-        type=override,
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override one setting, e.g. --set tracker.apf.particles=100 (repeatable)",
-    )
-    track.add_argument(
-        "--seed", type=non_negative_int, default=None, help="seed (run.seed; default 0)"
-    )
-    track.add_argument(
-        "--frames",
-        type=positive_int,
-        default=None,
-        help="track only the first N frames (run.max_frames)",
-    )
-    track.add_argument(
-        "--method",
-        choices=list(METHOD_NAMES),
-        default=None,
-        help="silhouettes and view fusion (run.silhouettes, tracker.fusion; default "
-        "improved+equal)",
-    )
+    add_settings_options(track)
     track.add_argument(
         "--resume",
         action="store_true",
@@ -86,20 +61,50 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     track.add_argument(
         "--force", action="store_true", help="start again in a folder holding a previous run"
     )
-    track.add_argument(
+
+
+def add_settings_options(parser: argparse.ArgumentParser) -> None:
+    """The options that make a run's settings (:func:`settings_from_args` reads them)."""
+    from humantrack.config import METHOD_NAMES
+
+    parser.add_argument(
+        "--config", type=existing_file, default=None, help="settings TOML (any subset)"
+    )
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        type=override,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one setting, e.g. --set tracker.apf.particles=100 (repeatable)",
+    )
+    parser.add_argument(
+        "--seed", type=non_negative_int, default=None, help="seed (run.seed; default 0)"
+    )
+    parser.add_argument(
+        "--frames",
+        type=positive_int,
+        default=None,
+        help="track only the first N frames (run.max_frames)",
+    )
+    parser.add_argument(
+        "--method",
+        choices=list(METHOD_NAMES),
+        default=None,
+        help="silhouettes and view fusion (run.silhouettes, tracker.fusion; default "
+        "improved+equal)",
+    )
+    parser.add_argument(
         "--no-record", action="store_true", help="do not write the recording (output.record)"
     )
 
 
-def run(args: argparse.Namespace) -> int:
-    """Track with the parsed options; print the frames, the mean error and the recording."""
+def settings_from_args(args: argparse.Namespace, config_path: Path | None) -> TrackConfig:
+    """The settings of ``track`` and ``batch``: defaults < ``config_path`` < ``--set`` < the
+    dedicated options (``--seed``, ``--frames``, ``--method``, ``--no-record``)."""
     from humantrack.config import METHOD_NAMES, load_config
-    from humantrack.jobs.track import run_track
 
-    out = args.out if args.out is not None else Path("out/track") / args.sequence.name
-    config_path = args.config
-    if config_path is None and args.resume and (out / "config.toml").is_file():
-        config_path = out / "config.toml"
     overrides = list(args.overrides)
     if args.seed is not None:
         overrides.append({"run": {"seed": args.seed}})
@@ -110,7 +115,18 @@ def run(args: argparse.Namespace) -> int:
         overrides.append({"run": {"silhouettes": kind}, "tracker": {"fusion": fusion}})
     if args.no_record:
         overrides.append({"output": {"record": False}})
-    config = load_config(config_path, overrides)
+    return load_config(config_path, overrides)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Track with the parsed options; print the frames, the mean error and the recording."""
+    from humantrack.jobs.track import run_track
+
+    out = args.out if args.out is not None else Path("out/track") / args.sequence.name
+    config_path = args.config
+    if config_path is None and args.resume and (out / "config.toml").is_file():
+        config_path = out / "config.toml"
+    config = settings_from_args(args, config_path)
     result = run_track(
         args.sequence, out, config, resume=args.resume, force=args.force, progress=Progress()
     )
