@@ -2,15 +2,19 @@
 
 python pipelines/paper_experiment.py --out out/experiment
 python pipelines/paper_experiment.py --clips jog --seeds 2 --frames 60 --out out/quick
+python pipelines/paper_experiment.py --workers 2      # on a local Dask cluster of 2 processes
 """
 
 from __future__ import annotations
 
 import argparse
+import time
 from pathlib import Path
 
 from humantrack._jit import tune_openmp
 from humantrack.jobs.experiment import paper_experiment
+from humantrack.pipeline.executor import make_executor
+from humantrack.progress import Progress
 from humantrack.tracking.apf import APFConfig
 
 
@@ -38,20 +42,38 @@ def main() -> int:
     parser.add_argument(
         "--ring-points", type=int, default=None, help="samples per cone end ring (default: 8)"
     )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=0,
+        help="run the cells on a local Dask cluster of N processes (default 0: serially; needs "
+        'pip install "humantrack[cluster]")',
+    )
+    parser.add_argument(
+        "--scheduler", default=None, help="run the cells on the Dask cluster at this address"
+    )
     args = parser.parse_args()
     extra = {} if args.ring_points is None else {"ring_points": args.ring_points}
-    result = paper_experiment(
-        args.out,
-        clips=[c for c in args.clips.split(",") if c],
-        seeds=tuple(range(args.seeds)),
-        max_frames=args.frames,
-        apf=APFConfig(layers=args.layers, particles=args.particles),
-        scale=args.scale,
-        sigma=args.sigma,
-        fit_shape=not args.no_fit_shape,
-        **extra,
-    )
+    executor = make_executor(args.workers, args.scheduler)
+    t0 = time.perf_counter()
+    try:
+        result = paper_experiment(
+            args.out,
+            clips=[c for c in args.clips.split(",") if c],
+            seeds=tuple(range(args.seeds)),
+            max_frames=args.frames,
+            apf=APFConfig(layers=args.layers, particles=args.particles),
+            scale=args.scale,
+            sigma=args.sigma,
+            fit_shape=not args.no_fit_shape,
+            executor=executor,
+            progress=Progress(unit="cells"),
+            **extra,
+        )
+    finally:
+        executor.close()
     print(result.summary.to_string(index=False))
+    print(f"{time.perf_counter() - t0:.1f} s on {executor.name}")
     print(f"outputs in {args.out.resolve()}")
     return 0
 

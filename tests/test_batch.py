@@ -132,8 +132,16 @@ def test_missing_dask_names_the_install_command(monkeypatch):
         make_executor(2)
 
 
-def test_a_cell_gives_the_same_bytes_serially_and_on_a_local_cluster(tmp_path):
+@pytest.fixture(scope="module")
+def cluster():
+    """One local Dask cluster of 2 workers for the tests that compare it with the serial path."""
     pytest.importorskip("distributed")
+    executor = make_executor(workers=2)
+    yield executor
+    executor.close()
+
+
+def test_a_cell_gives_the_same_bytes_serially_and_on_a_local_cluster(tmp_path, cluster):
     from humantrack.jobs.batch import batch
 
     session = _session(tmp_path)
@@ -146,15 +154,24 @@ def test_a_cell_gives_the_same_bytes_serially_and_on_a_local_cluster(tmp_path):
         ],
     )
     serial = batch(session, tmp_path / "serial", config)
-    executor = make_executor(workers=2)
-    try:
-        parallel = batch(session, tmp_path / "dask", config, executor)
-    finally:
-        executor.close()
+    parallel = batch(session, tmp_path / "dask", config, cluster)
     assert list(serial["status"]) == list(parallel["status"]) == ["tracked", "tracked"]
-    assert len(set(parallel["host"])) >= 1
     for trial in ("p1/walk1", "p2/walk2"):
         for table in ("joints.csv", "poses.csv", "views.csv", "metrics.csv", "joints.trc"):
             a = (tmp_path / "serial" / trial / table).read_bytes()
             b = (tmp_path / "dask" / trial / table).read_bytes()
             assert a == b, f"{trial}/{table} differs between serial and Dask"
+
+
+def test_the_experiment_gives_the_same_errors_serially_and_on_a_local_cluster(tmp_path, cluster):
+    from humantrack.jobs.experiment import paper_experiment
+    from humantrack.tracking.apf import APFConfig
+
+    def run(out, executor):
+        paper_experiment(
+            out, clips=("jog",), seeds=(0, 1), max_frames=2, apf=APFConfig(layers=1, particles=20),
+            cache_root=tmp_path / "cache", log=lambda _: None, executor=executor,
+        )  # fmt: skip
+        return (out / "errors.csv").read_bytes(), (out / "summary.csv").read_bytes()
+
+    assert run(tmp_path / "serial", None) == run(tmp_path / "dask", cluster)

@@ -26,6 +26,7 @@ an ``.rrd`` with the estimated skeletons and error curves of the first seed.
 
 from __future__ import annotations
 
+import io
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +45,7 @@ from humantrack.io.retarget import retarget
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.jobs.studio import synthesize_default
 from humantrack.metrics import pose_error_3d
+from humantrack.pipeline.executor import Cell, CellOutcome, Executor, SerialExecutor
 from humantrack.pipeline.runner import FramePacket, RunContext
 from humantrack.pipeline.stages import sequence_backgrounds
 from humantrack.record.rerun_sink import RerunSink
@@ -62,6 +64,8 @@ __all__ = [
     "clip_silhouettes",
     "error_figure",
     "track_clip",
+    "silhouette_cell",
+    "track_cell",
     "paper_experiment",
 ]
 
@@ -195,6 +199,44 @@ def error_figure(errors: pd.DataFrame, clip: str, path: Path) -> None:
     atomic_write_bytes(path, png.tobytes())
 
 
+def silhouette_cell(folder: str | Path, scale: int, path: str | Path) -> Path:
+    """Experiment cell: a clip's silhouettes (:func:`clip_silhouettes`, default settings)
+    written to ``path`` (``.npz``: ``baseline`` and ``improved`` (T, K, H, W) at 1/``scale``,
+    ``baseline_first`` and ``improved_first`` (1, K, H, W) at full size); returns ``path``."""
+    sils = clip_silhouettes(SequenceFolder(folder), SilhouetteConfig(), scale)
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **{k: np.asarray(v, dtype=bool) for k, v in sils.items()})
+    atomic_write_bytes(Path(path), buffer.getvalue())
+    return Path(path)
+
+
+def _read_silhouettes(path: Path) -> dict[str, list[list[np.ndarray]]]:
+    with np.load(path, allow_pickle=False) as data:
+        return {k: [list(frame) for frame in data[k]] for k in data.files}
+
+
+def track_cell(
+    folder: str | Path,
+    silhouettes: str | Path,
+    kind: str,
+    fusion: str,
+    seed: int,
+    apf: APFConfig,
+    scale: int,
+    sigma: np.ndarray | None,
+    fit_shape: bool,
+    ring_points: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Experiment cell: one (clip, method, seed) tracked from the silhouettes that
+    :func:`silhouette_cell` wrote; returns :func:`track_clip`'s states and errors."""
+    sils = _read_silhouettes(Path(silhouettes))
+    seq = SequenceFolder(folder)
+    return track_clip(
+        seq, sils[kind], fusion, seed, apf, scale, sigma, sils[f"{kind}_first"][0], fit_shape,
+        ring_points,
+    )  # fmt: skip
+
+
 def paper_experiment(
     out_dir: str | Path,
     clips: Sequence[str] = ("jog", "balance", "walk"),
@@ -208,6 +250,8 @@ def paper_experiment(
     sigma: str = "default",
     fit_shape: bool = True,
     ring_points: int = TRACKER_RING_POINTS,
+    executor: Executor | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> ExperimentResult:
     """Run the three methods on the clips for every seed; write the outputs (module notes).
 
@@ -216,44 +260,61 @@ def paper_experiment(
     Sigma leaving the tracked clip out (:func:`subject_sigma`). ``fit_shape``
     turns the first-frame radius fit on or off (for ablations); ``ring_points`` sets the
     model polygons' samples per end ring (:class:`~humantrack.tracking.tracker.TrackerConfig`).
+
+    The work is cells (:mod:`humantrack.pipeline.executor`): one :func:`silhouette_cell` per
+    clip (written to ``out_dir/silhouettes/``), then one :func:`track_cell` per clip, method
+    and seed, run by ``executor`` (default: serially in this process). The results do not
+    depend on the executor. ``errors.csv`` is rewritten after every finished cell, so an
+    interrupted experiment keeps what it computed.
     """
     if sigma not in ("subject", "default"):
         raise InputError(f"expected 'subject' or 'default', got {sigma!r}", field="sigma")
     out_dir = Path(out_dir)
     apf = APFConfig() if apf is None else apf
+    executor = SerialExecutor() if executor is None else executor
     unknown = [c for c in clips if c not in CMU_CLIPS]
     if unknown:
         raise InputError(f"unknown {unknown}; expected some of {list(CMU_CLIPS)}", field="clips")
     folders = synthesize_default(
         cache_root, clips=clips, seed=studio_seed, max_frames=max_frames, record=False
     )
-    rows = []
-    sink = RerunSink(out_dir / "experiment.rrd", application_id="humantrack-experiment")
-    config = SilhouetteConfig()
+    (out_dir / "silhouettes").mkdir(parents=True, exist_ok=True)
+    sil_cells = [
+        Cell(clip, silhouette_cell, (str(folder), scale, out_dir / "silhouettes" / f"{clip}.npz"))
+        for clip, folder in zip(clips, folders, strict=True)
+    ]
+    _run_all(executor, sil_cells, "silhouettes", log, progress)
+    cells, where = [], {}
     for clip, folder in zip(clips, folders, strict=True):
-        seq = SequenceFolder(folder)
-        sils = clip_silhouettes(seq, config, scale)
         clip_sigma = subject_sigma(clip) if sigma == "subject" else None
-        log(f"{clip}: silhouettes of {len(sils['improved'])} frames extracted")
         for method in PAPER_METHODS:
-            kind = method.silhouettes
             for seed in seeds:
-                states, errors = track_clip(
-                    seq, sils[kind], method.fusion, seed, apf, scale, clip_sigma,
-                    sils[f"{kind}_first"][0], fit_shape, ring_points,
+                key = f"{clip}/{method.slug}/seed {seed}"
+                args = (
+                    str(folder), out_dir / "silhouettes" / f"{clip}.npz", method.silhouettes,
+                    method.fusion, seed, apf, scale, clip_sigma, fit_shape, ring_points,
                 )  # fmt: skip
-                rows += [
-                    {"clip": clip, "method": method.label, "seed": seed, "frame": t, "error_mm": e}
-                    for t, e in enumerate(errors)
-                ]
-                log(f"{clip} {method.label} seed {seed}: mean 3-D error {errors.mean():.1f} mm")
-                if seed == seeds[0]:
-                    _record(sink, seq, clip, method, states, errors)
-        frame_errors = pd.DataFrame(rows)
+                cells.append(Cell(key, track_cell, args))
+                where[key] = (clip, method, seed)
+    finished: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+
+    def keep(outcome: CellOutcome) -> None:
+        finished[outcome.key] = outcome.value
+        frame_errors = _error_rows(cells, where, finished)
         atomic_write_text(out_dir / "errors.csv", frame_errors.to_csv(index=False))
-        error_figure(frame_errors, clip, out_dir / f"error_{clip}.png")
+        clip, method, seed = where[outcome.key]
+        errors = outcome.value[1]
+        log(f"{clip} {method.label} seed {seed}: mean 3-D error {errors.mean():.1f} mm")
+
+    _run_all(executor, cells, "runs", log, progress, keep)
+    errors = _error_rows(cells, where, finished)
+    sink = RerunSink(out_dir / "experiment.rrd", application_id="humantrack-experiment")
+    for clip, folder in zip(clips, folders, strict=True):
+        error_figure(errors, clip, out_dir / f"error_{clip}.png")
+        for method in PAPER_METHODS:
+            states, clip_errors = finished[f"{clip}/{method.slug}/seed {seeds[0]}"]
+            _record(sink, SequenceFolder(folder), clip, method, states, clip_errors)
     sink.close()
-    errors = pd.DataFrame(rows)
     per_run = errors.groupby(["clip", "method", "seed"]).error_mm.mean().reset_index()
     summary = (
         per_run.groupby(["clip", "method"])
@@ -263,6 +324,41 @@ def paper_experiment(
     )
     atomic_write_text(out_dir / "summary.csv", summary.to_csv(index=False, float_format="%.2f"))
     return ExperimentResult(errors, summary)
+
+
+def _run_all(executor, cells, label, log, progress, keep=None) -> None:
+    """Run ``cells``; stop with the first failure's message once all have run."""
+    done = 0
+    failures: list[str] = []
+
+    def on_done(outcome: CellOutcome) -> None:
+        nonlocal done
+        done += 1
+        if outcome.ok:
+            if keep is not None:
+                keep(outcome)
+        else:
+            failures.append(f"{outcome.key}: {outcome.error}")
+            log(f"{outcome.key} failed: {outcome.error}")
+        if progress is not None:
+            progress(label, done, len(cells))
+
+    executor.run(cells, on_done)
+    if failures:
+        raise SequenceError(f"{len(failures)} of {len(cells)} cells failed; first: {failures[0]}")
+
+
+def _error_rows(cells, where, finished) -> pd.DataFrame:
+    """Every frame's error of the finished cells, in the cells' order."""
+    rows = []
+    for cell in cells:
+        if cell.key in finished:
+            clip, method, seed = where[cell.key]
+            rows += [
+                {"clip": clip, "method": method.label, "seed": seed, "frame": t, "error_mm": e}
+                for t, e in enumerate(finished[cell.key][1])
+            ]
+    return pd.DataFrame(rows, columns=["clip", "method", "seed", "frame", "error_mm"])
 
 
 def _record(sink: RerunSink, seq, clip: str, method: Method, states, errors) -> None:
