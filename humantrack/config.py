@@ -302,8 +302,42 @@ def load_config(
     return resolve(config)
 
 
+#: Upper limits of the counts whose dataclasses declare none (a value beyond one would exhaust
+#: memory or overflow before the first frame); every other integer setting is at most
+#: :data:`MAX_COUNT`.
+COUNT_LIMITS: dict[str, int] = {
+    "tracker.apf.particles": 100_000,
+    "tracker.apf.layers": 100,
+    "tracker.apf.max_redraws": 10_000,
+    "tracker.ring_points": 256,
+    "tracker.lost_frames": 1_000_000,
+    "run.max_frames": 100_000_000,
+    "run.seed": 2**63 - 1,
+    "silhouette.background.components": 16,
+    "silhouette.background.median_frames": 100_000,
+    "silhouette.levelset.iterations": 100_000,
+    "silhouette.levelset.radius": 10_000,
+}
+#: The upper limit of any other integer setting.
+MAX_COUNT = 2**31 - 1
+
+
+def _check_counts(node: Any, prefix: str = "") -> None:
+    """Refuse an integer setting above its limit (:data:`COUNT_LIMITS`, :data:`MAX_COUNT`)."""
+    for f in fields(node):
+        value, key = getattr(node, f.name), f"{prefix}{f.name}"
+        if is_dataclass(value):
+            _check_counts(value, key + ".")
+        elif isinstance(value, int) and not isinstance(value, bool):
+            high = COUNT_LIMITS.get(key, MAX_COUNT)
+            if value > high:
+                raise ConfigError(f"expected at most {high}, found {value}", field=key)
+
+
 def resolve(config: TrackConfig) -> TrackConfig:
-    """Make implicit defaults explicit (the diffusion sigma), so the written config is what ran."""
+    """Make implicit defaults explicit (the diffusion sigma), so the written config is what ran;
+    refuse a count above its upper limit (:data:`COUNT_LIMITS`)."""
+    _check_counts(config)
     if config.tracker.sigma is None:
         sigma = tuple(float(s) for s in default_sigma())
         config = replace(config, tracker=replace(config.tracker, sigma=sigma))

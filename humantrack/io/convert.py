@@ -4,8 +4,10 @@
 ``sequence.toml``, ``calibration.toml``, one video per camera (copied when the source video is
 used whole and has an extension the format accepts; otherwise re-encoded as MJPG at quality 95,
 or written as PNG frames with ``images=True``), background plates the same way, and the ground
-truth markers (``groundtruth/joints.csv``, ``init_joints.csv``). Everything goes to
-``DST.partial`` first, which is renamed to ``DST`` when complete.
+truth markers (``groundtruth/joints.csv``, ``init_joints.csv``). A humantrack folder is copied
+whole, every file kept (ground-truth states, shape, masks and shadows included). Everything goes
+to ``DST.partial`` first, which is renamed to ``DST`` when complete (and removed on an error);
+``DST`` may not equal, contain or lie inside ``SRC``.
 """
 
 from __future__ import annotations
@@ -168,14 +170,65 @@ def convert(
         ``dst`` exists (without ``force``), or any reader's error on ``src``.
     """
     dst = Path(dst)
-    if dst.exists() and not force:
-        raise SequenceError("already exists; pass --force to replace it", path=dst)
+    _check_destination(Path(src), dst, force)
     seq = open_any(src, fmt, **options)
     partial = dst.with_name(dst.name + ".partial")
     if partial.exists():
         shutil.rmtree(partial)
-    write_sequence(seq, partial, images=images)
+    try:
+        if isinstance(seq, Sequence):
+            _copy_humantrack(seq, partial, images=images)
+        else:
+            write_sequence(seq, partial, images=images)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
     if dst.exists():
         shutil.rmtree(dst)
     partial.rename(dst)
     return Sequence(dst)
+
+
+def _check_destination(src: Path, dst: Path, force: bool) -> None:
+    """Refuse a ``dst`` that equals or contains ``src`` (or lies inside it), that is a file, or
+    that exists without ``force``, before anything is read or written."""
+    s, d = src.resolve(), dst.resolve()
+    if d == s or d in s.parents:
+        raise SequenceError(
+            f"the destination {'is' if d == s else 'contains'} the source {s}: converting would "
+            "delete it; choose another destination",
+            path=dst,
+        )
+    if s in d.parents:
+        raise SequenceError(
+            f"the destination lies inside the source {s}; choose a folder outside it", path=dst
+        )
+    if dst.exists() and not dst.is_dir():
+        raise SequenceError(
+            "the destination is a file: expected a folder (or a new name)", path=dst
+        )
+    for parent in dst.absolute().parents:
+        if parent.exists() and not parent.is_dir():
+            raise SequenceError(f"the destination lies under {parent}, which is a file", path=dst)
+    if dst.exists() and not force:
+        raise SequenceError("already exists; pass --force to replace it", path=dst)
+
+
+def _copy_humantrack(seq: Sequence, dst: Path, *, images: bool = False) -> None:
+    """A humantrack folder copied whole (every file: the ground truth's states, shape, masks and
+    shadows, the studio's notes), with ``images`` its videos and plates written as PNG frames."""
+    skip = ("video", "background", "images") if images else ()
+    shutil.copytree(
+        seq.root,
+        dst,
+        ignore=lambda d, names: [n for n in names if Path(d) == seq.root and n in skip],
+    )
+    if images:
+        for cam in seq.cameras:
+            _copy_or_encode(
+                seq.sources[cam.name], dst / "video", dst / "images", cam.name, seq.info.fps, True
+            )
+            plate = seq.background(cam.name)
+            if plate is not None and plate.n_frames > 0:
+                back = dst / "background"
+                _copy_or_encode(plate, back, back, cam.name, seq.info.fps, True)

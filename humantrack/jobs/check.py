@@ -35,6 +35,7 @@ __all__ = [
     "CameraCheck",
     "CheckReport",
     "check_sequence",
+    "geometry_findings",
     "format_report",
     "write_overlays",
     "MIN_SPREAD_MM",
@@ -331,6 +332,31 @@ def _spread_finding(median: float) -> Finding:
             f"cameras are {median / 1000:.3g} m apart (median); typical rigs are 2-10 m across",
         )
     return Finding("ok", f"cameras are {median / 1000:.3g} m apart (median)")
+
+
+def geometry_findings(cams: list[Camera]) -> list[Finding]:
+    """The unit and visibility checks of the calibration alone (no frames read): where the
+    capture-volume centre and the floor below it project in every camera, and the rig's spread
+    (metres read as millimetres). ``humantrack track`` refuses a sequence with a failed one.
+
+    Parameters
+    ----------
+    cams : list of Camera
+        At least one camera.
+
+    Returns
+    -------
+    list of Finding
+    """
+    findings: list[Finding] = []
+    centre = capture_centre(cams)
+    for cam in cams:
+        chk = CameraCheck(cam.name, tuple(cam.size), height_mm=float(cam.center[2]))
+        _check_view(cam, chk, centre, findings)
+    pairs = _camera_pairs(cams)
+    if pairs:
+        findings.append(_spread_finding(float(np.median([p[2] for p in pairs]))))
+    return findings
 
 
 def check_sequence(

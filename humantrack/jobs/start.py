@@ -42,6 +42,7 @@ from humantrack.fileio import atomic_write_text
 from humantrack.io import toml_write
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.io.sequence import write_shape_toml
+from humantrack.io.truth_frames import frame_rows
 from humantrack.pipeline.stages import SilhouetteStage, sequence_packets
 from humantrack.progress import LOGGER_NAME
 from humantrack.tracking.auto_start import auto_start
@@ -117,8 +118,9 @@ def choose_start(seq: SequenceFolder, config: TrackConfig) -> StartChoice:
     """
     states = seq.ground_truth_states()
     shape = seq.ground_truth_shape()
-    has_state = states is not None and len(states[0]) > 0 and states[0][0] == 0
-    truth = states[1][0] if has_state else None
+    rows = {} if states is None else frame_rows(states[0])  # frame 0's row, wherever it is
+    has_state = 0 in rows
+    truth = states[1][rows[0]] if has_state else None
     init_path = seq.root / "init_joints.csv"
     kind = config.run.start
     reason = f"run.start = {kind!r}"

@@ -45,14 +45,21 @@ import pandas as pd
 from humantrack import __version__
 from humantrack.body.shape import BodyShape
 from humantrack.config import OutputSettings, TrackConfig, config_to_toml
-from humantrack.errors import InputError, SequenceError
+from humantrack.errors import ConfigError, InputError, SequenceError
 from humantrack.fileio import atomic_write_text
 from humantrack.io import toml_write
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.io.sequence import read_shape_toml, write_shape_toml
 from humantrack.io.tables import joint_columns, read_joints_csv
+from humantrack.io.truth_frames import check_truth_frames, frame_rows
+from humantrack.jobs.check import geometry_findings
+from humantrack.jobs.run_dir import (
+    check_out_dir,
+    clear_run_files,
+    no_checkpoint,
+    previous_run_files,
+)
 from humantrack.jobs.start import (
-    START_FILE,
     START_SHAPE,
     StartChoice,
     choose_start,
@@ -162,9 +169,42 @@ def open_track_inputs(sequence_dir: str | Path, config: TrackConfig) -> TrackInp
     """
     seq = SequenceFolder(sequence_dir)
     n = seq.n_frames if config.run.max_frames == 0 else min(config.run.max_frames, seq.n_frames)
-    truth_joints = seq.ground_truth_joints() is not None
+    _check_calibration(seq)
+    _check_baseline_deltas(seq, config)
+    joints = seq.ground_truth_joints()
+    truth_joints = joints is not None
+    states = seq.ground_truth_states()
+    for name, table in (("joints.csv", joints), ("states.csv", states)):
+        if table is not None:
+            check_truth_frames(table[0], seq.root / "groundtruth" / name, seq.n_frames, n)
     choice = choose_start(seq, config)
     return TrackInputs(seq, choice.shape, choice.state, truth_joints, n, choice)
+
+
+def _check_calibration(seq: SequenceFolder) -> None:
+    """The unit and visibility checks of ``humantrack check`` (:func:`geometry_findings`):
+    a failed one stops the run before any work."""
+    failed = [str(f) for f in geometry_findings(list(seq.cameras)) if f.level == "fail"]
+    if failed:
+        raise SequenceError(
+            "the calibration fails the checks of `humantrack check`: " + "; ".join(failed),
+            path=seq.root / "calibration.toml",
+        )
+
+
+def _check_baseline_deltas(seq: SequenceFolder, config: TrackConfig) -> None:
+    """A per-camera ``silhouette.background.log10_delta_baseline`` must have one value, or at
+    least one per camera (a shorter list is refused rather than reused in a cycle)."""
+    value = config.silhouette.background.log10_delta_baseline
+    if config.run.silhouettes != "baseline" or isinstance(value, int | float):
+        return
+    k = len(seq.camera_names)
+    if 1 < len(value) < k:
+        raise ConfigError(
+            f"expected one value or {k} (one per camera: {', '.join(seq.camera_names)}), "
+            f"found {len(value)}",
+            field="silhouette.background.log10_delta_baseline",
+        )
 
 
 def _fingerprint(seq: SequenceFolder, config: TrackConfig) -> str:
@@ -234,12 +274,16 @@ def run_track(
         Also log to standard error (the log file is always written).
     """
     out = Path(out_dir)
+    seq_root = Path(sequence_dir)
+    check_out_dir(out, seq_root)
     inputs = open_track_inputs(sequence_dir, config)
     seq, n = inputs.sequence, inputs.n_frames
     fp = _fingerprint(seq, config)
     ckpt_path = out / "checkpoint.npz"
     checkpoint = None
     if resume:
+        if not ckpt_path.is_file():
+            raise no_checkpoint(out, ckpt_path)
         checkpoint = load_checkpoint(ckpt_path)
         if checkpoint.fingerprint != fp:
             raise InputError(
@@ -248,17 +292,15 @@ def run_track(
                 "again with --force",
                 path=ckpt_path,
             )
-    elif not force and any((out / f).exists() for f in ("checkpoint.npz", "joints.csv")):
+        _check_resume(out, seq, checkpoint, n, inputs.has_truth_joints, ckpt_path)
+    elif not force and previous_run_files(out):
         raise InputError(
             "the folder holds a previous run: pass --resume to continue it or --force to start "
             "again",
             path=out,
         )
     elif force:
-        for name in ("checkpoint.npz", "track.log", START_FILE, START_SHAPE):
-            (out / name).unlink(missing_ok=True)
-        for old in out.glob("track.from*.rrd"):
-            old.unlink()
+        clear_run_files(out)
     start = 0 if checkpoint is None else checkpoint.next_frame
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(
@@ -281,6 +323,30 @@ def run_track(
         seconds = time.perf_counter() - t0
         log.info("%d frames tracked in %.1f s; results in %s", n - start, seconds, out)
     return TrackResult(out, start, n, seconds, recording, tables_done)
+
+
+def _check_resume(
+    out: Path, seq: SequenceFolder, ckpt: Checkpoint, n: int, truth: bool, path: Path
+) -> None:
+    """Refuse a resume that would shorten the run or whose checkpoint does not match the tables
+    (checked before any file is touched)."""
+    if ckpt.next_frame > seq.n_frames:
+        raise InputError(
+            f"the checkpoint is after frame {ckpt.next_frame - 1}, but the sequence has "
+            f"{seq.n_frames} frames",
+            path=path,
+            field="next_frame",
+        )
+    if n < ckpt.next_frame:
+        raise InputError(
+            f"cannot resume with {n} frames: the run already holds {ckpt.next_frame} tracked "
+            f"frames; resume with --frames {ckpt.next_frame} or more (or without --frames) to "
+            "keep them, or start again with --force",
+            path=out,
+        )
+    RunTables(out, list(seq.camera_names), truth).check_sizes(
+        ckpt.table_sizes, ckpt.next_frame, path
+    )
 
 
 def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame, recorder):
@@ -335,6 +401,7 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
             every=out_cfg.checkpoint_every,
             last_frame=n - 1,
             sizes=None if checkpoint is None else checkpoint.table_sizes,
+            on_checkpoint=lambda done: _write_run_info(out, seq, config, n, fp, done),
         )
     )
     radii = tracker.shape.cone_table().radii.mean(axis=(1, 2))
@@ -393,7 +460,13 @@ def _start_tracker(
         if config.tracker.fit_shape:
             _fit_body(tracker, first, out)
     else:
-        tracker.load_state_dict(checkpoint.tracker)
+        try:
+            tracker.load_state_dict(checkpoint.tracker)
+        except (ValueError, TypeError, KeyError) as exc:
+            raise InputError(
+                f"cannot resume: the checkpoint's filter state does not fit this run ({exc})",
+                path=out / "checkpoint.npz",
+            ) from None
         log.info("resuming from the checkpoint after frame %d", start - 1)
     return tracker
 
@@ -433,7 +506,9 @@ def _finish(out: Path, seq, config, n: int, fp: str, with_truth: bool) -> float 
     if not with_truth:
         return None
     errors = pd.read_csv(out / "metrics.csv")["error_3d_mm"]
-    log.info("mean 3-D error %.1f mm (std %.1f) over %d frames", errors.mean(), errors.std(), n)
+    log.info(
+        "mean 3-D error %.1f mm (std %.1f) over %d frames", errors.mean(), errors.std(ddof=0), n
+    )
     return float(errors.mean())
 
 
@@ -455,20 +530,35 @@ def evaluate_run(run_dir: str | Path, write: bool = True) -> Evaluation:
     info_path = run / "run.toml"
     if not info_path.is_file():
         raise InputError("not a run folder: run.toml is missing", path=info_path)
-    info = tomllib.loads(info_path.read_text(encoding="utf-8"))
+    try:
+        info = tomllib.loads(info_path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"not a readable run.toml ({exc})", path=info_path) from None
+    if not isinstance(info.get("sequence"), str) or not info["sequence"]:
+        raise InputError(
+            'expected the tracked sequence folder as a string (sequence = "/path")',
+            path=info_path,
+            field="sequence",
+        )
     seq = SequenceFolder(info["sequence"])
     truth = seq.ground_truth_joints()
     if truth is None:
         raise SequenceError(
             "cannot evaluate: the sequence has no ground truth", path=seq.root / "groundtruth"
         )
+    if not (run / "joints.csv").is_file():
+        raise InputError("not a finished run: joints.csv is missing", path=run / "joints.csv")
     frames, _ = read_joints_csv(run / "joints.csv")  # checks the table, names bad cells
     # Parse again with correctly rounded floats: the errors are then those the run measured.
     header = (run / "joints.csv").open(encoding="utf-8").readline().strip().split(",")
     cols = [header.index(c) for c in joint_columns()]
     exact = np.loadtxt(run / "joints.csv", delimiter=",", skiprows=1, usecols=cols, ndmin=2)
     est = exact.reshape(len(exact), -1, 3)
-    gt_index = {int(f): i for i, f in enumerate(truth[0])}
+    gt_path = seq.root / "groundtruth" / "joints.csv"
+    if len(frames) == 0:
+        raise InputError("no rows: the run tracked no frame", path=run / "joints.csv")
+    check_truth_frames(truth[0], gt_path, seq.n_frames, int(frames.max()) + 1)
+    gt_index = frame_rows(truth[0])
     missing = [int(f) for f in frames if int(f) not in gt_index]
     if missing:
         raise SequenceError(

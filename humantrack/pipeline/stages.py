@@ -16,6 +16,7 @@ from humantrack.camera import Camera
 from humantrack.errors import InputError
 from humantrack.io.retarget import RetargetResult
 from humantrack.io.sequence import Sequence as SequenceFolder
+from humantrack.io.truth_frames import frame_rows
 from humantrack.metrics import pose_error_2d, pose_error_3d, segmentation_scores
 from humantrack.pipeline.runner import FramePacket
 from humantrack.render.rasterize import RING_POINTS, block_downsample, render_labels
@@ -52,15 +53,18 @@ def sequence_packets(
 ) -> Iterator[FramePacket]:
     """Packets of a sequence folder, streamed: the images of every camera and, with ``truth``,
     whatever ground truth the folder has: ``gt_markers`` (15, 3), ``gt_state`` (D,),
-    ``gt_masks`` and ``gt_shadows`` (camera name to (H, W) bool)."""
+    ``gt_masks`` and ``gt_shadows`` (camera name to (H, W) bool). Ground-truth rows are found
+    by their ``frame`` column (:mod:`humantrack.io.truth_frames`)."""
     joints = sequence.ground_truth_joints() if truth else None
     states = sequence.ground_truth_states() if truth else None
+    joint_rows = {} if joints is None else frame_rows(joints[0])
+    state_rows = {} if states is None else frame_rows(states[0])
     for frame in sequence.frames(start, stop):
         packet = FramePacket(index=frame.index, images=frame.images)
-        if joints is not None and frame.index < len(joints[1]):
-            packet.data["gt_markers"] = joints[1][frame.index]
-        if states is not None and frame.index < len(states[1]):
-            packet.data["gt_state"] = states[1][frame.index]
+        if frame.index in joint_rows:  # matched by the frame column, not the row position
+            packet.data["gt_markers"] = joints[1][joint_rows[frame.index]]
+        if frame.index in state_rows:
+            packet.data["gt_state"] = states[1][state_rows[frame.index]]
         if truth:
             for kind, key in (("masks", "gt_masks"), ("shadows", "gt_shadows")):
                 masks = {}

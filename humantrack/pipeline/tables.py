@@ -165,6 +165,29 @@ class RunTables:
                 folder / "metrics.csv", metrics_columns(cameras), "%.6g"
             )
 
+    def check_sizes(self, sizes: dict[str, int], next_frame: int, checkpoint: Path) -> None:
+        """Refuse a checkpoint's table sizes unless every table holds, in its first ``sizes``
+        bytes, its header and exactly the rows of frames ``0 .. next_frame - 1`` in order.
+
+        Nothing is written: a resumed run calls this before touching any file, so a damaged
+        checkpoint (``checkpoint``, named in the message) leaves the folder as it was.
+
+        Raises
+        ------
+        InputError
+            A table missing from ``sizes`` or from the folder, or a size that does not end
+            after the row of frame ``next_frame - 1``.
+        """
+        extra = sorted(set(sizes) - set(self.tables))
+        if extra:
+            raise InputError(
+                f"the checkpoint names tables this run does not write: {', '.join(extra)}",
+                path=checkpoint,
+                field="table_sizes",
+            )
+        for name, table in self.tables.items():
+            _check_prefix(table, sizes.get(name), next_frame, checkpoint)
+
     def open(self, sizes: dict[str, int] | None = None) -> None:
         """New tables, or (``sizes`` from a checkpoint) existing ones cut back to those sizes."""
         for name, table in self.tables.items():
@@ -180,6 +203,38 @@ class RunTables:
     def close(self) -> None:
         for table in self.tables.values():
             table.close()
+
+
+def _check_prefix(table: AppendingCsv, size: int | None, rows: int, checkpoint: Path) -> None:
+    """The first ``size`` bytes of ``table`` are its header and the rows of frames
+    ``0 .. rows - 1`` (see :meth:`RunTables.check_sizes`)."""
+    what = f"the checkpoint says {table.path.name} holds frames 0-{rows - 1} in {size} bytes"
+    if size is None:
+        raise InputError(f"no size for {table.path.name}", path=checkpoint, field="table_sizes")
+    if not table.path.is_file():
+        raise InputError(f"cannot resume: {what}, but the table is missing", path=table.path)
+    actual = table.path.stat().st_size
+    if not len(table.header) <= size <= actual:
+        raise InputError(
+            f"cannot resume: {what}, but the table has {actual} bytes (start again with --force)",
+            path=checkpoint,
+            field="table_sizes",
+        )
+    with open(table.path, "rb") as fh:
+        head = fh.read(size)
+    lines = head.split(b"\n")
+    frames = []
+    for line in lines[1:-1]:
+        cell = line.split(b",", 1)[0]
+        frames.append(int(cell) if cell.isdigit() else -1)
+    if lines[0] + b"\n" != table.header.encode() or lines[-1] != b"" or frames != list(range(rows)):
+        found = f"{len(frames)} rows" + (f" (frames {frames[0]}-{frames[-1]})" if frames else "")
+        raise InputError(
+            f"cannot resume: {what}, but they hold {found}: the checkpoint does not match the "
+            "tables (start again with --force)",
+            path=checkpoint,
+            field="table_sizes",
+        )
 
 
 #: Axis orders of a TRC file: which world axes (0 x, 1 y, 2 z) its X, Y, Z columns hold.

@@ -46,6 +46,8 @@ class RunFolderSink:
         Index of the run's last frame (always checkpointed).
     sizes : dict of str to int, optional
         Table sizes of the checkpoint a resumed run starts from (None: new tables).
+    on_checkpoint : callable, optional
+        ``on_checkpoint(frames_done)`` after every checkpoint (the run's ``run.toml``).
     """
 
     def __init__(
@@ -57,6 +59,7 @@ class RunFolderSink:
         every: int = 1,
         last_frame: int = -1,
         sizes: dict[str, int] | None = None,
+        on_checkpoint: Callable[[int], None] | None = None,
     ) -> None:
         self.tables = tables
         self.checkpoint_path = Path(checkpoint_path)
@@ -65,6 +68,7 @@ class RunFolderSink:
         self.every = max(int(every), 1)
         self.last_frame = last_frame
         self.sizes = sizes
+        self.on_checkpoint = on_checkpoint
 
     def open(self, context: RunContext) -> None:
         self.tables.open(self.sizes)
@@ -86,6 +90,8 @@ class RunFolderSink:
             save_checkpoint(
                 self.checkpoint_path, Checkpoint(t + 1, sizes, self.state(), self.fingerprint)
             )
+            if self.on_checkpoint is not None:
+                self.on_checkpoint(t + 1)
 
     def close(self) -> None:
         self.tables.close()
