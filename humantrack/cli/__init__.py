@@ -12,7 +12,12 @@ the library rejects (:class:`~humantrack.errors.HumantrackError`) or a file the 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+
+# FFmpeg's own decoder lines ("[mjpeg @ 0x...] overread 8") would reach the terminal beside the
+# one-line errors the readers raise for a damaged frame; quiet them before OpenCV is loaded.
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
 
 from humantrack import __version__
 from humantrack._jit import tune_openmp

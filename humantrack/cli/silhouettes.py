@@ -82,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
         result = silhouettes_of_video(path, config, max_frames=args.frames)
         folder = args.out / "masks"
         folder.mkdir(parents=True, exist_ok=True)
+        for old in folder.glob("[0-9][0-9][0-9][0-9][0-9][0-9].png"):
+            old.unlink()  # masks of an earlier run: the folder holds this video's masks only
         for i, mask in enumerate(result.masks):
             cv2.imwrite(str(folder / f"{i:06d}.png"), mask.astype("uint8") * 255)
         cover = result.masks.mean(axis=(1, 2))

@@ -6,7 +6,10 @@ capture-volume centre (the point nearest to every optical axis, least squares) a
 sequence has background plates, whether the camera sees anyone. Per pair of cameras: distance
 between centres and angle between optical axes. Units: a rig whose cameras are on median less
 than 100 mm apart (metres read as millimetres) or more than 1 km apart fails; outside 1-20 m it
-is a warning (typical rigs are 2-10 m across).
+is a warning (typical rigs are 2-10 m across). Last, when nothing failed, the folder is opened as
+``humantrack track`` opens it and every frame and background plate is decoded: what ``track``
+would refuse (two frame sources for one camera, plates of another size, a damaged frame in the
+middle of a video) fails too.
 
 "Sees no person": on up to ``foreground_frames`` frames spread over the sequence, the share of
 pixels differing from the median background plate by more than 40 (of 255, any channel, after a
@@ -27,8 +30,9 @@ import cv2
 import numpy as np
 
 from humantrack.camera import Camera, capture_centre, floor_grid, read_calibration_toml
+from humantrack.errors import HumantrackError, SequenceError
 from humantrack.fileio import atomic_write_bytes
-from humantrack.io.sequence import VIDEO_EXTENSIONS, FrameSource, SequenceInfo
+from humantrack.io.sequence import VIDEO_EXTENSIONS, FrameSource, Sequence, SequenceInfo
 
 __all__ = [
     "Finding",
@@ -371,7 +375,13 @@ def check_sequence(
     """
     root = Path(root)
     info = SequenceInfo.read(root / "sequence.toml")
-    by_name = {c.name: c for c in read_calibration_toml(root / "calibration.toml")}
+    calib = root / "calibration.toml"
+    if not calib.is_file():
+        raise SequenceError(
+            "calibration.toml is missing: expected one table per camera (docs/sequence-format.md)",
+            path=calib,
+        )
+    by_name = {c.name: c for c in read_calibration_toml(calib)}
     findings: list[Finding] = []
     cams = []
     for name in info.cameras:
@@ -397,11 +407,32 @@ def check_sequence(
         _check_frames(cam, chk, info.n_frames, where, findings)
         if overlays and first:
             chk.overlay = _draw(first[0], cam, centre, grid)
-        _check_foreground(root, cam, chk, src, foreground_frames, findings)
+        try:
+            _check_foreground(root, cam, chk, src, foreground_frames, findings)
+        except HumantrackError as exc:  # a damaged frame or plate: a failed check, not a stop
+            findings.append(Finding("fail", str(exc), cam.name))
     pairs = _camera_pairs(cams)
     if pairs:
         findings.append(_spread_finding(float(np.median([p[2] for p in pairs]))))
+    if not any(f.level == "fail" for f in findings):
+        _check_as_track(root, findings)
     return CheckReport(root, centre, checks, pairs, findings, cams)
+
+
+def _check_as_track(root: Path, findings: list[Finding]) -> None:
+    """Open the folder as ``humantrack track`` does and decode every frame and plate: whatever
+    it would refuse (two frame sources for a camera, plates of another size, a frame that cannot
+    be decoded anywhere in a video) is a failed check."""
+    try:
+        seq = Sequence(root)
+        for name in seq.camera_names:
+            plates = seq.background(name)
+            for src in (seq.sources[name], plates):
+                for _ in () if src is None else src.frames():
+                    pass
+    except HumantrackError as exc:
+        camera = getattr(exc, "camera", None)
+        findings.append(Finding("fail", f"track would refuse it: {exc}", camera))
 
 
 def format_report(report: CheckReport) -> str:
