@@ -149,7 +149,10 @@ def test_an_output_folder_that_is_a_file(seq, tmp_path, capsys):
     out = tmp_path / "taken"
     out.write_text("not a folder")
     assert main(["track", str(seq), "--out", str(out), "--no-record", *TINY]) == 1
-    assert _one_error_line(capsys) == f"humantrack track: error: {out}: File exists"
+    assert _one_error_line(capsys) == (
+        f"humantrack track: error: file {out}: the output folder is a file: expected a folder "
+        "(or a new name)"
+    )
     assert out.read_text() == "not a folder"
 
 
