@@ -146,6 +146,7 @@ def swapped_rows_match(ctx: Ctx, done) -> str | None:
         capture_output=True,
         text=True,
         env=env,
+        cwd=ctx.tmp,
     )
     if again.returncode != 0:
         return "silent wrong: evaluate refuses what track accepted"

@@ -80,12 +80,15 @@ def main() -> int:
             capture_output=True,
             text=True,
             env=env,
+            cwd=cwd,  # not the checkout: python -m puts the working folder first on the path
             timeout=1800,
         )
 
     cases = [c for c in CASES if args.only is None or args.only in c.name]
     with tempfile.TemporaryDirectory(prefix="bad_inputs_") as work:
         work = Path(work)
+        cwd = work / "cwd"
+        cwd.mkdir()
         base_seq = work / "base" / "seq"
         shutil.copytree(args.sequence, base_seq)
         base_run = work / "base" / "run"
