@@ -201,7 +201,7 @@ def _check_baseline_deltas(seq: SequenceFolder, config: TrackConfig) -> None:
     k = len(seq.camera_names)
     if 1 < len(value) < k:
         raise ConfigError(
-            f"expected one value or {k} (one per camera: {', '.join(seq.camera_names)}), "
+            f"expected one value or at least {k} (one per camera: {', '.join(seq.camera_names)}), "
             f"found {len(value)}",
             field="silhouette.background.log10_delta_baseline",
         )
