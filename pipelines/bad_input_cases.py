@@ -435,6 +435,11 @@ def _run_kept(ctx: Ctx, done) -> str | None:
     return run_untouched(_SNAP["run"])(ctx, done)
 
 
+def _rerun(ctx: Ctx) -> list[str]:
+    _SNAP["run"] = snapshot(ctx.run)
+    return on_run(ctx)
+
+
 CASES: tuple[Case, ...] = (
     # 2-8: silent wrong results, data loss
     Case("calibration-in-metres", "2", "refuse", _do(metres, track), no_tracking),
@@ -571,5 +576,5 @@ CASES: tuple[Case, ...] = (
     Case("missing-camera-video", "new", "refuse", _do(_gone("video/C2.avi"), track)),
     Case("unknown-setting", "new", "refuse", _set("tracker.apf.particle=20")),
     Case("resume-without-run", "new", "refuse", lambda c: track(c, None, "--resume")),
-    Case("rerun-without-force", "new", "refuse", lambda c: on_run(c), _run_kept, needs_run=True),
+    Case("rerun-without-force", "new", "refuse", _rerun, _run_kept, needs_run=True),
 )
