@@ -45,14 +45,13 @@ import pandas as pd
 from humantrack import __version__
 from humantrack.body.shape import BodyShape
 from humantrack.config import OutputSettings, TrackConfig, config_to_toml
-from humantrack.errors import ConfigError, InputError, SequenceError
+from humantrack.errors import InputError, SequenceError
 from humantrack.fileio import atomic_write_text
 from humantrack.io import toml_write
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.io.sequence import read_shape_toml, write_shape_toml
 from humantrack.io.tables import joint_columns, read_joints_csv
 from humantrack.io.truth_frames import check_truth_frames, frame_rows
-from humantrack.jobs.check import geometry_findings
 from humantrack.jobs.run_dir import (
     check_out_dir,
     clear_run_files,
@@ -69,6 +68,12 @@ from humantrack.jobs.start import (
     lost_track_restart,
     read_start_summary,
     write_start,
+)
+from humantrack.jobs.track_checks import (
+    check_baseline_deltas,
+    check_calibration,
+    check_resume,
+    check_truth,
 )
 from humantrack.pipeline.checkpoint import Checkpoint, fingerprint, load_checkpoint
 from humantrack.pipeline.runner import FramePacket, RunContext, Runner
@@ -169,42 +174,11 @@ def open_track_inputs(sequence_dir: str | Path, config: TrackConfig) -> TrackInp
     """
     seq = SequenceFolder(sequence_dir)
     n = seq.n_frames if config.run.max_frames == 0 else min(config.run.max_frames, seq.n_frames)
-    _check_calibration(seq)
-    _check_baseline_deltas(seq, config)
-    joints = seq.ground_truth_joints()
-    truth_joints = joints is not None
-    states = seq.ground_truth_states()
-    for name, table in (("joints.csv", joints), ("states.csv", states)):
-        if table is not None:
-            check_truth_frames(table[0], seq.root / "groundtruth" / name, seq.n_frames, n)
+    check_calibration(seq)
+    check_baseline_deltas(seq, config)
+    truth_joints = check_truth(seq, n)
     choice = choose_start(seq, config)
     return TrackInputs(seq, choice.shape, choice.state, truth_joints, n, choice)
-
-
-def _check_calibration(seq: SequenceFolder) -> None:
-    """The unit and visibility checks of ``humantrack check`` (:func:`geometry_findings`):
-    a failed one stops the run before any work."""
-    failed = [str(f) for f in geometry_findings(list(seq.cameras)) if f.level == "fail"]
-    if failed:
-        raise SequenceError(
-            "the calibration fails the checks of `humantrack check`: " + "; ".join(failed),
-            path=seq.root / "calibration.toml",
-        )
-
-
-def _check_baseline_deltas(seq: SequenceFolder, config: TrackConfig) -> None:
-    """A per-camera ``silhouette.background.log10_delta_baseline`` must have one value, or at
-    least one per camera (a shorter list is refused rather than reused in a cycle)."""
-    value = config.silhouette.background.log10_delta_baseline
-    if config.run.silhouettes != "baseline" or isinstance(value, int | float):
-        return
-    k = len(seq.camera_names)
-    if 1 < len(value) < k:
-        raise ConfigError(
-            f"expected one value or at least {k} (one per camera: {', '.join(seq.camera_names)}), "
-            f"found {len(value)}",
-            field="silhouette.background.log10_delta_baseline",
-        )
 
 
 def _fingerprint(seq: SequenceFolder, config: TrackConfig) -> str:
@@ -292,7 +266,7 @@ def run_track(
                 "again with --force",
                 path=ckpt_path,
             )
-        _check_resume(out, seq, checkpoint, n, inputs.has_truth_joints, ckpt_path)
+        check_resume(out, seq, checkpoint, n, inputs.has_truth_joints, ckpt_path)
     elif not force and previous_run_files(out):
         raise InputError(
             "the folder holds a previous run: pass --resume to continue it or --force to start "
@@ -323,30 +297,6 @@ def run_track(
         seconds = time.perf_counter() - t0
         log.info("%d frames tracked in %.1f s; results in %s", n - start, seconds, out)
     return TrackResult(out, start, n, seconds, recording, tables_done)
-
-
-def _check_resume(
-    out: Path, seq: SequenceFolder, ckpt: Checkpoint, n: int, truth: bool, path: Path
-) -> None:
-    """Refuse a resume that would shorten the run or whose checkpoint does not match the tables
-    (checked before any file is touched)."""
-    if ckpt.next_frame > seq.n_frames:
-        raise InputError(
-            f"the checkpoint is after frame {ckpt.next_frame - 1}, but the sequence has "
-            f"{seq.n_frames} frames",
-            path=path,
-            field="next_frame",
-        )
-    if n < ckpt.next_frame:
-        raise InputError(
-            f"cannot resume with {n} frames: the run already holds {ckpt.next_frame} tracked "
-            f"frames; resume with --frames {ckpt.next_frame} or more (or without --frames) to "
-            "keep them, or start again with --force",
-            path=out,
-        )
-    RunTables(out, list(seq.camera_names), truth).check_sizes(
-        ckpt.table_sizes, ckpt.next_frame, path
-    )
 
 
 def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame, recorder):
