@@ -51,8 +51,14 @@ from humantrack.io import toml_write
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.io.sequence import read_shape_toml, write_shape_toml
 from humantrack.io.tables import joint_columns, read_joints_csv
+from humantrack.io.truth_frames import check_truth_frames, frame_rows
+from humantrack.jobs.run_dir import (
+    check_out_dir,
+    clear_run_files,
+    no_checkpoint,
+    previous_run_files,
+)
 from humantrack.jobs.start import (
-    START_FILE,
     START_SHAPE,
     StartChoice,
     choose_start,
@@ -62,6 +68,12 @@ from humantrack.jobs.start import (
     lost_track_restart,
     read_start_summary,
     write_start,
+)
+from humantrack.jobs.track_checks import (
+    check_baseline_deltas,
+    check_calibration,
+    check_resume,
+    check_truth,
 )
 from humantrack.pipeline.checkpoint import Checkpoint, fingerprint, load_checkpoint
 from humantrack.pipeline.runner import FramePacket, RunContext, Runner
@@ -162,7 +174,9 @@ def open_track_inputs(sequence_dir: str | Path, config: TrackConfig) -> TrackInp
     """
     seq = SequenceFolder(sequence_dir)
     n = seq.n_frames if config.run.max_frames == 0 else min(config.run.max_frames, seq.n_frames)
-    truth_joints = seq.ground_truth_joints() is not None
+    check_calibration(seq)
+    check_baseline_deltas(seq, config)
+    truth_joints = check_truth(seq, n)
     choice = choose_start(seq, config)
     return TrackInputs(seq, choice.shape, choice.state, truth_joints, n, choice)
 
@@ -234,12 +248,16 @@ def run_track(
         Also log to standard error (the log file is always written).
     """
     out = Path(out_dir)
+    seq_root = Path(sequence_dir)
+    check_out_dir(out, seq_root)
     inputs = open_track_inputs(sequence_dir, config)
     seq, n = inputs.sequence, inputs.n_frames
     fp = _fingerprint(seq, config)
     ckpt_path = out / "checkpoint.npz"
     checkpoint = None
     if resume:
+        if not ckpt_path.is_file():
+            raise no_checkpoint(out, ckpt_path)
         checkpoint = load_checkpoint(ckpt_path)
         if checkpoint.fingerprint != fp:
             raise InputError(
@@ -248,17 +266,15 @@ def run_track(
                 "again with --force",
                 path=ckpt_path,
             )
-    elif not force and any((out / f).exists() for f in ("checkpoint.npz", "joints.csv")):
+        check_resume(out, seq, checkpoint, n, inputs.has_truth_joints, ckpt_path)
+    elif not force and previous_run_files(out):
         raise InputError(
             "the folder holds a previous run: pass --resume to continue it or --force to start "
             "again",
             path=out,
         )
     elif force:
-        for name in ("checkpoint.npz", "track.log", START_FILE, START_SHAPE):
-            (out / name).unlink(missing_ok=True)
-        for old in out.glob("track.from*.rrd"):
-            old.unlink()
+        clear_run_files(out)
     start = 0 if checkpoint is None else checkpoint.next_frame
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(
@@ -335,6 +351,7 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
             every=out_cfg.checkpoint_every,
             last_frame=n - 1,
             sizes=None if checkpoint is None else checkpoint.table_sizes,
+            on_checkpoint=lambda done: _write_run_info(out, seq, config, n, fp, done),
         )
     )
     radii = tracker.shape.cone_table().radii.mean(axis=(1, 2))
@@ -393,7 +410,13 @@ def _start_tracker(
         if config.tracker.fit_shape:
             _fit_body(tracker, first, out)
     else:
-        tracker.load_state_dict(checkpoint.tracker)
+        try:
+            tracker.load_state_dict(checkpoint.tracker)
+        except (ValueError, TypeError, KeyError) as exc:
+            raise InputError(
+                f"cannot resume: the checkpoint's filter state does not fit this run ({exc})",
+                path=out / "checkpoint.npz",
+            ) from None
         log.info("resuming from the checkpoint after frame %d", start - 1)
     return tracker
 
@@ -433,7 +456,9 @@ def _finish(out: Path, seq, config, n: int, fp: str, with_truth: bool) -> float 
     if not with_truth:
         return None
     errors = pd.read_csv(out / "metrics.csv")["error_3d_mm"]
-    log.info("mean 3-D error %.1f mm (std %.1f) over %d frames", errors.mean(), errors.std(), n)
+    log.info(
+        "mean 3-D error %.1f mm (std %.1f) over %d frames", errors.mean(), errors.std(ddof=0), n
+    )
     return float(errors.mean())
 
 
@@ -455,20 +480,35 @@ def evaluate_run(run_dir: str | Path, write: bool = True) -> Evaluation:
     info_path = run / "run.toml"
     if not info_path.is_file():
         raise InputError("not a run folder: run.toml is missing", path=info_path)
-    info = tomllib.loads(info_path.read_text(encoding="utf-8"))
+    try:
+        info = tomllib.loads(info_path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"not a readable run.toml ({exc})", path=info_path) from None
+    if not isinstance(info.get("sequence"), str) or not info["sequence"]:
+        raise InputError(
+            'expected the tracked sequence folder as a string (sequence = "/path")',
+            path=info_path,
+            field="sequence",
+        )
     seq = SequenceFolder(info["sequence"])
     truth = seq.ground_truth_joints()
     if truth is None:
         raise SequenceError(
             "cannot evaluate: the sequence has no ground truth", path=seq.root / "groundtruth"
         )
+    if not (run / "joints.csv").is_file():
+        raise InputError("not a finished run: joints.csv is missing", path=run / "joints.csv")
     frames, _ = read_joints_csv(run / "joints.csv")  # checks the table, names bad cells
     # Parse again with correctly rounded floats: the errors are then those the run measured.
     header = (run / "joints.csv").open(encoding="utf-8").readline().strip().split(",")
     cols = [header.index(c) for c in joint_columns()]
     exact = np.loadtxt(run / "joints.csv", delimiter=",", skiprows=1, usecols=cols, ndmin=2)
     est = exact.reshape(len(exact), -1, 3)
-    gt_index = {int(f): i for i, f in enumerate(truth[0])}
+    gt_path = seq.root / "groundtruth" / "joints.csv"
+    if len(frames) == 0:
+        raise InputError("no rows: the run tracked no frame", path=run / "joints.csv")
+    check_truth_frames(truth[0], gt_path, seq.n_frames, int(frames.max()) + 1)
+    gt_index = frame_rows(truth[0])
     missing = [int(f) for f in frames if int(f) not in gt_index]
     if missing:
         raise SequenceError(
