@@ -140,6 +140,11 @@ class RunSettings:
         paper section 2.2) or ``"baseline"`` (the HumanEva toolbox's).
     max_frames : int
         Track only the first N frames (0: every frame of the sequence).
+    working_size : int
+        Longest side, pixels, of the frames the tracker works on: larger frames (a lab's
+        1080 x 1920 video) are reduced once, when read, and the intrinsics scaled to match
+        (:func:`humantrack.camera.working_size`); smaller frames, such as the 656 x 490 studio
+        and HumanEva-II views, are kept as they are. 0 keeps every frame at full size.
     calibrate_baseline_delta : bool
         When the sequence has ground-truth cast-shadow masks, choose the baseline's delta per
         camera so that it removes 90% of the true shadow on the first 10 frames (as the paper's
@@ -160,6 +165,7 @@ class RunSettings:
     seed: int = setting(0, low=0)
     silhouettes: str = setting("improved", choices=SILHOUETTES)
     max_frames: int = setting(0, low=0)
+    working_size: int = setting(720, low=0, high=16384)
     calibrate_baseline_delta: bool = True
     start: str = setting("truth", choices=("truth", "joints", "auto"))
 

@@ -19,6 +19,7 @@ from humantrack.camera.model import (
     validate_camera,
 )
 from humantrack.camera.qualisys import read_qca
+from humantrack.camera.resizing import camera_at_size, resize_frame, working_size
 from humantrack.camera.rig import (
     CAPTURE_AREA_MM,
     DESIGN_VOLUME_MM,
@@ -36,6 +37,7 @@ __all__ = [
     "HUMANEVA_II_SIZE",
     "RIG_IMAGE_SIZE",
     "ROTATION_TOLERANCE",
+    "camera_at_size",
     "capture_centre",
     "floor_grid",
     "humaneva_like_rig",
@@ -46,6 +48,8 @@ __all__ = [
     "read_qca",
     "write_calibration_toml",
     "write_humaneva_cal",
+    "resize_frame",
     "rodrigues_to_matrix",
     "validate_camera",
+    "working_size",
 ]

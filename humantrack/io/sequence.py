@@ -18,10 +18,12 @@ import cv2
 import numpy as np
 
 from humantrack.body.shape import BodyShape
-from humantrack.camera import read_calibration_toml
+from humantrack.camera import camera_at_size, read_calibration_toml, resize_frame
+from humantrack.camera import working_size as reduced_size
 from humantrack.errors import InputError, SequenceError
 from humantrack.fileio import atomic_write_text
 from humantrack.io import toml_write
+from humantrack.io.frame_source import IMAGE_EXTENSIONS, VIDEO_EXTENSIONS, FrameSource
 from humantrack.io.tables import read_joints_csv, read_states_csv
 
 __all__ = [
@@ -41,8 +43,6 @@ __all__ = [
 
 FORMAT_NAME = "humantrack-sequence"
 FORMAT_VERSION = 1
-VIDEO_EXTENSIONS = (".avi", ".mp4", ".mkv", ".mov")
-IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 
 
 def frame_file_name(frame: int, ext: str = ".png") -> str:
@@ -164,154 +164,6 @@ def read_shape_toml(path: str | Path) -> BodyShape:
         raise SequenceError(f"not a valid body shape: {exc}", path=path) from None
 
 
-def _to_rgb(image: np.ndarray) -> np.ndarray:
-    if image.ndim == 2:
-        return np.repeat(image[:, :, None], 3, axis=2)
-    if image.shape[2] == 4:
-        image = image[:, :, :3]
-    return np.ascontiguousarray(image[:, :, ::-1])
-
-
-class FrameSource:
-    """The frames of one camera: a video file or an image folder, streamed in order.
-
-    Parameters
-    ----------
-    path : Path
-        A video file or a folder of images.
-    camera : str
-        Camera name, for messages.
-    size : tuple of int, optional
-        The calibrated (width, height); when given, :meth:`frames` checks every frame has it.
-    """
-
-    def __init__(self, path: Path, camera: str, size: tuple[int, int] | None = None) -> None:
-        self.path = Path(path)
-        self.camera = camera
-        self.expected_size = None if size is None else (int(size[0]), int(size[1]))
-        if self.path.is_dir():
-            self.kind = "images"
-            self.files = sorted(
-                p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS
-            )
-            self.n_frames = len(self.files)
-        elif self.path.is_file():
-            self.kind = "video"
-            self.files = []
-            cap = cv2.VideoCapture(str(self.path))
-            if not cap.isOpened():
-                raise SequenceError("cannot open the video", path=self.path, camera=camera)
-            self.n_frames = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
-            self._size = (
-                int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)),
-                int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT)),
-            )
-            cap.release()
-        else:
-            raise SequenceError("no video file or image folder here", path=self.path, camera=camera)
-
-    def check_readable(self) -> None:
-        """Check up front, cheaply, that every frame can be read: no image file is empty; a
-        video's last declared frame decodes (a truncated or damaged file fails there). Frames
-        that still fail while streaming (a corrupt image) are reported then, by index.
-
-        Raises
-        ------
-        SequenceError
-            Naming the file, camera and frame.
-        """
-        if self.kind == "images":
-            for i, path in enumerate(self.files):
-                if path.stat().st_size == 0:
-                    raise SequenceError(
-                        "cannot decode the image: the file is empty",
-                        path=path,
-                        camera=self.camera,
-                        frame=i,
-                    )
-            return
-        if self.n_frames < 1:
-            return
-        cap = cv2.VideoCapture(str(self.path))
-        try:
-            last = self.n_frames - 1
-            cap.set(cv2.CAP_PROP_POS_FRAMES, last)
-            ok, _ = cap.read()
-        finally:
-            cap.release()
-        if not ok:
-            raise SequenceError(
-                f"cannot read frame {last}, the last of the {self.n_frames} the video declares: "
-                "the file is truncated or damaged",
-                path=self.path,
-                camera=self.camera,
-                frame=last,
-            )
-
-    def size(self) -> tuple[int, int]:
-        """(width, height) of the frames (from the first image or the video header)."""
-        if self.kind == "video":
-            return self._size
-        if not self.files:
-            raise SequenceError("the image folder is empty", path=self.path, camera=self.camera)
-        first = self._read_image(0)
-        return first.shape[1], first.shape[0]
-
-    def _read_image(self, index: int) -> np.ndarray:
-        path = self.files[index]
-        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-        if image is None:
-            raise SequenceError(
-                "cannot decode the image", path=path, camera=self.camera, frame=index
-            )
-        if image.dtype != np.uint8:
-            raise SequenceError(
-                f"expected 8-bit images, found {image.dtype}",
-                path=path,
-                camera=self.camera,
-                frame=index,
-            )
-        return _to_rgb(image)
-
-    def frames(self, start: int = 0, stop: int | None = None) -> Iterator[tuple[int, np.ndarray]]:
-        """Yield ``(index, rgb)`` for frames ``start`` to ``stop`` (exclusive), one at a time."""
-        if start < 0 or (stop is not None and stop < 0):
-            raise InputError(f"frames: expected start, stop >= 0, got {start}, {stop}")
-        stop = self.n_frames if stop is None else min(stop, self.n_frames)
-        if self.kind == "images":
-            for i in range(start, stop):
-                yield i, self._checked(self._read_image(i), i)
-            return
-        cap = cv2.VideoCapture(str(self.path))
-        try:
-            if start:
-                cap.set(cv2.CAP_PROP_POS_FRAMES, start)
-            for i in range(start, stop):
-                ok, image = cap.read()
-                if not ok:
-                    raise SequenceError(
-                        f"cannot read frame {i} of {self.n_frames} from the video",
-                        path=self.path,
-                        camera=self.camera,
-                        frame=i,
-                    )
-                yield i, self._checked(_to_rgb(image), i)
-        finally:
-            cap.release()
-
-    def _checked(self, image: np.ndarray, index: int) -> np.ndarray:
-        found = (image.shape[1], image.shape[0])
-        if self.expected_size is not None and found != self.expected_size:
-            raise SequenceError(
-                f"frame is {found[0]}x{found[1]} but the calibration says "
-                f"{self.expected_size[0]}x{self.expected_size[1]}",
-                path=self.files[index] if self.kind == "images" else self.path,
-                camera=self.camera,
-                frame=index,
-            )
-        return image
-
-
 @dataclass
 class MultiViewFrame:
     """One synchronised frame: index and an RGB image (H, W, 3) uint8 per camera."""
@@ -339,10 +191,15 @@ def stream_frames(
     cameras: tuple[str, ...] | list[str],
     start: int = 0,
     stop: int | None = None,
+    full: bool = False,
 ) -> Iterator[MultiViewFrame]:
     """Synchronised frames ``start`` to ``stop`` (exclusive) of one source per camera, streamed;
-    every source is closed when the stream ends or is abandoned."""
-    iters = [sources[c].frames(start, stop) for c in cameras]
+    every source is closed when the stream ends or is abandoned. With ``full``, the frames at
+    the files' own size instead of the working size (sources that have one)."""
+    iters = [
+        sources[c].frames(start, stop, full=True) if full else sources[c].frames(start, stop)
+        for c in cameras
+    ]
     try:
         for items in zip(*iters, strict=True):
             yield MultiViewFrame(
@@ -377,16 +234,26 @@ class StreamedViews:
 class Sequence(StreamedViews):
     """An opened, checked sequence folder.
 
+    Parameters
+    ----------
+    root : str or Path
+    working_size : int
+        The longest side, pixels, frames larger than that are reduced to when read
+        (:func:`humantrack.camera.working_size`); 0 keeps the full size.
+
     Attributes
     ----------
     root : Path
     info : SequenceInfo
     cameras : list of Camera
-        In the order of ``info.cameras``.
+        In the order of ``info.cameras``, at the working size (the frames :meth:`frames`
+        streams, the background plates and the ground-truth masks have that size).
+    full_cameras : list of Camera
+        The calibration as written, for the full-size frames of :meth:`full_frames`.
     sources : dict of str to FrameSource
     """
 
-    def __init__(self, root: str | Path) -> None:
+    def __init__(self, root: str | Path, working_size: int = 0) -> None:
         self.root = Path(root)
         if not self.root.is_dir():
             raise SequenceError("sequence folder not found", path=self.root)
@@ -403,10 +270,13 @@ class Sequence(StreamedViews):
                 path=calib_path,
                 camera=missing[0],
             )
-        self.cameras = [by_name[c] for c in self.info.cameras]
+        self.full_cameras = [by_name[c] for c in self.info.cameras]
+        self.cameras = [
+            camera_at_size(c, reduced_size(c.size, working_size)) for c in self.full_cameras
+        ]
         self.sources: dict[str, FrameSource] = {}
         counts = {}
-        for cam in self.cameras:
+        for cam, work in zip(self.full_cameras, self.cameras, strict=True):
             where = _find_source(self.root, cam.name, "video", "images")
             if where is None:
                 raise SequenceError(
@@ -415,7 +285,7 @@ class Sequence(StreamedViews):
                     path=self.root,
                     camera=cam.name,
                 )
-            src = FrameSource(where, cam.name, cam.size)
+            src = FrameSource(where, cam.name, cam.size, work.size)
             found = src.size()
             if found != tuple(cam.size):
                 raise SequenceError(
@@ -438,6 +308,18 @@ class Sequence(StreamedViews):
         for src in self.sources.values():
             src.check_readable()
 
+    def working_sizes(self) -> dict[str, tuple[tuple[int, int], tuple[int, int]]]:
+        """Camera name -> (full (width, height), working (width, height))."""
+        return {
+            f.name: (tuple(f.size), tuple(w.size))
+            for f, w in zip(self.full_cameras, self.cameras, strict=True)
+        }
+
+    def full_frames(self, start: int = 0, stop: int | None = None) -> Iterator[MultiViewFrame]:
+        """Stream synchronised frames ``start`` to ``stop`` (exclusive) at the files' own size
+        (for a recording that shows them; :attr:`full_cameras` goes with them)."""
+        return stream_frames(self.sources, self.camera_names, start, stop, full=True)
+
     def background(self, camera: str) -> FrameSource | None:
         """The background plates of ``camera``, or None when the sequence has none.
 
@@ -449,8 +331,9 @@ class Sequence(StreamedViews):
         where = _find_source(self.root, camera, "background", "")
         if where is None:
             return None
-        size = next((tuple(c.size) for c in self.cameras if c.name == camera), None)
-        src = FrameSource(where, camera, size)
+        size = next((tuple(c.size) for c in self.full_cameras if c.name == camera), None)
+        work = next((tuple(c.size) for c in self.cameras if c.name == camera), None)
+        src = FrameSource(where, camera, size, work)
         if size is not None and src.n_frames > 0 and src.size() != size:
             found = src.size()
             raise SequenceError(
@@ -487,7 +370,8 @@ class Sequence(StreamedViews):
         return read_shape_toml(path) if path.is_file() else None
 
     def ground_truth_mask(self, camera: str, frame: int, kind: str = "masks") -> np.ndarray | None:
-        """Boolean (H, W) mask of ``kind`` ("masks" or "shadows") for one view and frame."""
+        """Boolean (H, W) mask of ``kind`` ("masks" or "shadows") for one view and frame, at the
+        working size (a reduced mask is the area share above one half)."""
         if kind not in ("masks", "shadows"):
             raise InputError(f"kind: expected 'masks' or 'shadows', got {kind!r}")
         path = self.root / "groundtruth" / kind / camera / frame_file_name(frame)
@@ -496,4 +380,7 @@ class Sequence(StreamedViews):
         mask = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
         if mask is None:
             raise SequenceError("cannot decode the mask", path=path, camera=camera, frame=frame)
+        work = next((tuple(c.size) for c in self.cameras if c.name == camera), None)
+        if work is not None and (mask.shape[1], mask.shape[0]) != work:
+            mask = resize_frame(mask, work)
         return mask > 127

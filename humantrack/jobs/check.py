@@ -225,6 +225,7 @@ def _open_frames(
     try:
         src = FrameSource(where, cam.name)
         chk.source, chk.n_frames, chk.frame_size = src.path, src.n_frames, src.size()
+        src.check_readable()
         first = _sample(src, [0])
     except Exception as exc:  # noqa: BLE001 - any unreadable source is a failed check
         findings.append(Finding("fail", f"cannot read {where}: {exc}", cam.name))

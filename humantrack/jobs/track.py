@@ -160,7 +160,7 @@ def open_track_inputs(sequence_dir: str | Path, config: TrackConfig) -> TrackInp
     InputError
         ``init_joints.csv`` cannot start the track (its message names the file and the value).
     """
-    seq = SequenceFolder(sequence_dir)
+    seq = SequenceFolder(sequence_dir, working_size=config.run.working_size)
     n = seq.n_frames if config.run.max_frames == 0 else min(config.run.max_frames, seq.n_frames)
     truth_joints = seq.ground_truth_joints() is not None
     choice = choose_start(seq, config)
@@ -181,6 +181,7 @@ def _write_run_info(
         "name": seq.info.name,
         "fps": seq.info.fps,
         "frames": n,
+        "working_size": config.run.working_size,
         "frames_done": done,
         "complete": done >= n,
         "method": config.method,
@@ -289,6 +290,8 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
     checkpoint and the recording; returns the recording's path (None when not recording)."""
     seq, n, out_cfg = inputs.sequence, inputs.n_frames, config.output
     names = list(seq.camera_names)
+    for cam, (full, work) in seq.working_sizes().items():
+        log.info("camera %s: frames %dx%d, working size %dx%d", cam, *full, *work)
     backgrounds = sequence_backgrounds(seq, config.silhouette, log=log.info)
     deltas = _baseline_deltas(seq, config, backgrounds)
     silhouettes = SilhouetteStage(
@@ -456,7 +459,7 @@ def evaluate_run(run_dir: str | Path, write: bool = True) -> Evaluation:
     if not info_path.is_file():
         raise InputError("not a run folder: run.toml is missing", path=info_path)
     info = tomllib.loads(info_path.read_text(encoding="utf-8"))
-    seq = SequenceFolder(info["sequence"])
+    seq = SequenceFolder(info["sequence"], working_size=int(info.get("working_size", 0)))
     truth = seq.ground_truth_joints()
     if truth is None:
         raise SequenceError(
