@@ -33,6 +33,7 @@ from humantrack.io import toml_write
 from humantrack.settings import setting
 from humantrack.settings import to_dict as config_to_dict
 from humantrack.silhouette.config import SilhouetteConfig
+from humantrack.silhouette.person_region import PersonRegionConfig
 from humantrack.tracking.body_model import default_sigma
 from humantrack.tracking.tracker import TrackerConfig
 
@@ -237,6 +238,10 @@ class TrackConfig:
     subject : SubjectMeasurements
         What is known of the subject's size (``[subject]``, used without
         ``groundtruth/shape.toml``).
+    region : PersonRegionConfig
+        Where the silhouettes that reach the tracker are kept: the tracked person's region
+        (:mod:`humantrack.silhouette.person_region`), so that other people and clutter do not
+        pull the track.
     """
 
     run: RunSettings = field(default_factory=RunSettings)
@@ -244,6 +249,7 @@ class TrackConfig:
     silhouette: SilhouetteConfig = field(default_factory=SilhouetteConfig)
     output: OutputSettings = field(default_factory=OutputSettings)
     subject: SubjectMeasurements = field(default_factory=SubjectMeasurements)
+    region: PersonRegionConfig = field(default_factory=PersonRegionConfig)
 
     @property
     def method(self) -> str:

@@ -64,6 +64,7 @@ from humantrack.jobs.start import (
     write_start,
 )
 from humantrack.pipeline.checkpoint import Checkpoint, fingerprint, load_checkpoint
+from humantrack.pipeline.region_stage import PersonRegionStage
 from humantrack.pipeline.runner import FramePacket, RunContext, Runner
 from humantrack.pipeline.stages import (
     ModelRenderStage,
@@ -299,8 +300,12 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
     )
     tracker = _start_tracker(inputs, silhouettes, config, checkpoint, out, start, fp)
     record = recorder is not None or out_cfg.record
+    region = PersonRegionStage(
+        tracker, seq.cameras, config.run.silhouettes, config.region, config.tracker.ring_points
+    )
     stages = [
         silhouettes,
+        region,
         TrackerStage(
             tracker,
             names,

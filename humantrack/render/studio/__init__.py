@@ -1,6 +1,7 @@
 """The synthetic capture studio: real motion capture filmed by calibrated cameras, with shadows."""
 
 from humantrack.render.studio.config import (
+    BystanderConfig,
     LightConfig,
     PersonConfig,
     RoomConfig,
@@ -11,6 +12,7 @@ from humantrack.render.studio.render import StudioRenderer, ViewRender
 from humantrack.render.studio.synth import synthesize_clip, synthesize_clips
 
 __all__ = [
+    "BystanderConfig",
     "LightConfig",
     "PersonConfig",
     "RoomConfig",

@@ -18,7 +18,14 @@ from humantrack.fileio import atomic_write_text
 from humantrack.io import toml_write
 from humantrack.settings import setting
 
-__all__ = ["RoomConfig", "LightConfig", "PersonConfig", "SensorConfig", "StudioConfig"]
+__all__ = [
+    "RoomConfig",
+    "LightConfig",
+    "PersonConfig",
+    "BystanderConfig",
+    "SensorConfig",
+    "StudioConfig",
+]
 
 
 @dataclass(frozen=True)
@@ -88,6 +95,41 @@ class PersonConfig:
 
 
 @dataclass(frozen=True)
+class BystanderConfig:
+    """A second person, who walks through the back of the room and is not tracked.
+
+    They are filmed like the tracked person (the same clothes, capsule body and shading, and
+    they cast a shadow), but they are not in the ground truth. ``groundtruth/masks`` holds
+    only the tracked person's visible pixels: where the bystander stands in front of the
+    tracked person, those pixels are not the tracked person's. ``groundtruth/shadows`` holds
+    the cast shadow of both (a shadow is background either way). The markers, states and shape
+    are the tracked person's alone.
+
+    Attributes
+    ----------
+    enabled : bool
+        Film the bystander (off by default: the studio's clips have one person).
+    clip : str
+        The bundled CMU clip that moves them (``walk``, ``jog`` or ``balance``), placed as the
+        tracked clip is, then turned and shifted.
+    heading_deg : float
+        Turn about the vertical axis of the placed clip (which travels along +x), degrees.
+    centre_mm : (float, float)
+        Where the middle of their path is on the floor, mm. The default, 3.4 m behind the
+        capture area's centre, is seen by cameras C3 and C4 of the default rig (C1 and C2
+        stand on that side of the room and do not see it).
+    radius_scale : float
+        Multiplies every radius of their body.
+    """
+
+    enabled: bool = False
+    clip: str = setting("walk", choices=("walk", "jog", "balance"))
+    heading_deg: float = setting(180.0, low=-360.0, high=360.0)
+    centre_mm: tuple[float, float] = setting((0.0, 3400.0))
+    radius_scale: float = setting(1.0, above=0.0)
+
+
+@dataclass(frozen=True)
 class SensorConfig:
     """What the camera does to the light: gain, response, noise, blur, compression.
 
@@ -136,6 +178,8 @@ class StudioConfig:
     ----------
     plates : int
         Frames of the empty room written per camera as background plates.
+    bystander : BystanderConfig
+        A second, untracked person at the back of the room (off by default).
     """
 
     room: RoomConfig = field(default_factory=RoomConfig)
@@ -143,6 +187,7 @@ class StudioConfig:
     person: PersonConfig = field(default_factory=PersonConfig)
     sensor: SensorConfig = field(default_factory=SensorConfig)
     plates: int = setting(20, low=0)
+    bystander: BystanderConfig = field(default_factory=BystanderConfig)
 
     def to_dict(self) -> dict[str, Any]:
         """Nested plain dict (for TOML)."""

@@ -172,41 +172,81 @@ class StudioRenderer:
         self._layers[key] = layers
         return layers
 
-    def render_view(self, cam: Camera, capsules: np.ndarray, materials: np.ndarray) -> ViewRender:
+    def render_view(
+        self,
+        cam: Camera,
+        capsules: np.ndarray,
+        materials: np.ndarray,
+        groups: np.ndarray = CAPSULE_GROUPS,
+    ) -> ViewRender:
         """Render one camera at one instant.
 
         Parameters
         ----------
         cam : Camera
         capsules : (C, 7) ndarray
-            The person (:func:`~humantrack.render.studio.person.person_capsules`, one frame).
+            The person (:func:`~humantrack.render.studio.person.person_capsules`, one frame),
+            or several people's capsules one after the other.
         materials : (C,) int64 ndarray
+        groups : (G, 2) int ndarray
+            Row ranges of the capsule groups (:data:`CAPSULE_GROUPS` for one person; with
+            more people, each person's groups shifted by the rows before them).
 
         Returns
         -------
         ViewRender
+            ``person`` is every person's mask.
         """
         caps = np.ascontiguousarray(capsules, dtype=np.float64)
         mats = np.ascontiguousarray(materials, dtype=np.int64)
+        groups = np.ascontiguousarray(groups, dtype=np.int64)
         layers = self.background(cam)
         origin, dirs = self._camera_rays(cam)
         sphere = bounding_sphere(caps)
-        spheres = group_spheres(caps)
+        spheres = group_spheres(caps, groups)
         h, w = cam.height, cam.width
         rgb = np.empty((h, w, 3))
         person = np.zeros((h, w), dtype=np.uint8)
         blocked = np.zeros((h, w))
         _render_kernels._person_pass(
             origin, dirs, layers.depth, caps, mats, capsule_reference_vectors(caps),
-            CAPSULE_GROUPS, spheres, sphere,
+            groups, spheres, sphere,
             self.scene.colors, self.lights[0], self.key, self.ambient, rgb, person,
         )  # fmt: skip
         _render_kernels._shadow_pass(
             layers.points, layers.albedo, layers.ndotl, layers.visibility, person, caps,
-            capsule_spheres(caps), CAPSULE_GROUPS, spheres, sphere,
+            capsule_spheres(caps), groups, spheres, sphere,
             self.lights, float(self.config.light.radius_mm), self.scene.boxes,
             self.scene.cylinders, self.key, self.ambient, rgb, blocked,
         )  # fmt: skip
         mask = person.view(bool)
         shadow = (blocked >= SHADOW_THRESHOLD) & ~mask
         return ViewRender(rgb, mask, shadow, blocked)
+
+    def first_hit_mask(
+        self, cam: Camera, capsules: np.ndarray, first_rows: int, groups: np.ndarray
+    ) -> np.ndarray:
+        """Pixels whose ray meets one of the first ``first_rows`` capsules before any other
+        capsule and before the room, (H, W) bool: the visible pixels of the first person
+        when several are filmed together.
+
+        The person pass of :meth:`render_view` is run with every capsule, shaded with
+        ambient light only and a colour of 1 for the first person's capsules and 0 for the
+        others, so a pixel is lit exactly where the nearest hit is the first person's.
+        """
+        caps = np.ascontiguousarray(capsules, dtype=np.float64)
+        groups = np.ascontiguousarray(groups, dtype=np.int64)
+        first, other = len(self.scene.colors), len(self.scene.colors) + 1
+        colors = np.zeros((len(self.scene.colors) + 2, 3))
+        colors[first] = 1.0
+        mats = np.where(np.arange(len(caps)) < first_rows, first, other).astype(np.int64)
+        layers = self.background(cam)
+        origin, dirs = self._camera_rays(cam)
+        rgb = np.zeros((cam.height, cam.width, 3))
+        hit = np.zeros((cam.height, cam.width), dtype=np.uint8)
+        _render_kernels._person_pass(
+            origin, dirs, layers.depth, caps, mats, capsule_reference_vectors(caps),
+            groups, group_spheres(caps, groups), bounding_sphere(caps),
+            colors, self.lights[0], np.zeros(3), np.ones(3), rgb, hit,
+        )  # fmt: skip
+        return (hit > 0) & (rgb[:, :, 0] > 0.0)

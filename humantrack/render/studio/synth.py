@@ -40,6 +40,7 @@ from humantrack.io.sequence import (
     write_shape_toml,
 )
 from humantrack.io.tables import write_joints_csv, write_states_csv
+from humantrack.render.studio.bystander import bystander_capsules, with_bystander
 from humantrack.render.studio.config import StudioConfig
 from humantrack.render.studio.person import person_capsules
 from humantrack.render.studio.render import StudioRenderer
@@ -60,9 +61,12 @@ def cache_key(
     clip: str, config: StudioConfig, seed: int, cameras: Sequence[Camera], frames: int | None
 ) -> str:
     """Hash of everything a rendered clip depends on."""
+    settings = config.to_dict()
+    if not config.bystander.enabled:  # the key of a one-person clip is what it always was
+        settings.pop("bystander")
     payload = {
         "clip": clip,
-        "config": config.to_dict(),
+        "config": settings,
         "seed": int(seed),
         "frames": frames,
         "studio_format": STUDIO_FORMAT,
@@ -248,7 +252,10 @@ def _film_frames(
     ``groundtruth/shadows`` of the first ``n`` frames.
 
     ``capsules`` are the person's capsules per frame and their materials
-    (:func:`~humantrack.render.studio.person.person_capsules`). ``offsets`` (B,) are the times
+    (:func:`~humantrack.render.studio.person.person_capsules`). With
+    ``config.bystander.enabled`` the bystander is filmed too: the person masks are the
+    tracked person's visible pixels only and the shadow masks hold both people's shadows
+    (:class:`~humantrack.render.studio.config.BystanderConfig`). ``offsets`` (B,) are the times
     the exposure samples, in frames from the frame's own time: with more than one (motion blur)
     the radiance is the mean over the poses at those times, and the masks are those of the
     frame's own pose. Sensor noise is random stream 0, flicker stream 2.
@@ -257,6 +264,7 @@ def _film_frames(
     fps = mocap.rate_hz
     centre_caps, materials = capsules
     blur = len(offsets)
+    other = bystander_capsules(config.bystander, n) if config.bystander.enabled else None
     gt = work / "groundtruth"
     writers = [
         VideoWriter(work / "video" / f"{cam.name}.avi", fps, cam.size, sensor.codec, sensor.quality)
@@ -270,15 +278,32 @@ def _film_frames(
                 sub = MocapPositions(mocap.names, interpolate_mocap(mocap, t + offsets), fps)
                 sub_caps, _ = person_capsules(sub, stature, config.person.radius_scale)
             for k, cam in enumerate(cameras):
-                view = renderer.render_view(cam, centre_caps[t], materials)
+                if other is None:
+                    view = renderer.render_view(cam, centre_caps[t], materials)
+                    person = view.person
+                else:
+                    both = with_bystander(centre_caps[t], materials, other[0][t], other[1])
+                    view = renderer.render_view(cam, *both)
+                    person = renderer.first_hit_mask(cam, both[0], len(materials), both[2])
                 radiance = view.radiance
                 if blur > 1:
                     radiance = np.mean(
-                        [renderer.render_view(cam, c, materials).radiance for c in sub_caps], axis=0
+                        [
+                            renderer.render_view(
+                                cam,
+                                *(
+                                    (c, materials)
+                                    if other is None
+                                    else with_bystander(c, materials, other[0][t], other[1])
+                                ),
+                            ).radiance
+                            for c in sub_caps
+                        ],
+                        axis=0,
                     )
                 writers[k].write(expose(radiance, gains[k][t], sensor, noise[k]))
                 name = frame_file_name(t)
-                _write_mask(gt / "masks" / cam.name / name, view.person)
+                _write_mask(gt / "masks" / cam.name / name, person)
                 _write_mask(gt / "shadows" / cam.name / name, view.shadow)
             if progress is not None:
                 progress(t + 1, n)
