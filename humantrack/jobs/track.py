@@ -36,7 +36,7 @@ import logging
 import time
 import tomllib
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -136,6 +136,10 @@ class TrackResult:
     recording : Path or None
     mean_error_3d_mm : float or None
         Mean 3-D error over the run's frames (None without ground truth).
+    stage_seconds : dict of str to float
+        Wall time of this call's steps: ``"backgrounds"`` and ``"start"`` before the first
+        frame, then the runner's stages, ``"source"`` (decoding) and sinks
+        (:class:`~humantrack.pipeline.runner.RunSummary`).
     """
 
     out_dir: Path
@@ -144,6 +148,7 @@ class TrackResult:
     seconds: float
     recording: Path | None
     mean_error_3d_mm: float | None
+    stage_seconds: dict[str, float] = field(default_factory=dict)
 
 
 def open_track_inputs(sequence_dir: str | Path, config: TrackConfig) -> TrackInputs:
@@ -274,31 +279,38 @@ def run_track(
             "track %s: frames %d-%d of %d, %d views, method %s, seed %d",
             seq.root, start, n - 1, seq.n_frames, len(seq.cameras), config.method, config.run.seed,
         )  # fmt: skip
-        recording = None
+        recording, timings = None, {}
         if start < n:
             recording = _track_frames(
-                inputs, out, config, checkpoint, fp, start, progress, on_frame, recorder
+                inputs, out, config, checkpoint, fp, start, progress, on_frame, recorder, timings
             )
         tables_done = _finish(out, seq, config, n, fp, inputs.has_truth_joints)
         seconds = time.perf_counter() - t0
         log.info("%d frames tracked in %.1f s; results in %s", n - start, seconds, out)
-    return TrackResult(out, start, n, seconds, recording, tables_done)
+    return TrackResult(out, start, n, seconds, recording, tables_done, timings)
 
 
-def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame, recorder):
-    """Stream frames ``start`` to ``inputs.n_frames - 1`` through the silhouette, tracker and
-    pose-error stages (and the outline when recording) into the run folder's tables and
-    checkpoint and the recording; returns the recording's path (None when not recording)."""
+def _track_frames(
+    inputs, out, config, checkpoint, fp, start, progress, on_frame, recorder, timings
+):
+    """Stream frames ``start`` to ``inputs.n_frames - 1`` through the silhouette, person
+    region, tracker and pose-error stages (and the outline when recording) into the run
+    folder's tables and checkpoint and the recording; returns the recording's path (None when
+    not recording) and fills ``timings`` (:attr:`TrackResult.stage_seconds`)."""
     seq, n, out_cfg = inputs.sequence, inputs.n_frames, config.output
     names = list(seq.camera_names)
     for cam, (full, work) in seq.working_sizes().items():
         log.info("camera %s: frames %dx%d, working size %dx%d", cam, *full, *work)
+    t0 = time.perf_counter()
     backgrounds = sequence_backgrounds(seq, config.silhouette, log=log.info)
     deltas = _baseline_deltas(seq, config, backgrounds)
+    timings["backgrounds"] = time.perf_counter() - t0
     silhouettes = SilhouetteStage(
         backgrounds, config.silhouette, names, deltas, (config.run.silhouettes,)
     )
+    t0 = time.perf_counter()
     tracker = _start_tracker(inputs, silhouettes, config, checkpoint, out, start, fp)
+    timings["start"] = time.perf_counter() - t0
     record = recorder is not None or out_cfg.record
     region = PersonRegionStage(
         tracker, seq.cameras, config.run.silhouettes, config.region, config.tracker.ring_points
@@ -364,7 +376,12 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
         if on_frame is not None:
             on_frame(packet)
 
-    Runner(context, sequence_packets(seq, start, n), stages, sinks).run(on_frame=step)
+    summary = Runner(context, sequence_packets(seq, start, n), stages, sinks).run(on_frame=step)
+    timings.update(summary.stage_seconds)
+    log.info(
+        "seconds per step: %s",
+        ", ".join(f"{k} {v:.1f}" for k, v in timings.items() if v >= 0.05),
+    )
     return recording
 
 

@@ -92,7 +92,12 @@ class Sink(Protocol):
 
 @dataclass(frozen=True)
 class RunSummary:
-    """What a run did: frames processed and wall time per stage (seconds)."""
+    """What a run did: frames processed and wall time per stage (seconds).
+
+    ``stage_seconds`` holds every stage by class name, ``"source"`` (producing the packets:
+    decoding the frames and reading the ground truth) and every sink as
+    ``"sink:<class name>"``; with the runner's own bookkeeping they add up to ``seconds``.
+    """
 
     frames: int
     seconds: float
@@ -134,20 +139,30 @@ class Runner:
         ``on_frame`` is called after the sinks have written each frame (progress reporting).
         """
         timings = {type(s).__name__: 0.0 for s in self.stages}
+        timings["source"] = 0.0
+        timings |= {f"sink:{type(s).__name__}": 0.0 for s in self.sinks}
         start = time.perf_counter()
         frames = 0
         opened: list[Sink] = []
+        packets = iter(self.source)
         try:
             for sink in self.sinks:
                 sink.open(self.context)
                 opened.append(sink)
-            for packet in self.source:
+            while True:
+                t0 = time.perf_counter()
+                packet = next(packets, None)
+                timings["source"] += time.perf_counter() - t0
+                if packet is None:
+                    break
                 for stage in self.stages:
                     t0 = time.perf_counter()
                     stage.process(packet)
                     timings[type(stage).__name__] += time.perf_counter() - t0
                 for sink in self.sinks:
+                    t0 = time.perf_counter()
                     sink.write(packet)
+                    timings[f"sink:{type(sink).__name__}"] += time.perf_counter() - t0
                 frames += 1
                 if on_frame is not None:
                     on_frame(packet)
