@@ -91,3 +91,26 @@ def test_a_decoder_that_jumps_is_an_error_at_the_frame(tmp_path, data_dir, jump_
     with pytest.raises(SequenceError, match="frame 2 does not come from its position") as err:
         src._check_position(cap, 2, offset)
     assert "C1" in str(err.value)
+
+
+def test_check_finds_the_damaged_camera(damaged, tmp_path):
+    from humantrack.camera import look_at, write_calibration_toml
+    from humantrack.io.sequence import SequenceInfo, write_sequence_info
+    from humantrack.jobs.check import check_sequence
+
+    good, bad = damaged
+    root = tmp_path / "seq"
+    (root / "video").mkdir(parents=True)
+    shutil.copy(good, root / "video" / "C1.avi")
+    shutil.copy(bad, root / "video" / "C2.avi")
+    cams = [
+        look_at(name, pos, [0.0, 0.0, 900.0], size=(768, 576), focal=700.0)
+        for name, pos in (("C1", [4000.0, 0.0, 2000.0]), ("C2", [0.0, 4000.0, 2000.0]))
+    ]
+    write_calibration_toml(root / "calibration.toml", cams)
+    write_sequence_info(root, SequenceInfo("damaged", 10.0, 120, ("C1", "C2")))
+    report = check_sequence(root, overlays=False)
+    assert not report.ok
+    failed = [f for f in report.findings if f.level == "fail"]
+    assert any(f.camera == "C2" and "frame 1" in f.message for f in failed), failed
+    assert not any(f.camera == "C1" for f in failed)
