@@ -24,7 +24,7 @@ def test_every_setting_is_documented_in_the_defaults():
     assert undocumented_fields() == []
     text = default_toml()
     data = tomllib.loads(text)
-    assert set(data) == {"run", "tracker", "silhouette", "output", "subject"}
+    assert set(data) == {"run", "tracker", "silhouette", "output", "subject", "region"}
     assert data["tracker"]["apf"]["particles"] == 200
     assert "# Particles per layer N (paper: 200)." in text
 

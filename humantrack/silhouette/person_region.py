@@ -47,8 +47,8 @@ class PersonRegionConfig:
     margin_mm : float
         The margin around the body's projected volume when the body stands still, mm.
     motion_gain : float
-        Extra margin per mm of the last frame's largest marker step (a gain of 3 keeps a limb
-        that speeds up threefold inside the region).
+        Extra margin per mm of the last frame's largest marker step: the region reaches that
+        many steps beyond the constant-velocity prediction.
     scale : int
         The region is drawn at 1/scale of the working size, then enlarged (a coarse region
         is enough; its margin is far wider than one block).
