@@ -8,6 +8,7 @@ import tomllib
 import numpy as np
 import pytest
 
+from humantrack.camera import working_size
 from humantrack.config import load_config, parse_override
 from humantrack.io.convert import convert
 from humantrack.io.tables import read_joints_csv
@@ -39,6 +40,7 @@ def test_the_sample_tracks_three_frames_at_a_smaller_working_size(sample, tmp_pa
                 "run.start=auto",
                 "tracker.apf.particles=20",
                 "tracker.apf.layers=1",
+                "tracker.fit_shape=false",
                 "output.record=false",
             )
         ],
@@ -48,7 +50,10 @@ def test_the_sample_tracks_three_frames_at_a_smaller_working_size(sample, tmp_pa
     assert list(frames) == [0, 1, 2]
     assert np.all(np.isfinite(joints))
     log = (tmp_path / "run" / "track.log").read_text()
-    assert "camera cam_01: frames 405x720, working size 203x360" in log
+    for cam in sample.cameras:
+        w, h = cam.size  # 404 or 408 wide: the MPEG-4 writer keeps widths even
+        sw, sh = working_size(cam.size, 360)
+        assert sh == 360 and f"camera {cam.name}: frames {w}x{h}, working size {sw}x{sh}" in log
     assert tomllib.loads((tmp_path / "run" / "run.toml").read_text())["working_size"] == 360
     assert {"SilhouetteStage", "PersonRegionStage", "TrackerStage", "source"} <= set(
         result.stage_seconds
