@@ -33,6 +33,7 @@ from humantrack.io import toml_write
 from humantrack.settings import setting
 from humantrack.settings import to_dict as config_to_dict
 from humantrack.silhouette.config import SilhouetteConfig
+from humantrack.silhouette.person_region import PersonRegionConfig
 from humantrack.tracking.body_model import default_sigma
 from humantrack.tracking.tracker import TrackerConfig
 
@@ -140,6 +141,11 @@ class RunSettings:
         paper section 2.2) or ``"baseline"`` (the HumanEva toolbox's).
     max_frames : int
         Track only the first N frames (0: every frame of the sequence).
+    working_size : int
+        Longest side, pixels, of the frames the tracker works on: larger frames (a lab's
+        1080 x 1920 video) are reduced once, when read, and the intrinsics scaled to match
+        (:func:`humantrack.camera.working_size`); smaller frames, such as the 656 x 490 studio
+        and HumanEva-II views, are kept as they are. 0 keeps every frame at full size.
     calibrate_baseline_delta : bool
         When the sequence has ground-truth cast-shadow masks, choose the baseline's delta per
         camera so that it removes 90% of the true shadow on the first 10 frames (as the paper's
@@ -160,6 +166,7 @@ class RunSettings:
     seed: int = setting(0, low=0)
     silhouettes: str = setting("improved", choices=SILHOUETTES)
     max_frames: int = setting(0, low=0)
+    working_size: int = setting(720, low=0, high=16384)
     calibrate_baseline_delta: bool = True
     start: str = setting("truth", choices=("truth", "joints", "auto"))
 
@@ -231,6 +238,10 @@ class TrackConfig:
     subject : SubjectMeasurements
         What is known of the subject's size (``[subject]``, used without
         ``groundtruth/shape.toml``).
+    region : PersonRegionConfig
+        Where the silhouettes that reach the tracker are kept: the tracked person's region
+        (:mod:`humantrack.silhouette.person_region`), so that other people and clutter do not
+        pull the track.
     """
 
     run: RunSettings = field(default_factory=RunSettings)
@@ -238,6 +249,7 @@ class TrackConfig:
     silhouette: SilhouetteConfig = field(default_factory=SilhouetteConfig)
     output: OutputSettings = field(default_factory=OutputSettings)
     subject: SubjectMeasurements = field(default_factory=SubjectMeasurements)
+    region: PersonRegionConfig = field(default_factory=PersonRegionConfig)
 
     @property
     def method(self) -> str:
