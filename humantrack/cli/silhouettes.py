@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     config = SilhouetteConfig.read(args.config) if args.config else SilhouetteConfig()
     if args.video is not None:
         path = bundled_video() if args.video == "bundled" else args.video
-        result = silhouettes_of_video(path, config, max_frames=args.frames)
+        result = silhouettes_of_video(path, config, max_frames=args.frames, progress=Progress())
         folder = args.out / "masks"
         folder.mkdir(parents=True, exist_ok=True)
         for i, mask in enumerate(result.masks):
@@ -87,6 +87,8 @@ def run(args: argparse.Namespace) -> int:
         cover = result.masks.mean(axis=(1, 2))
         source = result.background.model.source
         print(f"{path}: {len(result.masks)} frames, background from the {source}")
+        if result.estimate is not None:
+            print(f"background: {result.estimate.summary()}")
         print(
             f"foreground share per frame: min {cover.min():.3f}, mean {cover.mean():.3f}, "
             f"max {cover.max():.3f}"

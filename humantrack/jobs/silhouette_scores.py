@@ -24,6 +24,12 @@ and discrimination rates of Prati et al. 2003.
 
 Baseline delta: tuned per camera from the studio's true shadows by
 :func:`humantrack.silhouette.delta.calibrate_baseline_delta`.
+
+With ``plates=False`` the plates are ignored, as if the sequence had none: every stage then runs
+on the background ``config.background.without_plates`` estimates from the frames
+(:mod:`humantrack.silhouette.plate_free`), and the peers learn from the frames alone.
+:attr:`ClipScores.unknown` then holds, per camera, the share of the image whose background is
+unknown and the share of the true person's pixels (over the frames scored) that fall there.
 """
 
 from __future__ import annotations
@@ -43,6 +49,7 @@ from humantrack.metrics import (
     segmentation_scores,
     shadow_rates,
 )
+from humantrack.pipeline.stages import sequence_backgrounds
 from humantrack.silhouette.chain import (
     ViewBackground,
     baseline_silhouette,
@@ -105,7 +112,10 @@ class _ShadowCounts:
 
 @dataclass
 class ClipScores:
-    """Pooled scores of one sequence: per stage, and per shadow test."""
+    """Pooled scores of one sequence: per stage, and per shadow test.
+
+    ``plates`` says whether the plates were used; ``unknown`` maps each camera to (share of
+    the image whose background is unknown, share of the true person's pixels there)."""
 
     name: str
     frames: int
@@ -113,6 +123,8 @@ class ClipScores:
     stages: dict[str, SegmentationScores] = field(default_factory=dict)
     shadows: dict[str, ShadowRates] = field(default_factory=dict)
     seconds_per_view_frame: dict[str, float] = field(default_factory=dict)
+    plates: bool = True
+    unknown: dict[str, tuple[float, float]] = field(default_factory=dict)
 
 
 def _plates(seq: SequenceFolder, camera: str) -> list[np.ndarray]:
@@ -137,28 +149,29 @@ def evaluate_sequence(
     max_frames: int | None = None,
     stages: Sequence[str] = STAGES,
     progress: Callable[[str, int, int], None] | None = None,
+    plates: bool = True,
+    log: Callable[[str], None] | None = None,
 ) -> ClipScores:
-    """Score every stage and peer on a sequence with ground-truth masks (see module notes)."""
+    """Score every stage and peer on a sequence with ground-truth masks (see module notes);
+    with ``plates=False`` as if it had no plates. ``log`` hears how each plate-free background
+    was made."""
     config = SilhouetteConfig() if config is None else config
     seq = SequenceFolder(sequence_dir)
     cams = seq.camera_names
-    backgrounds, peers = {}, {}
+    backgrounds = sequence_backgrounds(seq, config, log=log, plates=plates)
+    peers = {}
     for cam in cams:
-        plates = _plates(seq, cam)
-        if plates:
-            backgrounds[cam] = ViewBackground.from_plates(plates, config)
-        else:
-            frames = (f.images[cam] for f in seq.frames())
-            backgrounds[cam] = ViewBackground.from_sequence(frames, config)
+        plates_of_cam = _plates(seq, cam) if plates else []
         mog = cv2.createBackgroundSubtractorMOG2(detectShadows=True)
         knn = cv2.createBackgroundSubtractorKNN(detectShadows=True)
-        for plate in plates:
+        for plate in plates_of_cam:
             mog.apply(plate[:, :, ::-1])
             knn.apply(plate[:, :, ::-1])
         peers[cam] = (mog, knn)
     deltas = calibrate_baseline_delta(seq, backgrounds)
     n = seq.n_frames if max_frames is None else min(max_frames, seq.n_frames)
     counts = {s: _Counts() for s in stages}
+    person_in_unknown = {cam: [0, 0] for cam in cams}
     shadow_counts = {s: _ShadowCounts() for s in SHADOW_STAGES}
     timing = {s: 0.0 for s in ("baseline", "improved", "mog2", "knn", "morph_cv")}
     for frame in seq.frames(0, n):
@@ -169,6 +182,9 @@ def evaluate_sequence(
             if person is None or true_shadow is None:
                 continue
             bg = backgrounds[cam]
+            if bg.unknown is not None:
+                person_in_unknown[cam][0] += int(np.count_nonzero(person & bg.unknown))
+            person_in_unknown[cam][1] += int(np.count_nonzero(person))
             t0 = time.perf_counter()
             base = baseline_silhouette(image, bg, config, k, log10_delta=deltas[k])
             t1 = time.perf_counter()
@@ -210,6 +226,14 @@ def evaluate_sequence(
         stages={s: c.scores() for s, c in counts.items()},
         shadows={s: c.rates() for s, c in shadow_counts.items()},
         seconds_per_view_frame={s: t / views for s, t in timing.items()},
+        plates=plates,
+        unknown={
+            cam: (
+                0.0 if backgrounds[cam].unknown is None else float(backgrounds[cam].unknown.mean()),
+                inside / max(total, 1),
+            )
+            for cam, (inside, total) in person_in_unknown.items()
+        },
     )
 
 

@@ -3,7 +3,8 @@
 :func:`silhouette_report` scores every stage and peer on the studio's S2-like clips
 (:mod:`humantrack.jobs.silhouette_scores`) and writes the table as CSV and Markdown;
 :func:`silhouettes_of_video` runs the improved chain on a real video that has no background
-plates (the background is the sequence's temporal median).
+plates (the background is estimated from the video itself:
+:mod:`~humantrack.silhouette.plate_free`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,11 @@ from humantrack.pipeline.stages import SilhouetteStage, sequence_backgrounds, se
 from humantrack.record.rerun_sink import RerunSink
 from humantrack.silhouette.chain import ViewBackground, improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
+from humantrack.silhouette.plate_free import (
+    PlateFreeBackground,
+    background_without_plates,
+    sample_indices,
+)
 
 __all__ = [
     "bundled_video",
@@ -64,18 +70,22 @@ def read_video(path: str | Path, stop: int | None = None) -> Iterator[np.ndarray
 
 @dataclass(frozen=True)
 class VideoSilhouettes:
-    """Improved silhouettes of a real video: (T, H, W) bool masks and the background used."""
+    """Improved silhouettes of a real video: (T, H, W) bool masks, the background used and
+    what its estimate did (:class:`~humantrack.silhouette.plate_free.PlateFreeBackground`,
+    whose ``unknown`` mask flags the pixels never seen uncovered)."""
 
     masks: np.ndarray
     background: ViewBackground
+    estimate: PlateFreeBackground | None = None
 
 
 def silhouettes_of_video(
     path: str | Path,
     config: SilhouetteConfig | None = None,
     max_frames: int | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> VideoSilhouettes:
-    """Run the improved chain on a video without plates (temporal-median background).
+    """Run the improved chain on a video without plates (``config.background.without_plates``).
 
     Parameters
     ----------
@@ -83,6 +93,9 @@ def silhouettes_of_video(
         Any video OpenCV decodes.
     config : SilhouetteConfig, optional
     max_frames : int, optional
+    progress : callable, optional
+        ``progress(label, done, total)`` while the background is estimated
+        (``"background"``) and while the frames are segmented (``"silhouettes"``).
 
     Returns
     -------
@@ -92,10 +105,17 @@ def silhouettes_of_video(
     frames = list(read_video(path, max_frames))
     if not frames:
         raise InputError("the video has no frames", path=path)
-    step = max(len(frames) // max(config.background.median_frames, 1), 1)
-    background = ViewBackground.from_sequence(iter(frames), config, step=step)
-    masks = np.stack([improved_silhouette(f, background, config).silhouette for f in frames])
-    return VideoSilhouettes(masks, background)
+    indices = sample_indices(len(frames), config.background)
+    estimate = background_without_plates(
+        np.stack([frames[i] for i in indices]), config, progress=progress
+    )
+    background = estimate.view()
+    masks = np.empty((len(frames), *frames[0].shape[:2]), dtype=bool)
+    for t, frame in enumerate(frames):
+        masks[t] = improved_silhouette(frame, background, config).silhouette
+        if progress is not None:
+            progress("silhouettes", t + 1, len(frames))
+    return VideoSilhouettes(masks, background, estimate)
 
 
 def scores_table(results: Sequence[ClipScores]) -> pd.DataFrame:

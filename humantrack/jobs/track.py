@@ -289,7 +289,7 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
     checkpoint and the recording; returns the recording's path (None when not recording)."""
     seq, n, out_cfg = inputs.sequence, inputs.n_frames, config.output
     names = list(seq.camera_names)
-    backgrounds = sequence_backgrounds(seq, config.silhouette, log=log.info)
+    backgrounds = sequence_backgrounds(seq, config.silhouette, log=log.info, progress=progress)
     deltas = _baseline_deltas(seq, config, backgrounds)
     silhouettes = SilhouetteStage(
         backgrounds, config.silhouette, names, deltas, (config.run.silhouettes,)

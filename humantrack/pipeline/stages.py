@@ -21,6 +21,11 @@ from humantrack.pipeline.runner import FramePacket
 from humantrack.render.rasterize import RING_POINTS, block_downsample, render_labels
 from humantrack.silhouette.chain import ViewBackground, baseline_silhouette, improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
+from humantrack.silhouette.plate_free import (
+    background_without_plates,
+    gather_frames,
+    sample_indices,
+)
 from humantrack.tracking.tracker import BodyTracker
 
 __all__ = [
@@ -148,20 +153,55 @@ class ModelOverlapStage:
 
 
 def sequence_backgrounds(
-    sequence: SequenceFolder, config: SilhouetteConfig, log=None
+    sequence: SequenceFolder,
+    config: SilhouetteConfig,
+    log: Callable[[str], None] | None = None,
+    *,
+    plates: bool = True,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> dict[str, ViewBackground]:
-    """A background per camera: from its plates, else the temporal median of the sequence."""
+    """A background per camera: from its plates, else from the sequence's own frames.
+
+    Without plates (or with ``plates=False``, which ignores them, to measure the plate-free
+    chain where plates exist) the background is ``config.background.without_plates`` of the
+    frames at :func:`~humantrack.silhouette.plate_free.sample_indices`
+    (:mod:`humantrack.silhouette.plate_free`); its ``unknown`` mask, the pixels the person
+    never uncovered, is on the returned :class:`ViewBackground`.
+
+    Parameters
+    ----------
+    sequence : Sequence
+    config : SilhouetteConfig
+    log : callable, optional
+        Hears one line per camera: which background it got, and for a plate-free one what
+        the estimate did (unknown share included).
+    plates : bool
+        Use the plates where there are some (default).
+    progress : callable, optional
+        ``progress(label, done, total)`` while a plate-free background is estimated, labelled
+        ``"background <camera>"``.
+
+    Returns
+    -------
+    dict of camera name to ViewBackground
+    """
     out = {}
     for cam in sequence.camera_names:
-        plates = sequence.background(cam)
-        if plates is not None and plates.n_frames > 0:
-            out[cam] = ViewBackground.from_plates((img for _, img in plates.frames()), config)
-        else:
+        source = sequence.background(cam) if plates else None
+        if source is not None and source.n_frames > 0:
+            out[cam] = ViewBackground.from_plates((img for _, img in source.frames()), config)
             if log is not None:
-                log(f"camera {cam}: no background plates; using the temporal median of the frames")
-            step = max(sequence.n_frames // max(config.background.median_frames, 1), 1)
-            frames = (f.images[cam] for f in sequence.frames())
-            out[cam] = ViewBackground.from_sequence(frames, config, step=step)
+                log(f"camera {cam}: background from {source.n_frames} background plates")
+            continue
+        indices = sample_indices(sequence.n_frames, config.background)
+        frames = gather_frames((img for _, img in sequence.sources[cam].frames()), indices)
+        estimate = background_without_plates(
+            frames, config, progress=progress, label=f"background {cam}"
+        )
+        if log is not None:
+            why = "no background plates" if plates else "plates ignored"
+            log(f"camera {cam}: {why}; {estimate.summary()}")
+        out[cam] = estimate.view()
     return out
 
 
@@ -170,7 +210,9 @@ class SilhouetteStage:
 
     Reads ``packet.images``; adds ``silhouettes``: camera name to a dict with ``baseline``,
     ``eq5``, ``shadow``, ``shadow_free`` and ``improved`` (H, W) bool masks and ``contours``
-    (the level set's polylines). With ``gt_masks`` in the packet it adds
+    (the level set's polylines), and ``unknown`` (H, W) bool where the camera's background is
+    not known (a plate-free background's pixels the person never uncovered; only then). With
+    ``gt_masks`` in the packet it adds
     ``scalars["F/<stage>/<cam>"]``, the F-measure of each stage.
 
     Parameters
@@ -223,6 +265,8 @@ class SilhouetteStage:
                     "improved": imp.silhouette,
                     "contours": imp.levelset.contours,
                 }
+            if bg.unknown is not None:
+                masks["unknown"] = bg.unknown
             if cam in truth:
                 for stage in ("baseline", "eq5", "shadow_free", "improved"):
                     if stage in masks:

@@ -62,7 +62,7 @@ __all__ = [
 ]
 
 #: Values of :attr:`BackgroundModel.source`.
-SOURCES = ("plates", "temporal median")
+SOURCES = ("plates", "temporal median", "masked median")
 #: sigma = 1.4826 MAD for Gaussian data (1 / Phi^-1(3/4)).
 MAD_TO_SIGMA = 1.4826
 #: Rows of frames processed at once by :func:`median_background` (bounds its scratch memory).
@@ -86,7 +86,8 @@ class BackgroundModel:
     variances : (K, H, W, 3) ndarray of float32
         Component variances (levels squared), all > 0.
     source : str
-        ``"plates"`` (from background captures) or ``"temporal median"`` (from the sequence).
+        ``"plates"`` (from background captures), ``"temporal median"`` or ``"masked median"``
+        (from the sequence; :mod:`humantrack.silhouette.plate_free`).
     precisions : (K, H, W, 3) ndarray of float32
         Derived: ``1 / variances``, precomputed for the density kernel.
     log_norms : (K, H, W) ndarray of float32

@@ -37,6 +37,7 @@ from humantrack.silhouette.background import (
 )
 from humantrack.silhouette.cleanup import cleanup
 from humantrack.silhouette.config import FEATURES, SilhouetteConfig
+from humantrack.silhouette.exposure import apply_gains, exposure_gains
 from humantrack.silhouette.levelset import LevelSetResult, reach, refine
 from humantrack.silhouette.shadow import hsv_of, shadow_mask_hsv
 
@@ -45,6 +46,7 @@ __all__ = [
     "BaselineResult",
     "ImprovedResult",
     "level_set_feature",
+    "exposure_normalised",
     "baseline_silhouette",
     "improved_silhouette",
     "refine_by_region",
@@ -63,16 +65,23 @@ class ViewBackground:
         The model's mean image: B of the shadow test (eq. 6).
     mean_hsv : (H, W, 3) uint8 ndarray
         ``mean_rgb`` in OpenCV 8-bit HSV.
+    unknown : (H, W) bool ndarray, optional
+        Pixels where the empty scene was never seen (a plate-free background,
+        :mod:`~humantrack.silhouette.plate_free`): the model there is not an estimate of the
+        background, and the silhouettes there are flagged, not trusted.
     """
 
     model: BackgroundModel
     mean_rgb: np.ndarray
     mean_hsv: np.ndarray
+    unknown: np.ndarray | None = None
 
     @classmethod
-    def from_model(cls, model: BackgroundModel) -> ViewBackground:
+    def from_model(
+        cls, model: BackgroundModel, unknown: np.ndarray | None = None
+    ) -> ViewBackground:
         mean = background_mean_image(model)
-        return cls(model, mean, hsv_of(mean))
+        return cls(model, mean, hsv_of(mean), unknown)
 
     @classmethod
     def from_plates(cls, plates: Iterable[np.ndarray], config: SilhouetteConfig) -> ViewBackground:
@@ -143,6 +152,19 @@ def level_set_feature(image: np.ndarray, background: ViewBackground, kind: str) 
     return 255.0 * np.sqrt(dr * dr + dg * dg) * 3.0 + bright
 
 
+def exposure_normalised(
+    image: np.ndarray, background: ViewBackground, config: SilhouetteConfig
+) -> np.ndarray:
+    """``image`` divided by its per-channel gain against the background mean, when
+    ``config.background.normalise_exposure`` (else ``image``); unknown pixels are not used to
+    measure the gain (:func:`~humantrack.silhouette.exposure.exposure_gains`)."""
+    if not config.background.normalise_exposure:
+        return image
+    sigma = np.sqrt(background.model.variances.mean(axis=0))
+    valid = None if background.unknown is None else ~background.unknown
+    return apply_gains(image, exposure_gains(image, background.mean_rgb, sigma, valid))
+
+
 def _delta_for(config: SilhouetteConfig, camera_index: int) -> float:
     value = config.background.log10_delta_baseline
     if isinstance(value, tuple | list):
@@ -164,7 +186,7 @@ def baseline_silhouette(
     Parameters
     ----------
     image : (H, W, 3) uint8 ndarray
-        RGB frame.
+        RGB frame; first brought to the background's exposure by :func:`exposure_normalised`.
     background : ViewBackground
     config : SilhouetteConfig
     camera_index : int
@@ -178,6 +200,7 @@ def baseline_silhouette(
     BaselineResult
     """
     delta = _delta_for(config, camera_index) if log10_delta is None else float(log10_delta)
+    image = exposure_normalised(image, background, config)
     fg = foreground(image, background.model, delta)
     return BaselineResult(fg, cleanup(fg, config.cleanup))
 
@@ -193,7 +216,7 @@ def improved_silhouette(
     Parameters
     ----------
     image : (H, W, 3) uint8 ndarray
-        RGB frame.
+        RGB frame; first brought to the background's exposure by :func:`exposure_normalised`.
     background : ViewBackground
     config : SilhouetteConfig
     callback : callable, optional
@@ -203,6 +226,7 @@ def improved_silhouette(
     -------
     ImprovedResult
     """
+    image = exposure_normalised(image, background, config)
     fg = foreground(image, background.model, config.background.log10_delta_improved)
     shadow = shadow_mask_hsv(hsv_of(image), background.mean_hsv, fg, config.shadow)
     start = cleanup(fg & ~shadow, config.cleanup)

@@ -27,6 +27,7 @@ from humantrack.settings import setting
 
 __all__ = [
     "ENERGIES",
+    "WITHOUT_PLATES",
     "FEATURES",
     "BackgroundConfig",
     "ShadowConfig",
@@ -35,6 +36,8 @@ __all__ = [
     "SilhouetteConfig",
 ]
 
+#: Backgrounds of a camera without plates (:attr:`BackgroundConfig.without_plates`).
+WITHOUT_PLATES = ("masked median", "temporal median")
 #: The level set's energies (:attr:`LevelSetConfig.energy`).
 ENERGIES = ("mean_separation", "chan_vese")
 #: The images the level set can separate (:attr:`LevelSetConfig.feature`).
@@ -63,6 +66,22 @@ class BackgroundConfig:
         log10 of delta for the improved chain: 0 (delta = 1, "omitted" as in the paper).
     median_frames : int
         Frames used for a temporal-median background when a sequence has no plates.
+    without_plates : str
+        The background of a camera without plates (see :mod:`humantrack.silhouette.plate_free`):
+        ``"masked median"`` (the median of the frames with the person left out, which stays
+        clean while the person stands still; pixels never uncovered are reported unknown) or
+        ``"temporal median"`` (the plain median of ``median_frames`` frames, for comparison).
+    plate_free_frames : int
+        Frames, spread evenly over the whole sequence, that the masked median is taken over.
+    plate_free_rounds : int
+        Rounds of leaving out the foreground and taking the median again (0: only the
+        relabelling of the pixels the person covered most of the time).
+    plate_free_margin : int
+        Pixels the left-out foreground is grown by (its blurred edge and its shadow's).
+    normalise_exposure : bool
+        Divide every frame by its per-channel gain against the background (median ratio on the
+        pixels the background explains, :mod:`humantrack.silhouette.exposure`) before the
+        foreground test of eq. 5.
     """
 
     components: int = setting(1, low=1)
@@ -70,6 +89,11 @@ class BackgroundConfig:
     log10_delta_baseline: float | tuple[float, ...] = setting((80.0, 60.0, 30.0, 80.0))
     log10_delta_improved: float = setting(0.0)
     median_frames: int = setting(50, low=1)
+    without_plates: str = setting("masked median", choices=WITHOUT_PLATES)
+    plate_free_frames: int = setting(100, low=1)
+    plate_free_rounds: int = setting(1, low=0)
+    plate_free_margin: int = setting(2, low=0)
+    normalise_exposure: bool = setting(True)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,286 @@
+"""Numba kernels of the plate-free background (:mod:`humantrack.silhouette.plate_free`).
+
+Two per-pixel estimators over a stack of S sampled frames:
+
+``_masked_median``
+    Per pixel and channel, the median and the median absolute deviation (Rousseeuw and Croux,
+    JASA 1993) of the *lit group* of the frames kept at the pixel. The lit group drops kept
+    samples darker than ``epsilon`` times the brightness that at least ``support`` of them
+    reach: a cast shadow only darkens what it falls on (Cucchiara et al., IEEE TPAMI 2003), so
+    where a still person's shadow covers a pixel in most frames the median of the lit group is
+    the unshadowed floor. ``epsilon = 0`` keeps every kept sample (the plain masked median).
+``_relabel``
+    Where the person covered a pixel in most frames its median is the person. The background
+    behind a person continues the background around them (the spatial-continuity argument of
+    background initialisation by block selection: Reddy, Sanderson and Lovell, "A low-complexity
+    algorithm for static background estimation from cluttered image sequences in surveillance
+    contexts", EURASIP JIVP 2011). For each candidate pixel the kernel takes reference colours
+    from the certain background along 16 rays; a colour's distance to them is the median over
+    the rays of its smallest difference (8-bit levels, largest channel) to a reference of the
+    ray, so a colour must continue the background in most directions, not in one. The kernel
+    keeps the samples within ``tau`` of the references, and of those the lit group.
+``_reference_distances``
+    Measures ``tau``: the same distance for samples of known background.
+
+Brightness is the largest channel (the V of HSV). The kernels trust their inputs: the wrappers
+check shapes and dtypes and allocate the outputs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from humantrack._jit import kernel
+
+#: Directions of the rays along which reference colours are taken (equally spaced angles).
+N_RAYS = 16
+#: Reference pixels taken per ray: the first certain pixels met, in order.
+REFS_PER_RAY = 4
+#: Unit steps (dx, dy) of the rays.
+RAY_STEPS = np.array(
+    [(math.cos(a), math.sin(a)) for a in np.linspace(0.0, 2.0 * math.pi, N_RAYS, endpoint=False)]
+)
+
+
+@kernel()
+def _median_sorted(values: np.ndarray, n: int) -> float:
+    """Median of the first n entries of ``values``, sorted in place (n >= 1)."""
+    values[:n].sort()
+    half = n // 2
+    if n % 2:
+        return values[half]
+    return 0.5 * (values[half - 1] + values[half])
+
+
+@kernel()
+def _lit_group(
+    stack: np.ndarray, r: int, c: int, keep: np.ndarray, epsilon: float, support: float, work
+) -> int:
+    """Drop from ``keep`` the samples darker than ``epsilon`` times the brightness that
+    ``max(2, ceil(support n))`` kept samples reach (all of them when fewer are kept); return
+    the number left. ``work`` is scratch of length S."""
+    n = 0
+    for t in range(stack.shape[0]):
+        if keep[t]:
+            work[n] = max(stack[t, r, c, 0], stack[t, r, c, 1], stack[t, r, c, 2])
+            n += 1
+    if n == 0 or epsilon <= 0.0:
+        return n
+    need = min(max(2, int(math.ceil(support * n))), n)
+    work[:n].sort()
+    floor = epsilon * work[n - need]
+    left = 0
+    for t in range(stack.shape[0]):
+        if keep[t]:
+            if max(stack[t, r, c, 0], stack[t, r, c, 1], stack[t, r, c, 2]) < floor:
+                keep[t] = False
+            else:
+                left += 1
+    return left
+
+
+@kernel()
+def _median_mad(
+    stack: np.ndarray, r: int, c: int, keep: np.ndarray, n: int, work, medians, mads
+) -> None:
+    """Per channel, median and MAD of the n kept samples of pixel (r, c), written."""
+    for ch in range(3):
+        k = 0
+        for t in range(stack.shape[0]):
+            if keep[t]:
+                work[k] = stack[t, r, c, ch]
+                k += 1
+        med = _median_sorted(work, n)
+        for i in range(n):
+            work[i] = abs(work[i] - med)
+        medians[r, c, ch] = med
+        mads[r, c, ch] = _median_sorted(work, n)
+
+
+@kernel(parallel=True)
+def _masked_median(
+    stack: np.ndarray,
+    keep: np.ndarray,
+    epsilon: float,
+    support: float,
+    medians: np.ndarray,
+    mads: np.ndarray,
+    counts: np.ndarray,
+) -> None:
+    """Median and MAD over the lit group of the kept frames, every pixel and channel.
+
+    stack (S, H, W, 3) uint8; keep (S, H, W) bool; epsilon and support as in the module notes
+    (epsilon = 0: every kept frame); medians and mads (H, W, 3) float32 and counts (H, W) int32,
+    written. ``counts[r, c]`` is the number of frames kept at the pixel (before the lit group);
+    where it is 0 the medians and mads are NaN. The median of n values is the middle sorted
+    value, or the mean of the two middle ones for even n (NumPy's). Parallel over rows.
+    """
+    n_frames, height, width = stack.shape[0], stack.shape[1], stack.shape[2]
+    for r in nb.prange(height):
+        work = np.empty(n_frames, dtype=np.float64)
+        mine = np.empty(n_frames, dtype=np.bool_)
+        for c in range(width):
+            n = 0
+            for t in range(n_frames):
+                mine[t] = keep[t, r, c]
+                if mine[t]:
+                    n += 1
+            counts[r, c] = n
+            if n == 0:
+                for ch in range(3):
+                    medians[r, c, ch] = np.nan
+                    mads[r, c, ch] = np.nan
+                continue
+            left = _lit_group(stack, r, c, mine, epsilon, support, work)
+            _median_mad(stack, r, c, mine, left, work, medians, mads)
+
+
+@kernel()
+def _ray_references(
+    r: int,
+    c: int,
+    certain: np.ndarray,
+    colours: np.ndarray,
+    start: float,
+    out: np.ndarray,
+    counts: np.ndarray,
+) -> int:
+    """Colours of the first REFS_PER_RAY certain pixels on each ray from (r, c), starting
+    ``start`` pixels out (positions rounded to the nearest pixel), written to ``out``
+    (N_RAYS, REFS_PER_RAY, 3) with ``counts[d]`` references on ray d; the number of rays with at
+    least one reference is returned."""
+    height, width = certain.shape
+    rays = 0
+    for d in range(N_RAYS):
+        dx, dy = RAY_STEPS[d, 0], RAY_STEPS[d, 1]
+        taken = 0
+        s = start
+        while taken < REFS_PER_RAY:
+            rr = int(math.floor(r + s * dy + 0.5))
+            cc = int(math.floor(c + s * dx + 0.5))
+            if rr < 0 or cc < 0 or rr >= height or cc >= width:
+                break
+            if certain[rr, cc] and (rr != r or cc != c):
+                for ch in range(3):
+                    out[d, taken, ch] = colours[rr, cc, ch]
+                taken += 1
+            s += 1.0
+        counts[d] = taken
+        if taken:
+            rays += 1
+    return rays
+
+
+@kernel()
+def _distance(value: np.ndarray, refs: np.ndarray, counts: np.ndarray, work: np.ndarray) -> float:
+    """Median over the rays with references of the smallest largest-channel difference between
+    ``value`` (3,) and the ray's references; inf without references. ``work`` is scratch
+    (N_RAYS,)."""
+    n = 0
+    for d in range(N_RAYS):
+        if counts[d] == 0:
+            continue
+        best = np.inf
+        for i in range(counts[d]):
+            diff = 0.0
+            for ch in range(3):
+                diff = max(diff, abs(value[ch] - refs[d, i, ch]))
+            best = min(best, diff)
+        work[n] = best
+        n += 1
+    if n == 0:
+        return np.inf
+    return _median_sorted(work, n)
+
+
+@kernel(parallel=True)
+def _reference_distances(
+    stack: np.ndarray,
+    measured: np.ndarray,
+    certain: np.ndarray,
+    colours: np.ndarray,
+    start: float,
+    every: int,
+    out: np.ndarray,
+) -> None:
+    """For every ``every``-th pixel of ``measured`` (in row-major order), the distance of one of
+    its samples (frame ``(r + c) % S``) to its ray references (``colours`` at ``certain``
+    pixels) taken from ``start`` pixels out: what a background sample scores when its
+    surroundings are that far away. out (H, W) float64, NaN elsewhere. Parallel over rows."""
+    n_frames, height, width = stack.shape[0], stack.shape[1], stack.shape[2]
+    for r in nb.prange(height):
+        refs = np.empty((N_RAYS, REFS_PER_RAY, 3))
+        counts = np.empty(N_RAYS, dtype=np.int64)
+        rays = np.empty(N_RAYS)
+        value = np.empty(3)
+        for c in range(width):
+            out[r, c] = np.nan
+            if not measured[r, c] or (r * width + c) % every:
+                continue
+            if _ray_references(r, c, certain, colours, start, refs, counts) == 0:
+                continue
+            t = (r + c) % n_frames
+            for ch in range(3):
+                value[ch] = stack[t, r, c, ch]
+            out[r, c] = _distance(value, refs, counts, rays)
+
+
+@kernel(parallel=True)
+def _relabel(
+    stack: np.ndarray,
+    candidates: np.ndarray,
+    certain: np.ndarray,
+    medians: np.ndarray,
+    tau: float,
+    epsilon: float,
+    support: float,
+    out_medians: np.ndarray,
+    out_mads: np.ndarray,
+    passed: np.ndarray,
+    median_distance: np.ndarray,
+) -> None:
+    """The samples of every candidate pixel that continue the certain background around it.
+
+    stack (S, H, W, 3) uint8; candidates and certain (H, W) bool; medians (H, W, 3) float64
+    (the plain temporal median: reference colours are read from it at certain pixels, from 1
+    pixel out); tau, epsilon, support floats. Written at candidate pixels (-1 or NaN elsewhere):
+    ``median_distance`` (H, W) float64, the median's own distance to the references;
+    ``passed`` (H, W) int32, the number of samples within ``tau``; ``out_medians`` and
+    ``out_mads`` (H, W, 3) float32, median and MAD of the lit group of the passing samples (NaN
+    where none passed). Parallel over rows.
+    """
+    n_frames, height, width = stack.shape[0], stack.shape[1], stack.shape[2]
+    for r in nb.prange(height):
+        refs = np.empty((N_RAYS, REFS_PER_RAY, 3))
+        counts = np.empty(N_RAYS, dtype=np.int64)
+        rays = np.empty(N_RAYS)
+        value = np.empty(3)
+        work = np.empty(n_frames, dtype=np.float64)
+        keep = np.empty(n_frames, dtype=np.bool_)
+        for c in range(width):
+            passed[r, c] = -1
+            median_distance[r, c] = np.nan
+            for ch in range(3):
+                out_medians[r, c, ch] = np.nan
+                out_mads[r, c, ch] = np.nan
+            if not candidates[r, c]:
+                continue
+            _ray_references(r, c, certain, medians, 1.0, refs, counts)
+            for ch in range(3):
+                value[ch] = medians[r, c, ch]
+            median_distance[r, c] = _distance(value, refs, counts, rays)
+            n = 0
+            for t in range(n_frames):
+                for ch in range(3):
+                    value[ch] = stack[t, r, c, ch]
+                keep[t] = _distance(value, refs, counts, rays) <= tau
+                if keep[t]:
+                    n += 1
+            passed[r, c] = n
+            if n == 0:
+                continue
+            left = _lit_group(stack, r, c, keep, epsilon, support, work)
+            _median_mad(stack, r, c, keep, left, work, out_medians, out_mads)

@@ -1,0 +1,354 @@
+"""The plate-free background: kernels vs py_func and NumPy, a still person, exposure, studio F."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from humantrack.errors import InputError
+from humantrack.silhouette import _plate_free_kernels as K
+from humantrack.silhouette.background import median_background
+from humantrack.silhouette.chain import improved_silhouette
+from humantrack.silhouette.config import BackgroundConfig, SilhouetteConfig
+from humantrack.silhouette.exposure import apply_gains, exposure_gains
+from humantrack.silhouette.plate_free import (
+    LIT_SUPPORT,
+    background_without_plates,
+    gather_frames,
+    masked_median,
+    plate_free_background,
+    sample_indices,
+)
+
+# ---------------------------------------------------------------------------------------------
+# NumPy references, written without the kernels' helpers
+# ---------------------------------------------------------------------------------------------
+
+
+def lit_reference(values: np.ndarray, epsilon: float, support: float) -> np.ndarray:
+    """Rows of ``values`` (n, 3) not darker than epsilon x the brightness max(2, ceil(support
+    n)) of them reach."""
+    n = len(values)
+    if n == 0 or epsilon <= 0:
+        return values
+    v = values.max(axis=1)
+    need = min(max(2, math.ceil(support * n)), n)
+    return values[v >= epsilon * np.sort(v)[n - need]]
+
+
+def masked_median_reference(stack, keep, epsilon, support=LIT_SUPPORT):
+    _, h, w, _ = stack.shape
+    med = np.full((h, w, 3), np.nan)
+    mad = np.full((h, w, 3), np.nan)
+    for r in range(h):
+        for c in range(w):
+            vals = stack[keep[:, r, c], r, c].astype(np.float64)
+            if len(vals):
+                vals = lit_reference(vals, epsilon, support)
+                med[r, c] = np.median(vals, axis=0)
+                mad[r, c] = np.median(np.abs(vals - med[r, c]), axis=0)
+    return med, mad, keep.sum(axis=0)
+
+
+def ray_refs_reference(r, c, certain, colours, start):
+    """Per ray (16, equally spaced), the colours of its first 4 certain pixels."""
+    h, w = certain.shape
+    rays = []
+    for a in np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False):
+        refs, s = [], start
+        while len(refs) < 4:
+            rr = int(np.floor(r + s * math.sin(a) + 0.5))
+            cc = int(np.floor(c + s * math.cos(a) + 0.5))
+            if not (0 <= rr < h and 0 <= cc < w):
+                break
+            if certain[rr, cc] and (rr, cc) != (r, c):
+                refs.append(colours[rr, cc])
+            s += 1.0
+        if refs:
+            rays.append(np.array(refs))
+    return rays
+
+
+def nearest(value, rays):
+    """Median over rays of the smallest largest-channel difference to the ray's colours."""
+    if not rays:
+        return np.inf
+    return float(np.median([np.abs(refs - value).max(axis=1).min() for refs in rays]))
+
+
+def relabel_reference(stack, candidates, certain, medians, tau, epsilon):
+    _, h, w, _ = stack.shape
+    new = np.full((h, w, 3), np.nan)
+    passed = np.full((h, w), -1)
+    dist = np.full((h, w), np.nan)
+    for r, c in zip(*np.nonzero(candidates), strict=True):
+        rays = ray_refs_reference(r, c, certain, medians, 1.0)
+        dist[r, c] = nearest(medians[r, c], rays)
+        ok = np.array([nearest(v, rays) <= tau for v in stack[:, r, c].astype(np.float64)])
+        passed[r, c] = ok.sum()
+        if ok.any():
+            vals = lit_reference(stack[ok, r, c].astype(np.float64), epsilon, LIT_SUPPORT)
+            new[r, c] = np.median(vals, axis=0)
+    return new, passed, dist
+
+
+# ---------------------------------------------------------------------------------------------
+# Kernels
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("epsilon", [0.0, 0.95])
+def test_masked_median_kernel_matches_py_func_and_numpy(rng, epsilon):
+    stack = rng.integers(0, 256, (9, 5, 6, 3), dtype=np.uint8)
+    stack[:4, 0, 0] = 200  # a lit group of 4 over 5 darker samples
+    stack[4:, 0, 0] = 120
+    keep = rng.random((9, 5, 6)) < 0.7
+    keep[:, 0, 0] = True
+    keep[:, 1, 1] = False  # nothing kept: NaN
+    want = masked_median_reference(stack, keep, epsilon)
+    got = masked_median(stack, keep, epsilon)
+    outs = [np.empty((5, 6, 3), np.float32), np.empty((5, 6, 3), np.float32)]
+    outs.append(np.empty((5, 6), np.int32))
+    K._masked_median.py_func(stack, keep, epsilon, LIT_SUPPORT, *outs)
+    for a, b, c in zip(got, outs, want, strict=True):
+        np.testing.assert_allclose(a, b, equal_nan=True)
+        np.testing.assert_allclose(a, c, equal_nan=True)
+    assert np.isnan(got[0][1, 1]).all() and got[2][1, 1] == 0
+    assert got[0][0, 0, 0] == (200 if epsilon else 120)
+
+
+def test_masked_median_keeping_everything_is_the_median_background(rng):
+    stack = rng.integers(0, 256, (7, 4, 5, 3), dtype=np.uint8)
+    med, mad, counts = masked_median(stack, np.ones((7, 4, 5), bool))
+    model = median_background(stack, BackgroundConfig(min_variance=1e-6))
+    np.testing.assert_allclose(med, model.means[0])
+    np.testing.assert_allclose(np.maximum((1.4826 * mad) ** 2, 1e-6), model.variances[0], 1e-5)
+    assert (counts == 7).all()
+
+
+def test_relabel_kernel_matches_py_func_and_numpy(rng):
+    s, h, w = 8, 14, 16
+    stack = rng.integers(90, 110, (s, h, w, 3), dtype=np.uint8)
+    stack[:5, 5:9, 6:10] = rng.integers(200, 230, (5, 4, 4, 3))  # the "person" in 5 of 8
+    stack[5, 9, 5:11] = 60  # a shadow in one of the frames without the person
+    medians = np.median(stack, axis=0)
+    candidates = np.zeros((h, w), bool)
+    candidates[4:10, 5:11] = True
+    certain = ~candidates
+    args = (stack, candidates, certain, medians, 12.0, 0.95, LIT_SUPPORT)
+
+    def run(fn):
+        outs = (np.empty((h, w, 3), np.float32), np.empty((h, w, 3), np.float32))
+        outs += (np.empty((h, w), np.int32), np.empty((h, w), np.float64))
+        fn(*args, *outs)
+        return outs
+
+    fast, slow = run(K._relabel), run(K._relabel.py_func)
+    for a, b in zip(fast, slow, strict=True):
+        np.testing.assert_allclose(a, b, equal_nan=True)
+    new, passed, dist = relabel_reference(stack, candidates, certain, medians, 12.0, 0.95)
+    np.testing.assert_allclose(fast[0], new, equal_nan=True)
+    np.testing.assert_array_equal(fast[2], passed)
+    np.testing.assert_allclose(fast[3], dist, equal_nan=True)
+    # Inside the person the median is the person (far from every reference) and exactly the
+    # 3 frames without them pass.
+    assert (dist[5:9, 6:10] > 12).all() and (passed[5:9, 6:10] == 3).all()
+    assert (passed[~candidates] == -1).all()
+
+
+def test_reference_distances_kernel_matches_py_func(rng):
+    stack = rng.integers(0, 256, (4, 9, 11, 3), dtype=np.uint8)
+    certain = rng.random((9, 11)) < 0.8
+    colours = np.median(stack, axis=0)
+    measured = certain & (rng.random((9, 11)) < 0.7)
+    fast, slow = np.empty((9, 11)), np.empty((9, 11))
+    K._reference_distances(stack, measured, certain, colours, 2.0, 3, fast)
+    K._reference_distances.py_func(stack, measured, certain, colours, 2.0, 3, slow)
+    np.testing.assert_allclose(fast, slow, equal_nan=True)
+    assert np.isnan(fast[~measured]).all()
+    r, c = next((r, c) for r, c in zip(*np.nonzero(measured), strict=True) if (r * 11 + c) % 3 == 0)
+    refs = ray_refs_reference(r, c, certain, colours, 2.0)
+    assert fast[r, c] == pytest.approx(nearest(stack[(r + c) % 4, r, c].astype(float), refs))
+
+
+# ---------------------------------------------------------------------------------------------
+# A still person on a synthetic scene
+# ---------------------------------------------------------------------------------------------
+
+H, W, S = 64, 96, 24
+STILL = (slice(18, 50), slice(30, 46))  # where the person stands in most frames
+AWAY = (slice(18, 50), slice(44, 60))  # where they step to, overlapping STILL by 2 columns
+NEVER = (slice(18, 50), slice(44, 46))  # covered in every frame
+UNCOVERED = (slice(18, 50), slice(30, 44))  # STILL without the overlap: seen in the away frames
+
+
+def scene(rng, away=range(16, 20), gain_from=None, gain=1.0):
+    """A static background (a wall over a floor, gentle shading, a door edge and a fixed fine
+    texture), a person-coloured rectangle at STILL except in the ``away`` frames (then at AWAY),
+    Gaussian noise of sigma 2; frames from ``gain_from`` on multiplied by ``gain``."""
+    yy, xx = np.mgrid[0:H, 0:W].astype(np.float64)
+    wall = np.stack([150 + 0.2 * xx, 145 + 0.1 * yy, 130 + 0 * xx], axis=-1)
+    floor = np.stack([110 + 0.3 * yy, 100 + 0 * xx, 90 + 0.1 * xx], axis=-1)
+    background = np.where((yy < 40)[..., None], wall, floor)
+    background[:, 70:] -= 25.0  # a door
+    background += rng.uniform(-3.0, 3.0, (H, W, 1))  # fixed texture, the same in every frame
+    frames, truth = [], []
+    for t in range(S):
+        img = background.copy()
+        mask = np.zeros((H, W), bool)
+        mask[AWAY if t in away else STILL] = True
+        img[mask] = (200, 40, 30)
+        img = img + rng.normal(0.0, 2.0, img.shape)
+        if gain_from is not None and t >= gain_from:
+            img = img * gain
+        frames.append(np.clip(np.rint(img), 0, 255).astype(np.uint8))
+        truth.append(mask)
+    return np.stack(frames), np.stack(truth), background
+
+
+def test_still_person_is_left_out_and_the_never_uncovered_pixels_are_unknown(rng):
+    frames, truth, background = scene(rng)
+    config = SilhouetteConfig()
+    plain = median_background(frames, config.background)
+    # The plain median is the person where they stand most of the time.
+    assert np.abs(plain.means[0][UNCOVERED] - (200, 40, 30)).max() < 8
+    got = plate_free_background(frames, config)
+    err = np.abs(got.model.means[0] - background).max(axis=2)
+    known = ~got.unknown
+    assert got.model.source == "masked median" and got.frames == S
+    assert err[UNCOVERED].max() < 10 and err[known].max() < 10
+    assert got.unknown[NEVER].all()  # the person never uncovers it: reported, not guessed
+    assert got.unknown[UNCOVERED].mean() < 0.01  # a pixel or two with no sample passing
+    assert got.unknown.sum() < 1.5 * truth.all(axis=0).sum()
+    assert got.relabelled[UNCOVERED].mean() > 0.99
+    # The improved chain on that background finds the still person whole (unknown aside).
+    view = got.view()
+    sil = improved_silhouette(frames[3], view, config).silhouette
+    assert sil[UNCOVERED].mean() > 0.95 and (sil & ~truth[3] & known).sum() < 20
+
+
+def test_explained_masks_replace_the_chain_in_the_leave_out(rng):
+    frames, truth, background = scene(rng)
+    got = plate_free_background(frames, SilhouetteConfig(), explained=truth)
+    # Unknown: within the margin (2) of the person in every frame, and the pixel or two the
+    # relabelling found no background for.
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+    always = np.logical_and.reduce([cv2.dilate(m.view(np.uint8), disk) > 0 for m in truth])
+    assert (got.unknown >= always).all() and (got.unknown & ~always).sum() <= 4
+    assert got.unknown[NEVER].all() and got.unknown[UNCOVERED][:, :-2].mean() < 0.01
+    assert np.abs(got.model.means[0] - background).max(axis=2)[~got.unknown].max() < 10
+    with pytest.raises(InputError, match=r"explained: expected a bool array of shape"):
+        plate_free_background(frames, SilhouetteConfig(), explained=truth[:3])
+    zero = SilhouetteConfig(background=BackgroundConfig(plate_free_rounds=0))
+    with pytest.raises(InputError, match="plate_free_rounds"):
+        plate_free_background(frames, zero, explained=truth)
+
+
+def test_the_temporal_median_switch_keeps_the_old_background(rng):
+    frames, _, _ = scene(rng)
+    old = SilhouetteConfig(background=BackgroundConfig(without_plates="temporal median"))
+    got = background_without_plates(frames, old)
+    want = median_background(frames, BackgroundConfig(median_frames=S))
+    assert got.model.source == "temporal median" and not got.unknown.any()
+    np.testing.assert_array_equal(got.model.means, want.means)
+    assert "temporal median of 24 frames" in got.summary()
+    with pytest.raises(InputError, match="without_plates"):
+        background_without_plates(frames, old, explained=np.zeros(frames.shape[:3], bool))
+    bad = SilhouetteConfig(background=BackgroundConfig(without_plates="mode"))
+    with pytest.raises(InputError, match="without_plates"):
+        background_without_plates(frames, bad)
+
+
+def test_sample_indices_and_gather():
+    cfg = BackgroundConfig(plate_free_frames=5)
+    np.testing.assert_array_equal(sample_indices(101, cfg), [0, 25, 50, 75, 100])
+    np.testing.assert_array_equal(sample_indices(3, cfg), [0, 1, 2])
+    old = dataclasses.replace(cfg, without_plates="temporal median", median_frames=4)
+    np.testing.assert_array_equal(sample_indices(10, old), [0, 2, 4, 6])  # as before
+    read = []
+
+    def stream():
+        for i in range(100):
+            read.append(i)
+            yield np.full((2, 3, 3), i, np.uint8)
+
+    got = gather_frames(stream(), np.array([1, 4, 7]))
+    assert got[:, 0, 0, 0].tolist() == [1, 4, 7] and read == list(range(9))
+    with pytest.raises(InputError, match="frames"):
+        gather_frames(iter([]), np.array([0]))
+    with pytest.raises(InputError, match="frames: expected dtype uint8"):
+        plate_free_background(np.zeros((2, 4, 4, 3)), SilhouetteConfig())
+    with pytest.raises(InputError, match=r"frames: expected an array \(S, H, W, 3\)"):
+        plate_free_background(np.zeros((4, 4, 3), np.uint8), SilhouetteConfig())
+
+
+# ---------------------------------------------------------------------------------------------
+# Exposure
+# ---------------------------------------------------------------------------------------------
+
+
+def test_exposure_gains_recover_a_gain_with_a_person_in_view(rng):
+    frames, truth, background = scene(rng, gain_from=10, gain=1.15)
+    mean = np.clip(np.rint(background), 0, 255)
+    for t in (3, 12):
+        g = exposure_gains(frames[t], mean, np.full(mean.shape, 2.0))
+        np.testing.assert_allclose(g, 1.15 if t >= 10 else 1.0, atol=0.01)
+    back = apply_gains(frames[12], exposure_gains(frames[12], mean))
+    assert np.abs(back[~truth[12]].astype(float) - mean[~truth[12]]).mean() < 2.5
+    first = frames[0]
+    assert apply_gains(first, np.ones(3)) is first  # nothing to do, no copy
+    with pytest.raises(InputError, match="gains"):
+        apply_gains(frames[0], [1.0, 0.0, 1.0])
+    with pytest.raises(InputError, match=r"mean: expected size"):
+        exposure_gains(frames[0], mean[:10])
+
+
+def test_a_gain_step_leaves_no_specks_when_normalised(rng):
+    frames, truth, _ = scene(rng, away=range(2, 5), gain_from=12, gain=1.12)
+    config = SilhouetteConfig()
+    got = plate_free_background(frames, config)
+    # Gains are against the first median, which lies between the two exposures.
+    ratio = got.gains[12:].mean(axis=0) / got.gains[:12].mean(axis=0)
+    np.testing.assert_allclose(ratio, 1.12, atol=0.01)
+    assert got.gains[:12].std(axis=0).max() < 0.005 and got.gains[12:].std(axis=0).max() < 0.005
+    view = got.view()
+    off = SilhouetteConfig(background=BackgroundConfig(normalise_exposure=False))
+    for t in (14, 20):
+        specks = improved_silhouette(frames[t], view, off).silhouette & ~truth[t]
+        clean = improved_silhouette(frames[t], view, config).silhouette & ~truth[t]
+        assert specks.mean() > 0.3  # without normalisation the whole frame is "foreground"
+        assert clean.mean() < 0.01
+
+
+# ---------------------------------------------------------------------------------------------
+# A rendered studio clip
+# ---------------------------------------------------------------------------------------------
+
+
+def test_plate_free_improved_chain_on_a_studio_clip():
+    from track_helpers import small_sequence
+
+    from humantrack.io.sequence import Sequence
+    from humantrack.jobs.silhouette_scores import evaluate_sequence
+    from humantrack.pipeline.runner import FramePacket
+    from humantrack.pipeline.stages import SilhouetteStage, sequence_backgrounds
+
+    folder = small_sequence()
+    lines = []
+    free = evaluate_sequence(folder, stages=("improved",), plates=False, log=lines.append)
+    assert free.plates is False and len(lines) == 4
+    assert all("plates ignored; masked median of 5 frames" in line for line in lines)
+    # Measured 2026-12-16 on this 5-frame jog (4 views): F 0.000 plate-free, 0.000 with plates.
+    assert free.stages["improved"].f_measure > 0.0
+    assert set(free.unknown) == {"C1", "C2", "C3", "C4"}
+    seq = Sequence(folder)
+    config = SilhouetteConfig()
+    backgrounds = sequence_backgrounds(seq, config, plates=False)
+    stage = SilhouetteStage(backgrounds, config, seq.camera_names, kinds=("improved",))
+    packet = FramePacket(index=0, images=next(iter(seq.frames())).images)
+    stage.process(packet)
+    assert packet.data["silhouettes"]["C1"]["unknown"].shape == (490, 656)
