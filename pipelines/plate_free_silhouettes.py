@@ -7,7 +7,12 @@ as ``BackgroundConfig.without_plates`` says) this runs
 background: pooled precision, recall and F of the baseline and improved chains against the true
 person masks, the share of the image whose background is unknown and the share of the true
 person's pixels there (means over the cameras), and the seconds taken. Writes
-``plate_free.csv`` and ``plate_free.md`` to ``--out``.
+``plate_free.csv`` and ``plate_free.md`` to ``--out`` and prints the Markdown table.
+
+Every parameter of the plate-free background comes from the sequence itself or from the
+defaults of :class:`~humantrack.silhouette.config.BackgroundConfig`; nothing here is set per
+clip. The backgrounds always use the whole clip; ``--frames`` and ``--frame-step`` only choose
+the frames scored.
 
     python pipelines/plate_free_silhouettes.py --out out/plate-free
     python pipelines/plate_free_silhouettes.py --clips balance --frames 40 --out out/pf-quick
@@ -43,7 +48,14 @@ COLUMNS = (
 )
 
 
-def measure(folder: Path, background: str, config: SilhouetteConfig, frames: int | None, progress):
+def measure(
+    folder: Path,
+    background: str,
+    config: SilhouetteConfig,
+    frames: int | None,
+    progress,
+    frame_step: int = 1,
+) -> dict[str, object]:
     """One row: ``background`` is one of :data:`BACKGROUNDS`."""
     plates = background == "plates"
     if not plates:
@@ -59,6 +71,7 @@ def measure(folder: Path, background: str, config: SilhouetteConfig, frames: int
         progress=progress,
         plates=plates,
         log=lines.append,
+        frame_step=frame_step,
     )
     for line in lines:
         print(f"  {r.name}: {line}")
@@ -85,6 +98,9 @@ def main() -> int:
     parser.add_argument("--clips", default="walk,jog,balance", help="comma-separated clips")
     parser.add_argument("--frames", type=int, default=None, help="first N frames of each clip")
     parser.add_argument(
+        "--frame-step", type=int, default=1, help="score every N-th frame (default: every frame)"
+    )
+    parser.add_argument(
         "--backgrounds",
         default=",".join(BACKGROUNDS),
         help=f"comma-separated, of {', '.join(BACKGROUNDS)} (default: all)",
@@ -103,7 +119,7 @@ def main() -> int:
     rows = []
     for folder in folders:
         for kind in kinds:
-            rows.append(measure(folder, kind, config, args.frames, progress))
+            rows.append(measure(folder, kind, config, args.frames, progress, args.frame_step))
             print(" ".join(f"{k}={v}" for k, v in rows[-1].items()), flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
     with (args.out / "plate_free.csv").open("w", newline="", encoding="utf-8") as f:
@@ -113,6 +129,7 @@ def main() -> int:
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     lines += ["| " + " | ".join(str(r[k]) for k in COLUMNS) + " |" for r in rows]
     (args.out / "plate_free.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    print("\n".join(lines))
     print(f"wrote {args.out / 'plate_free.csv'} and plate_free.md")
     return 0
 

@@ -12,7 +12,7 @@ import pytest
 from humantrack.errors import InputError
 from humantrack.silhouette import _plate_free_kernels as K
 from humantrack.silhouette.background import median_background
-from humantrack.silhouette.chain import improved_silhouette
+from humantrack.silhouette.chain import ViewBackground, baseline_silhouette, improved_silhouette
 from humantrack.silhouette.config import BackgroundConfig, SilhouetteConfig
 from humantrack.silhouette.exposure import apply_gains, exposure_gains
 from humantrack.silhouette.plate_free import (
@@ -324,12 +324,38 @@ def test_a_gain_step_leaves_no_specks_when_normalised(rng):
         assert clean.mean() < 0.01
 
 
+@pytest.mark.parametrize("gain", [0.9, 1.1])
+def test_a_uniformly_brighter_or_darker_frame_gives_no_specks_against_plates(rng, gain):
+    """A background from plates, a frame whose exposure changed by 10 %: the chains bring the
+    frame back to the background's exposure before eq. 5, so only the person is found."""
+    frames, truth, background = scene(rng)
+    plates = [
+        np.clip(np.rint(background + rng.normal(0.0, 2.0, background.shape)), 0, 255).astype(
+            np.uint8
+        )
+        for _ in range(8)
+    ]
+    config = SilhouetteConfig()
+    view = ViewBackground.from_plates(plates, config)
+    frame = np.clip(np.rint(frames[3] * gain), 0, 255).astype(np.uint8)
+    off = SilhouetteConfig(background=BackgroundConfig(normalise_exposure=False))
+    specks = improved_silhouette(frame, view, off).silhouette & ~truth[3]
+    sil = improved_silhouette(frame, view, config).silhouette
+    assert specks.mean() > 0.3  # unnormalised, most of the frame is "foreground"
+    assert (sil & ~truth[3]).mean() < 0.005 and sil[truth[3]].mean() > 0.95
+    base = baseline_silhouette(frame, view, config, 0, log10_delta=0.0).silhouette
+    assert (base & ~truth[3]).mean() < 0.005
+
+
 # ---------------------------------------------------------------------------------------------
 # A rendered studio clip
 # ---------------------------------------------------------------------------------------------
 
 
-def test_plate_free_improved_chain_on_a_studio_clip():
+def test_plate_free_background_on_a_studio_clip():
+    """On the 5-frame studio jog (the person moves a few pixels) the plate-free background
+    agrees with the plates wherever it is known, and what the person never uncovers is reported:
+    in the log, on the ViewBackground, and in the silhouette stage's packet."""
     from track_helpers import small_sequence
 
     from humantrack.io.sequence import Sequence
@@ -337,18 +363,32 @@ def test_plate_free_improved_chain_on_a_studio_clip():
     from humantrack.pipeline.runner import FramePacket
     from humantrack.pipeline.stages import SilhouetteStage, sequence_backgrounds
 
-    folder = small_sequence()
-    lines = []
-    free = evaluate_sequence(folder, stages=("improved",), plates=False, log=lines.append)
-    assert free.plates is False and len(lines) == 4
-    assert all("plates ignored; masked median of 5 frames" in line for line in lines)
-    # Measured 2026-12-16 on this 5-frame jog (4 views): F 0.000 plate-free, 0.000 with plates.
-    assert free.stages["improved"].f_measure > 0.0
-    assert set(free.unknown) == {"C1", "C2", "C3", "C4"}
-    seq = Sequence(folder)
+    seq = Sequence(small_sequence())
     config = SilhouetteConfig()
-    backgrounds = sequence_backgrounds(seq, config, plates=False)
-    stage = SilhouetteStage(backgrounds, config, seq.camera_names, kinds=("improved",))
+    lines: list[str] = []
+    free = sequence_backgrounds(seq, config, lines.append, plates=False)
+    plated = sequence_backgrounds(seq, config)
+    assert len(lines) == 4
+    assert all("plates ignored; masked median of 5 frames" in line for line in lines)
+    assert all("unknown" in line for line in lines)
+    for cam in seq.camera_names:
+        bg, ref = free[cam], plated[cam]
+        assert bg.model.source == "masked median" and ref.unknown is None
+        truth = [seq.ground_truth_mask(cam, t, "masks") for t in range(seq.n_frames)]
+        always = np.logical_and.reduce(truth)
+        # Pixels the person covers in all 5 frames are (nearly all) reported unknown...
+        assert bg.unknown[always].mean() > 0.9
+        # ... and the unknown mask stays near the person (their shadow and blurred edge).
+        near = cv2.dilate(np.logical_or.reduce(truth).view(np.uint8), np.ones((31, 31))) > 0
+        assert (bg.unknown & ~near).mean() < 0.002
+        # Where it is known, the background is the plates' within the sensor noise.
+        diff = np.abs(bg.mean_rgb.astype(int) - ref.mean_rgb.astype(int)).max(axis=2)
+        assert np.percentile(diff[~bg.unknown], 99) <= 8
+    scores = evaluate_sequence(seq.root, config, stages=("improved",), plates=False)
+    assert scores.plates is False and set(scores.unknown) == set(seq.camera_names)
+    for image_share, person_share in scores.unknown.values():
+        assert 0.0 < image_share < 0.2 and 0.0 < person_share <= 1.0
+    stage = SilhouetteStage(free, config, seq.camera_names, kinds=("improved",))
     packet = FramePacket(index=0, images=next(iter(seq.frames())).images)
     stage.process(packet)
-    assert packet.data["silhouettes"]["C1"]["unknown"].shape == (490, 656)
+    np.testing.assert_array_equal(packet.data["silhouettes"]["C1"]["unknown"], free["C1"].unknown)

@@ -42,6 +42,7 @@ import cv2
 import numpy as np
 from skimage.segmentation import morphological_chan_vese
 
+from humantrack import checks
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.metrics import (
     SegmentationScores,
@@ -151,10 +152,13 @@ def evaluate_sequence(
     progress: Callable[[str, int, int], None] | None = None,
     plates: bool = True,
     log: Callable[[str], None] | None = None,
+    frame_step: int = 1,
 ) -> ClipScores:
     """Score every stage and peer on a sequence with ground-truth masks (see module notes);
     with ``plates=False`` as if it had no plates. ``log`` hears how each plate-free background
-    was made."""
+    was made. ``frame_step`` scores every ``frame_step``-th frame of the first ``max_frames``
+    (all frames by default; the peers, which learn as they go, then see only those); the
+    backgrounds always come from the whole sequence."""
     config = SilhouetteConfig() if config is None else config
     seq = SequenceFolder(sequence_dir)
     cams = seq.camera_names
@@ -170,11 +174,14 @@ def evaluate_sequence(
         peers[cam] = (mog, knn)
     deltas = calibrate_baseline_delta(seq, backgrounds)
     n = seq.n_frames if max_frames is None else min(max_frames, seq.n_frames)
+    frame_step = checks.integer(frame_step, "frame_step", low=1)
     counts = {s: _Counts() for s in stages}
     person_in_unknown = {cam: [0, 0] for cam in cams}
     shadow_counts = {s: _ShadowCounts() for s in SHADOW_STAGES}
     timing = {s: 0.0 for s in ("baseline", "improved", "mog2", "knn", "morph_cv")}
     for frame in seq.frames(0, n):
+        if frame.index % frame_step:
+            continue
         for k, cam in enumerate(cams):
             image = frame.images[cam]
             person = seq.ground_truth_mask(cam, frame.index, "masks")
@@ -218,10 +225,11 @@ def evaluate_sequence(
                 counts[s].add(results[s], person)
         if progress is not None:
             progress(seq.info.name, frame.index + 1, n)
-    views = max(n * len(cams), 1)
+    n_scored = len(range(0, n, frame_step))
+    views = max(n_scored * len(cams), 1)
     return ClipScores(
         name=seq.info.name,
-        frames=n,
+        frames=n_scored,
         log10_delta_baseline=deltas,
         stages={s: c.scores() for s, c in counts.items()},
         shadows={s: c.rates() for s, c in shadow_counts.items()},

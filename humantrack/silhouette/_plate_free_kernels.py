@@ -83,21 +83,63 @@ def _lit_group(
 
 
 @kernel()
+def _rank_levels(hist: np.ndarray, k1: int, k2: int) -> tuple[float, float]:
+    """The values of ranks k1 <= k2 (0-based, ascending) of the levels counted in ``hist``."""
+    seen = 0
+    v1 = -1.0
+    for v in range(256):
+        seen += hist[v]
+        if v1 < 0.0 and seen > k1:
+            v1 = float(v)
+        if seen > k2:
+            return v1, float(v)
+    return v1, 255.0
+
+
+@kernel()
+def _rank_deviations(hist: np.ndarray, med: float, k1: int, k2: int) -> tuple[float, float]:
+    """The values of ranks k1 <= k2 of the deviations ``|v - med|`` of the counted levels: the
+    levels at or above ``med`` (ascending) and below it (descending) merged in order."""
+    up = int(math.ceil(med))
+    down = up - 1
+    seen = 0
+    d1 = -1.0
+    while True:
+        du = up - med if up <= 255 else np.inf
+        dd = med - down if down >= 0 else np.inf
+        if du <= dd:
+            count, dev = hist[up], du
+            up += 1
+        else:
+            count, dev = hist[down], dd
+            down -= 1
+        seen += count
+        if d1 < 0.0 and seen > k1:
+            d1 = dev
+        if seen > k2:
+            return d1, dev
+
+
+@kernel()
 def _median_mad(
-    stack: np.ndarray, r: int, c: int, keep: np.ndarray, n: int, work, medians, mads
+    stack: np.ndarray, r: int, c: int, keep: np.ndarray, n: int, hist, medians, mads
 ) -> None:
-    """Per channel, median and MAD of the n kept samples of pixel (r, c), written."""
+    """Per channel, median and MAD of the n kept samples of pixel (r, c), written.
+
+    8-bit samples: both are read off a 256-bin histogram (``hist``, int64 scratch), in O(S + 256)
+    instead of two sorts; for even n the median is the mean of the two middle values (NumPy's),
+    and so is the MAD."""
+    k1, k2 = (n - 1) // 2, n // 2
     for ch in range(3):
-        k = 0
+        hist[:] = 0
         for t in range(stack.shape[0]):
             if keep[t]:
-                work[k] = stack[t, r, c, ch]
-                k += 1
-        med = _median_sorted(work, n)
-        for i in range(n):
-            work[i] = abs(work[i] - med)
+                hist[stack[t, r, c, ch]] += 1
+        a, b = _rank_levels(hist, k1, k2)
+        med = 0.5 * (a + b)
+        d1, d2 = _rank_deviations(hist, med, k1, k2)
         medians[r, c, ch] = med
-        mads[r, c, ch] = _median_sorted(work, n)
+        mads[r, c, ch] = 0.5 * (d1 + d2)
 
 
 @kernel(parallel=True)
@@ -121,6 +163,7 @@ def _masked_median(
     n_frames, height, width = stack.shape[0], stack.shape[1], stack.shape[2]
     for r in nb.prange(height):
         work = np.empty(n_frames, dtype=np.float64)
+        hist = np.empty(256, dtype=np.int64)
         mine = np.empty(n_frames, dtype=np.bool_)
         for c in range(width):
             n = 0
@@ -135,7 +178,7 @@ def _masked_median(
                     mads[r, c, ch] = np.nan
                 continue
             left = _lit_group(stack, r, c, mine, epsilon, support, work)
-            _median_mad(stack, r, c, mine, left, work, medians, mads)
+            _median_mad(stack, r, c, mine, left, hist, medians, mads)
 
 
 @kernel()
@@ -259,6 +302,7 @@ def _relabel(
         rays = np.empty(N_RAYS)
         value = np.empty(3)
         work = np.empty(n_frames, dtype=np.float64)
+        hist = np.empty(256, dtype=np.int64)
         keep = np.empty(n_frames, dtype=np.bool_)
         for c in range(width):
             passed[r, c] = -1
@@ -283,4 +327,4 @@ def _relabel(
             if n == 0:
                 continue
             left = _lit_group(stack, r, c, keep, epsilon, support, work)
-            _median_mad(stack, r, c, keep, left, work, out_medians, out_mads)
+            _median_mad(stack, r, c, keep, left, hist, out_medians, out_mads)
