@@ -99,7 +99,8 @@ def test_silhouette_stage_records_every_stage(small_sequence, tmp_path):
 
 def test_real_footage_without_plates_gives_plausible_masks():
     result = silhouettes_of_video(bundled_video(), max_frames=30)
-    assert result.background.model.source == "temporal median"
+    assert result.background.model.source == "masked median"
+    assert result.estimate is not None and result.estimate.frames == 30
     share = result.masks.mean(axis=(1, 2))
     assert result.masks.shape[0] == 30
     # Several pedestrians in a 768 x 576 street view: a few percent of the image, never none.
@@ -108,7 +109,8 @@ def test_real_footage_without_plates_gives_plausible_masks():
 
 def test_silhouettes_command_on_the_bundled_video(tmp_path, capsys):
     assert main(["silhouettes", "--video", "bundled", "--frames", "8", "--out", str(tmp_path)]) == 0
-    assert "temporal median" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "background from the masked median" in out and "unknown" in out
     assert len(list((tmp_path / "masks").glob("*.png"))) == 8
 
 
