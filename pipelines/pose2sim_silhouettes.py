@@ -103,6 +103,9 @@ def main() -> int:
             f"{time.perf_counter() - t0:.0f} s",
             flush=True,
         )
+    # Cameras decode at slightly different widths (1080 or 1088 columns): pad the rows.
+    width = max(row.shape[1] for row in rows)
+    rows = [np.pad(r, ((0, 0), (0, width - r.shape[1]), (0, 0)), constant_values=255) for r in rows]
     figure = np.concatenate(rows[:-1], axis=0)
     if args.display_scale != 1.0:
         h, w = figure.shape[:2]

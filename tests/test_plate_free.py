@@ -339,12 +339,15 @@ def test_a_uniformly_brighter_or_darker_frame_gives_no_specks_against_plates(rng
     view = ViewBackground.from_plates(plates, config)
     frame = np.clip(np.rint(frames[3] * gain), 0, 255).astype(np.uint8)
     off = SilhouetteConfig(background=BackgroundConfig(normalise_exposure=False))
-    specks = improved_silhouette(frame, view, off).silhouette & ~truth[3]
-    sil = improved_silhouette(frame, view, config).silhouette
-    assert specks.mean() > 0.3  # unnormalised, most of the frame is "foreground"
-    assert (sil & ~truth[3]).mean() < 0.005 and sil[truth[3]].mean() > 0.95
-    base = baseline_silhouette(frame, view, config, 0, log10_delta=0.0).silhouette
-    assert (base & ~truth[3]).mean() < 0.005
+    # Unnormalised, eq. 5 finds most of the frame (a darker frame then passes as one big
+    # shadow, a brighter one stays foreground).
+    specks = improved_silhouette(frame, view, off).foreground & ~truth[3]
+    assert specks.mean() > 0.3
+    imp = improved_silhouette(frame, view, config)
+    assert (imp.foreground & ~truth[3]).mean() < 0.02  # the noise's tail, as at gain 1
+    assert (imp.silhouette & ~truth[3]).mean() < 0.005 and imp.silhouette[truth[3]].mean() > 0.95
+    base = baseline_silhouette(frame, view, config, 0, log10_delta=0.0).foreground
+    assert (base & ~truth[3]).mean() < 0.02
 
 
 # ---------------------------------------------------------------------------------------------
