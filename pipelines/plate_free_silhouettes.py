@@ -55,6 +55,7 @@ def measure(
     frames: int | None,
     progress,
     frame_step: int = 1,
+    stages: tuple[str, ...] = ("baseline", "improved"),
 ) -> dict[str, object]:
     """One row: ``background`` is one of :data:`BACKGROUNDS`."""
     plates = background == "plates"
@@ -67,7 +68,7 @@ def measure(
         folder,
         config,
         max_frames=frames,
-        stages=("baseline", "improved"),
+        stages=stages,
         progress=progress,
         plates=plates,
         log=lines.append,
@@ -75,7 +76,8 @@ def measure(
     )
     for line in lines:
         print(f"  {r.name}: {line}")
-    imp, base = r.stages["improved"], r.stages["baseline"]
+    imp = r.stages["improved"]
+    base = r.stages.get("baseline")
     n_cams = max(len(r.unknown), 1)
     return {
         "clip": r.name,
@@ -85,7 +87,7 @@ def measure(
         "improved_f": f"{imp.f_measure:.4f}",
         "improved_precision": f"{imp.precision:.4f}",
         "improved_recall": f"{imp.recall:.4f}",
-        "baseline_f": f"{base.f_measure:.4f}",
+        "baseline_f": "" if base is None else f"{base.f_measure:.4f}",
         "unknown_image_share": f"{sum(u[0] for u in r.unknown.values()) / n_cams:.5f}",
         "unknown_person_share": f"{sum(u[1] for u in r.unknown.values()) / n_cams:.5f}",
         "seconds": f"{time.perf_counter() - t0:.0f}",
@@ -105,6 +107,9 @@ def main() -> int:
         default=",".join(BACKGROUNDS),
         help=f"comma-separated, of {', '.join(BACKGROUNDS)} (default: all)",
     )
+    parser.add_argument(
+        "--no-baseline", action="store_true", help="score the improved chain only (faster)"
+    )
     parser.add_argument("--cache", type=Path, default=None, help="folder of the studio clips")
     parser.add_argument("--config", type=Path, default=None, help="silhouette settings TOML")
     args = parser.parse_args()
@@ -119,7 +124,10 @@ def main() -> int:
     rows = []
     for folder in folders:
         for kind in kinds:
-            rows.append(measure(folder, kind, config, args.frames, progress, args.frame_step))
+            stages = ("improved",) if args.no_baseline else ("baseline", "improved")
+            rows.append(
+                measure(folder, kind, config, args.frames, progress, args.frame_step, stages)
+            )
             print(" ".join(f"{k}={v}" for k, v in rows[-1].items()), flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
     with (args.out / "plate_free.csv").open("w", newline="", encoding="utf-8") as f:

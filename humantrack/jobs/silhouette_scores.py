@@ -172,7 +172,11 @@ def evaluate_sequence(
             mog.apply(plate[:, :, ::-1])
             knn.apply(plate[:, :, ::-1])
         peers[cam] = (mog, knn)
-    deltas = calibrate_baseline_delta(seq, backgrounds)
+    if "baseline" in stages:
+        deltas = calibrate_baseline_delta(seq, backgrounds)
+    else:  # not scored: the configured deltas, without the calibration's cost
+        value = config.background.log10_delta_baseline
+        deltas = tuple(value) if isinstance(value, tuple | list) else (float(value),) * len(cams)
     n = seq.n_frames if max_frames is None else min(max_frames, seq.n_frames)
     frame_step = checks.integer(frame_step, "frame_step", low=1)
     counts = {s: _Counts() for s in stages}
