@@ -318,7 +318,7 @@ def _track_frames(
     for cam, (full, work) in seq.working_sizes().items():
         log.info("camera %s: frames %dx%d, working size %dx%d", cam, *full, *work)
     t0 = time.perf_counter()
-    backgrounds = sequence_backgrounds(seq, config.silhouette, log=log.info)
+    backgrounds = sequence_backgrounds(seq, config.silhouette, log=log.info, progress=progress)
     deltas = _baseline_deltas(seq, config, backgrounds)
     timings["backgrounds"] = time.perf_counter() - t0
     silhouettes = SilhouetteStage(
