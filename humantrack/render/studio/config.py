@@ -36,12 +36,18 @@ class RoomConfig:
         Side of the floor tiles.
     objects : bool
         Place the default static objects (cabinet, crate, table-like box, pillar) near walls.
+    floor_color : (float, float, float)
+        Linear-RGB base colour (albedo) of the floor tiles; the default is a warm beige.
+    wall_color : (float, float, float)
+        Linear-RGB base colour of the walls; the default is a light grey-green.
     """
 
     half_extent_mm: tuple[float, float] = setting((4200.0, 3800.0), above=0.0)
     height_mm: float = setting(3200.0, above=0.0)
     floor_tile_mm: float = setting(600.0, above=0.0)
     objects: bool = True
+    floor_color: tuple[float, float, float] = setting((0.42, 0.38, 0.33), low=0.0, high=1.0)
+    wall_color: tuple[float, float, float] = setting((0.55, 0.58, 0.52), low=0.0, high=1.0)
 
 
 @dataclass(frozen=True)

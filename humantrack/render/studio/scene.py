@@ -80,7 +80,8 @@ class Scene:
 
 
 def build_scene(room: RoomConfig, person: PersonConfig) -> Scene:
-    """The room of ``room`` with the default objects, and the clothing colours of ``person``."""
+    """The room of ``room`` (its floor and wall colours) with the default objects, and the
+    clothing colours of ``person``."""
     hx, hy = room.half_extent_mm
     box = np.array([-hx, hx, -hy, hy, 0.0, room.height_mm])
     boxes, box_mats, cyls, cyl_mats = [], [], [], []
@@ -98,6 +99,7 @@ def build_scene(room: RoomConfig, person: PersonConfig) -> Scene:
     colors = np.zeros((N_MATERIALS, 3))
     for mat, rgb in _STATIC_COLORS.items():
         colors[mat] = rgb
+    colors[FLOOR], colors[WALL] = room.floor_color, room.wall_color
     colors[SHIRT], colors[TROUSERS], colors[SKIN] = person.shirt, person.trousers, person.skin
     colors[SHOES], colors[HAIR] = person.shoes, person.hair
     return Scene(
