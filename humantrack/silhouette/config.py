@@ -18,7 +18,7 @@ References
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +32,8 @@ __all__ = [
     "ShadowConfig",
     "LevelSetConfig",
     "CleanupConfig",
+    "CALIBRATION_SOURCES",
+    "CalibrationConfig",
     "SilhouetteConfig",
 ]
 
@@ -39,6 +41,8 @@ __all__ = [
 ENERGIES = ("mean_separation", "chan_vese")
 #: The images the level set can separate (:attr:`LevelSetConfig.feature`).
 FEATURES = ("grey", "difference", "chroma")
+#: Where a calibrated parameter comes from (:class:`CalibrationConfig`).
+CALIBRATION_SOURCES = ("sequence", "fixed")
 
 
 @dataclass(frozen=True)
@@ -79,12 +83,18 @@ class ShadowConfig:
     A foreground pixel is shadow when ``omega <= V_I / V_B <= epsilon`` and
     ``S_I - S_B <= tau_s`` and the circular hue difference ``|H_I - H_B| <= tau_h``.
 
-    Defaults: a published implementation (Sanin et al.'s shadow-removal suite) uses a V ratio in
-    (0.3, 1), ``|dH| < 48`` and ``dS < 40``. On the studio those let dark hair, shaded skin and
-    shoes in front of warm-coloured surfaces pass as shadow (discrimination rate 0.87); a sweep
-    over ``tau_s`` in {10, 20, 40}, ``tau_h`` in {15, 48} and ``omega`` in {0.3, 0.5} on the
-    first 12 walk frames (of the 501 docs/results.md's table scores) chose ``omega = 0.5`` and
-    ``tau_s = 20``, keeping ``tau_h = 48`` (detection 0.994, discrimination 0.955 there).
+    These values are used as they are only with ``calibration.shadow = "fixed"`` (the paper's
+    reproduction), and as the fallback of a camera whose sequence gives too few shadow samples;
+    by default every camera's thresholds are estimated from its sequence
+    (:mod:`humantrack.silhouette.calibrate`).
+
+    Fixed defaults: a published implementation (Sanin et al.'s shadow-removal suite) uses a V
+    ratio in (0.3, 1), ``|dH| < 48`` and ``dS < 40``. On the studio those let dark hair, shaded
+    skin and shoes in front of warm-coloured surfaces pass as shadow (discrimination rate
+    0.87); a sweep over ``tau_s`` in {10, 20, 40}, ``tau_h`` in {15, 48} and ``omega`` in
+    {0.3, 0.5} on the first 12 walk frames (of the 501 docs/results.md's table scores) chose
+    ``omega = 0.5`` and ``tau_s = 20``, keeping ``tau_h = 48`` (detection 0.994,
+    discrimination 0.955 there).
 
     Attributes
     ----------
@@ -115,7 +125,9 @@ class LevelSetConfig:
         Iterations from the shadow-free mask. The contour moves at most 0.45 px per
         iteration, so a start a few pixels off needs tens (30 measured best on the studio).
     radius : int
-        Half side of the square local window, pixels (the reference code's ``rad``).
+        Half side of the square local window, pixels (the reference code's ``rad``), for a
+        person about 165 px tall (the studio's). With ``calibration.levelset = "sequence"``
+        it and ``margin`` are scaled per camera to the person's height in the sequence.
     alpha : float
         Weight of the curvature (smoothness) term.
     energy : str
@@ -166,6 +178,47 @@ class CleanupConfig:
 
 
 @dataclass(frozen=True)
+class CalibrationConfig:
+    """Which parameters are estimated per camera from the sequence, and how.
+
+    See :mod:`humantrack.silhouette.calibrate`: cast-shadow samples are the foreground pixels
+    whose floor point (the pixel's ray met with the floor plane z = 0) is foreground in every
+    other camera that sees it, with the same per-channel darkening there. No ground truth is
+    used.
+
+    Attributes
+    ----------
+    shadow : str
+        ``"sequence"`` (default): the thresholds of eq. 6 are estimated per camera;
+        ``"fixed"``: the values of ``[shadow]`` (the paper's reproduction).
+    levelset : str
+        ``"sequence"``: the level set's ``radius`` and ``margin`` scale with the person's height
+        in each camera; ``"fixed"``: the values of ``[levelset]``.
+    baseline_delta : str
+        ``"sequence"``: where no true delta is given, the baseline uses a delta estimated from
+        the shadow samples; ``"fixed"``: ``background.log10_delta_baseline``.
+    frames : int
+        Frames read from the start of the sequence.
+    step : int
+        Every ``step``-th of those frames is used.
+    tolerance : float
+        Largest difference of the per-channel ratio frame / background between two views of
+        one floor point for it to count as the same shadow.
+    min_samples : int
+        Fewer shadow samples in a camera: the rig's pooled samples are used, and with fewer
+        there too, the fixed values.
+    """
+
+    shadow: str = setting("sequence", choices=CALIBRATION_SOURCES)
+    levelset: str = setting("sequence", choices=CALIBRATION_SOURCES)
+    baseline_delta: str = setting("sequence", choices=CALIBRATION_SOURCES)
+    frames: int = setting(30, low=1)
+    step: int = setting(3, low=1)
+    tolerance: float = setting(0.1, above=0.0)
+    min_samples: int = setting(500, low=1)
+
+
+@dataclass(frozen=True)
 class SilhouetteConfig:
     """All silhouette settings."""
 
@@ -173,6 +226,12 @@ class SilhouetteConfig:
     shadow: ShadowConfig = field(default_factory=ShadowConfig)
     levelset: LevelSetConfig = field(default_factory=LevelSetConfig)
     cleanup: CleanupConfig = field(default_factory=CleanupConfig)
+    calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
+
+    def fixed(self) -> SilhouetteConfig:
+        """The same settings with every calibrated parameter fixed (the paper's values)."""
+        fixed = CalibrationConfig(shadow="fixed", levelset="fixed", baseline_delta="fixed")
+        return replace(self, calibration=fixed)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """Nested plain dict (for TOML)."""
@@ -186,5 +245,6 @@ class SilhouetteConfig:
 
     @classmethod
     def read(cls, path: str | Path) -> SilhouetteConfig:
-        """Read the ``[background]``, ``[shadow]``, ``[levelset]``, ``[cleanup]`` tables."""
+        """Read the ``[background]``, ``[shadow]``, ``[levelset]``, ``[cleanup]`` and
+        ``[calibration]`` tables."""
         return settings.read(cls, path)
