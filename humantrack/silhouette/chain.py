@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
@@ -39,6 +40,9 @@ from humantrack.silhouette.cleanup import cleanup
 from humantrack.silhouette.config import FEATURES, SilhouetteConfig
 from humantrack.silhouette.levelset import LevelSetResult, reach, refine
 from humantrack.silhouette.shadow import hsv_of, shadow_mask_hsv
+
+if TYPE_CHECKING:
+    from humantrack.silhouette.calibrate import ViewCalibration
 
 __all__ = [
     "ViewBackground",
@@ -63,11 +67,20 @@ class ViewBackground:
         The model's mean image: B of the shadow test (eq. 6).
     mean_hsv : (H, W, 3) uint8 ndarray
         ``mean_rgb`` in OpenCV 8-bit HSV.
+    calibration : ViewCalibration, optional
+        This camera's parameters estimated from the sequence
+        (:func:`humantrack.silhouette.calibrate.calibrate_sequence`); without it the chains use
+        the configured values.
     """
 
     model: BackgroundModel
     mean_rgb: np.ndarray
     mean_hsv: np.ndarray
+    calibration: ViewCalibration | None = None
+
+    def settings(self, config: SilhouetteConfig) -> SilhouetteConfig:
+        """``config`` with this camera's estimates in place (as ``config.calibration`` asks)."""
+        return config if self.calibration is None else self.calibration.apply(config)
 
     @classmethod
     def from_model(cls, model: BackgroundModel) -> ViewBackground:
@@ -171,13 +184,20 @@ def baseline_silhouette(
         Which entry of ``config.background.log10_delta_baseline`` applies (a per-camera list
         repeats when shorter than the rig).
     log10_delta : float, optional
-        Overrides the configured delta.
+        Overrides the configured delta (e.g. one tuned from true shadows). Without it, the
+        delta estimated from the sequence (``background.calibration``, when
+        ``config.calibration.baseline_delta`` is ``"sequence"``), else the configured one.
 
     Returns
     -------
     BaselineResult
     """
-    delta = _delta_for(config, camera_index) if log10_delta is None else float(log10_delta)
+    if log10_delta is not None:
+        delta = float(log10_delta)
+    elif background.calibration is not None and config.calibration.baseline_delta == "sequence":
+        delta = background.calibration.log10_delta_baseline
+    else:
+        delta = _delta_for(config, camera_index)
     fg = foreground(image, background.model, delta)
     return BaselineResult(fg, cleanup(fg, config.cleanup))
 
@@ -202,7 +222,10 @@ def improved_silhouette(
     Returns
     -------
     ImprovedResult
+        With ``background.calibration`` set, eq. 6 and the level set use that camera's
+        estimated parameters (:meth:`ViewBackground.settings`).
     """
+    config = background.settings(config)
     fg = foreground(image, background.model, config.background.log10_delta_improved)
     shadow = shadow_mask_hsv(hsv_of(image), background.mean_hsv, fg, config.shadow)
     start = cleanup(fg & ~shadow, config.cleanup)
