@@ -4,7 +4,11 @@ For every view-frame of a studio sequence (which knows the true person and cast-
 this job runs, from the same background plates:
 
 ``baseline``
-    eq. 5 at the baseline's large delta, then small components removed (HumanEva baseline);
+    eq. 5 at the baseline's large delta, then small components removed (HumanEva baseline),
+    the delta tuned from the true shadows (an upper bound);
+``baseline_est``
+    the same with the delta estimated without ground truth
+    (:mod:`humantrack.silhouette.calibrate`);
 ``eq5``
     eq. 5 with delta omitted: person and cast shadow;
 ``shadow_free``
@@ -23,14 +27,17 @@ against the true person mask, and for the shadow tests (eq. 6 and MOG2's) the sh
 and discrimination rates of Prati et al. 2003.
 
 Baseline delta: tuned per camera from the studio's true shadows by
-:func:`humantrack.silhouette.delta.calibrate_baseline_delta`.
+:func:`humantrack.silhouette.delta.calibrate_baseline_delta` (``baseline``), and estimated
+from the sequence (``baseline_est``). The improved chain uses the parameters
+:func:`~humantrack.silhouette.calibrate.calibrate_sequence` estimates, as
+``config.calibration`` asks.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -43,6 +50,7 @@ from humantrack.metrics import (
     segmentation_scores,
     shadow_rates,
 )
+from humantrack.silhouette.calibrate import calibrate_sequence
 from humantrack.silhouette.chain import (
     ViewBackground,
     baseline_silhouette,
@@ -60,7 +68,7 @@ __all__ = [
     "evaluate_sequence",
 ]
 
-STAGES = ("baseline", "eq5", "shadow_free", "improved", "mog2", "knn", "morph_cv")
+STAGES = ("baseline", "baseline_est", "eq5", "shadow_free", "improved", "mog2", "knn", "morph_cv")
 SHADOW_STAGES = ("eq6", "mog2")
 
 
@@ -110,6 +118,7 @@ class ClipScores:
     name: str
     frames: int
     log10_delta_baseline: tuple[float, ...]
+    log10_delta_estimated: tuple[float, ...] = ()
     stages: dict[str, SegmentationScores] = field(default_factory=dict)
     shadows: dict[str, ShadowRates] = field(default_factory=dict)
     seconds_per_view_frame: dict[str, float] = field(default_factory=dict)
@@ -157,10 +166,14 @@ def evaluate_sequence(
             knn.apply(plate[:, :, ::-1])
         peers[cam] = (mog, knn)
     deltas = calibrate_baseline_delta(seq, backgrounds)
+    backgrounds = calibrate_sequence(seq, backgrounds, config)
+    estimated = tuple(backgrounds[c].calibration.log10_delta_baseline for c in cams)
     n = seq.n_frames if max_frames is None else min(max_frames, seq.n_frames)
     counts = {s: _Counts() for s in stages}
     shadow_counts = {s: _ShadowCounts() for s in SHADOW_STAGES}
     timing = {s: 0.0 for s in ("baseline", "improved", "mog2", "knn", "morph_cv")}
+    own_delta = replace(config.calibration, baseline_delta="sequence")
+    estimated_cfg = replace(config, calibration=own_delta)
     for frame in seq.frames(0, n):
         for k, cam in enumerate(cams):
             image = frame.images[cam]
@@ -178,6 +191,7 @@ def evaluate_sequence(
             timing["improved"] += t2 - t1
             results = {
                 "baseline": base.silhouette,
+                "baseline_est": baseline_silhouette(image, bg, estimated_cfg, k).silhouette,
                 "eq5": imp.foreground,
                 "shadow_free": imp.shadow_free,
                 "improved": imp.silhouette,
@@ -207,6 +221,7 @@ def evaluate_sequence(
         name=seq.info.name,
         frames=n,
         log10_delta_baseline=deltas,
+        log10_delta_estimated=estimated,
         stages={s: c.scores() for s, c in counts.items()},
         shadows={s: c.rates() for s, c in shadow_counts.items()},
         seconds_per_view_frame={s: t / views for s, t in timing.items()},
