@@ -25,6 +25,7 @@ from humantrack.jobs.studio import synthesize_default
 from humantrack.pipeline.runner import RunContext, Runner
 from humantrack.pipeline.stages import SilhouetteStage, sequence_backgrounds, sequence_packets
 from humantrack.record.rerun_sink import RerunSink
+from humantrack.silhouette.calibrate import calibrate_sequence
 from humantrack.silhouette.chain import ViewBackground, improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
 
@@ -151,7 +152,8 @@ def record_silhouettes(
     and (with ground truth) the per-stage F-measure as time series."""
     config = SilhouetteConfig() if config is None else config
     seq = SequenceFolder(sequence_dir)
-    stage = SilhouetteStage(sequence_backgrounds(seq, config), config, seq.camera_names)
+    backgrounds = calibrate_sequence(seq, sequence_backgrounds(seq, config), config)
+    stage = SilhouetteStage(backgrounds, config, seq.camera_names)
     Runner(
         RunContext(seq.info.name, seq.cameras, seq.info.fps, seq.n_frames),
         sequence_packets(seq, stop=max_frames),

@@ -84,6 +84,7 @@ from humantrack.pipeline.tables import (
 from humantrack.progress import LOGGER_NAME, run_logging
 from humantrack.record.rerun_sink import TRACK_SERIES, RerunSink
 from humantrack.record.run_folder import RunFolderSink
+from humantrack.silhouette.calibrate import calibrate_sequence
 from humantrack.silhouette.delta import calibrate_baseline_delta
 from humantrack.tracking.tracker import BodyTracker
 
@@ -291,6 +292,7 @@ def _track_frames(inputs, out, config, checkpoint, fp, start, progress, on_frame
     names = list(seq.camera_names)
     backgrounds = sequence_backgrounds(seq, config.silhouette, log=log.info)
     deltas = _baseline_deltas(seq, config, backgrounds)
+    backgrounds = calibrate_sequence(seq, backgrounds, config.silhouette)
     silhouettes = SilhouetteStage(
         backgrounds, config.silhouette, names, deltas, (config.run.silhouettes,)
     )
