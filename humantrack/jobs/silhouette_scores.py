@@ -166,14 +166,16 @@ def evaluate_sequence(
             knn.apply(plate[:, :, ::-1])
         peers[cam] = (mog, knn)
     deltas = calibrate_baseline_delta(seq, backgrounds)
-    backgrounds = calibrate_sequence(seq, backgrounds, config)
+    # Estimated with the baseline's delta always, so that baseline_est is scored even when
+    # config fixes the other parameters (the chains apply only what config asks for).
+    own_delta = replace(config.calibration, baseline_delta="sequence")
+    estimated_cfg = replace(config, calibration=own_delta)
+    backgrounds = calibrate_sequence(seq, backgrounds, estimated_cfg)
     estimated = tuple(backgrounds[c].calibration.log10_delta_baseline for c in cams)
     n = seq.n_frames if max_frames is None else min(max_frames, seq.n_frames)
     counts = {s: _Counts() for s in stages}
     shadow_counts = {s: _ShadowCounts() for s in SHADOW_STAGES}
     timing = {s: 0.0 for s in ("baseline", "improved", "mog2", "knn", "morph_cv")}
-    own_delta = replace(config.calibration, baseline_delta="sequence")
-    estimated_cfg = replace(config, calibration=own_delta)
     for frame in seq.frames(0, n):
         for k, cam in enumerate(cams):
             image = frame.images[cam]
