@@ -97,6 +97,7 @@ from humantrack.pipeline.tables import (
 from humantrack.progress import LOGGER_NAME, run_logging
 from humantrack.record.rerun_sink import TRACK_SERIES, RerunSink
 from humantrack.record.run_folder import RunFolderSink
+from humantrack.silhouette.calibrate import calibrate_sequence
 from humantrack.silhouette.delta import calibrate_baseline_delta
 from humantrack.tracking.tracker import BodyTracker
 
@@ -320,6 +321,7 @@ def _track_frames(
     t0 = time.perf_counter()
     backgrounds = sequence_backgrounds(seq, config.silhouette, log=log.info, progress=progress)
     deltas = _baseline_deltas(seq, config, backgrounds)
+    backgrounds = calibrate_sequence(seq, backgrounds, config.silhouette)
     timings["backgrounds"] = time.perf_counter() - t0
     silhouettes = SilhouetteStage(
         backgrounds, config.silhouette, names, deltas, (config.run.silhouettes,)
