@@ -21,9 +21,11 @@ from humantrack.camera.model import Camera
 from humantrack.errors import CalibrationError
 
 __all__ = [
+    "BENCHMARK_RIGS",
     "CAPTURE_AREA_MM",
     "DESIGN_VOLUME_MM",
     "RIG_IMAGE_SIZE",
+    "benchmark_rig",
     "capture_centre",
     "floor_grid",
     "humaneva_like_rig",
@@ -206,3 +208,124 @@ def floor_grid(centre: np.ndarray, half_mm: float = 2000.0, step_mm: float = 500
         lines.append(np.stack([cx + np.full_like(s, t), cy + s, np.zeros_like(s)], axis=1))
         lines.append(np.stack([cx + s, cy + np.full_like(s, t), np.zeros_like(s)], axis=1))
     return np.array(lines)
+
+
+# Rigs that are not the default ring, for the automatic start's benchmark. Every camera is
+# 4.3 m from the area's centre horizontally unless said otherwise; its focal length is the
+# largest (in whole pixels, found by bisection with its own lens) that keeps a probe volume at
+# least 5 px inside the image: DESIGN_VOLUME_MM, or for the narrow cameras of "three_cameras"
+# the walk's path (x -900..900 mm grown by 250 mm, y -400..400 mm, floor to 1.9 m).
+_PATH_VOLUME_MM = ((-1150.0, 1150.0), (-650.0, 650.0), (0.0, 1900.0))
+
+#: Names of :func:`benchmark_rig`, with what each one tests.
+BENCHMARK_RIGS: dict[str, str] = {
+    "three_cameras": "3 cameras of 640 x 480 px, in front of, behind and beside the walk "
+    "(front and back see mirrored silhouettes: a loose 3-view hull)",
+    "uneven_heights": "4 cameras at 0.9, 1.6, 2.6 and 3.4 m, azimuths of the default ring",
+    "distorted_lens": "the default ring with C2's lens strongly barrel-distorted "
+    "(k1 = -0.32, k2 = 0.06: a point of the image corner is moved 39 % of its radius inwards)",
+    "off_centre": "the default ring with C3 aimed 2.3 m to the side of the centre: the person "
+    "walks along the edge of its view",
+}
+
+
+def _volume_surface(volume: tuple[tuple[float, float], ...], step: float = 100.0) -> np.ndarray:
+    """(N, 3) points on the surface of an axis-aligned box, about ``step`` mm apart."""
+    axes = [np.linspace(lo, hi, max(int(np.ceil((hi - lo) / step)), 1) + 1) for lo, hi in volume]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    lows = np.array([lo for lo, _ in volume])
+    highs = np.array([hi for _, hi in volume])
+    on_face = np.any(np.isclose(grid, lows) | np.isclose(grid, highs), axis=1)
+    return grid[on_face]
+
+
+def _fitted_camera(
+    name: str,
+    position: ArrayLike,
+    target: ArrayLike,
+    size: tuple[int, int],
+    dist: ArrayLike,
+    volume: tuple[tuple[float, float], ...],
+) -> Camera:
+    """:func:`look_at` with the largest whole-pixel focal length that keeps ``volume`` 5 px
+    inside the image (bisection; the lens map must stay one-to-one over the image)."""
+    points = _volume_surface(volume)
+
+    def fits(fx: float) -> bool:
+        cam = look_at(name, position, target, size=size, focal=fx, dist=dist)
+        uv, depth = cam.project(points, return_depth=True)
+        return bool(np.all(depth > 0) and np.all(cam.in_image(uv, margin=5.0)))
+
+    lo, hi = 50.0, 3000.0
+    if not fits(lo):
+        raise CalibrationError("no focal length shows the probe volume", camera=name)
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    return look_at(name, position, target, size=size, focal=float(np.floor(lo)), dist=dist)
+
+
+def _ring_position(azimuth_deg: float, height: float, radius: float = 4300.0) -> np.ndarray:
+    a = np.deg2rad(azimuth_deg)
+    return np.array([radius * np.cos(a), radius * np.sin(a), height])
+
+
+def benchmark_rig(name: str) -> list[Camera]:
+    """One of the named rigs of :data:`BENCHMARK_RIGS` (the same every call).
+
+    Parameters
+    ----------
+    name : str
+        ``"three_cameras"``, ``"uneven_heights"``, ``"distorted_lens"`` or ``"off_centre"``.
+
+    Returns
+    -------
+    cameras : list of Camera
+        Even image sizes (the studio's video needs them), floor z = 0, the default
+        :data:`CAPTURE_AREA_MM` in front of them.
+
+    Raises
+    ------
+    CalibrationError
+        An unknown name.
+    """
+    if name == "three_cameras":
+        mild = (-0.08, 0.01, 0.0, 0.0, 0.0)
+        rows = (("C1", 0.0, 2500.0), ("C2", 180.0, 2500.0), ("C3", 90.0, 2500.0))
+        return [
+            _fitted_camera(
+                cam, _ring_position(az, h), _TARGET_MM, (640, 480), mild, _PATH_VOLUME_MM
+            )
+            for cam, az, h in rows
+        ]
+    ring = humaneva_like_rig()
+    if name == "uneven_heights":
+        heights = (900.0, 1600.0, 2600.0, 3400.0)
+        return [
+            _fitted_camera(
+                cam.name,
+                np.array([cam.center[0], cam.center[1], h]),
+                _TARGET_MM,
+                RIG_IMAGE_SIZE,
+                cam.dist,
+                DESIGN_VOLUME_MM,
+            )
+            for cam, h in zip(ring, heights, strict=True)
+        ]
+    if name == "distorted_lens":
+        c2 = ring[1]
+        strong = (-0.32, 0.06, 0.0, 0.0, 0.0)
+        ring[1] = _fitted_camera(
+            "C2", c2.center, _TARGET_MM, RIG_IMAGE_SIZE, strong, DESIGN_VOLUME_MM
+        )
+        return ring
+    if name == "off_centre":
+        c3 = ring[2]
+        side = np.cross(c3.optical_axis, (0.0, 0.0, 1.0))
+        side /= np.linalg.norm(side)
+        target = np.asarray(_TARGET_MM) + 2300.0 * side
+        ring[2] = look_at("C3", c3.center, target, focal=(c3.fx, c3.fy), dist=c3.dist)
+        return ring
+    raise CalibrationError(
+        f"unknown rig {name!r}; expected one of {', '.join(BENCHMARK_RIGS)}", field="rig"
+    )

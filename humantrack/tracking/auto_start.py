@@ -7,18 +7,18 @@ needs the state found from the images. :func:`auto_start` does it in three steps
 the tracker's own likelihood (the bi-directional silhouette cost of
 :mod:`humantrack.likelihood.silhouette`, views fused equally as in eq. 7):
 
-1. **Position from a visual hull.** Voxel centres on a grid around the point nearest, in the
-   least-squares sense, to the rays through each silhouette's centroid are projected into every
-   view; a voxel is kept when it falls inside the silhouette of every view that sees it (and at
-   least two views see it). The hull's bottom is taken as the floor under the feet, its height
-   as the stature, and the centroid of its pelvis slice (between 45% and 65% of the stature
-   above the floor) as the pelvis position on the ground plane.
+1. **Position from a visual hull** (:mod:`humantrack.tracking.hull`): the voxels inside every
+   view's silhouette, cut at the floor and to their largest connected component. The hull's
+   bottom is taken as the floor under the feet, its height as the stature, and the centroid of
+   its pelvis slice as the pelvis position on the ground plane.
 2. **Orientation and pose by search.** Every yaw of a grid (default 24 values, 15 degrees
-   apart, so facing either way along any direction: the front-back ambiguity of silhouettes is
-   searched, not assumed away) is combined with each of a few standard poses built from the DOF
-   layout (:data:`STANDARD_POSES`: standing, arms out, walking and jogging strides with either
-   leg forward: the left-right mirror), each placed with its lowest point on the floor, and
-   scored.
+   apart) is combined with each of a few standard poses built from the DOF layout
+   (:data:`STANDARD_POSES`: standing, arms out, walking and jogging strides with either leg
+   forward: the left-right mirror), each placed with its lowest point on the floor, and
+   scored. Front and back are told apart with evidence (:mod:`humantrack.tracking.facing`):
+   given a walking direction (:func:`hull_heading` over the next frames), only the yaws facing
+   along it are searched; without one, the best candidate facing the other way is refined too
+   and the lower cost decides. :attr:`AutoStart.facing` says which.
 3. **Local refinement.** The best few candidates of distinct yaws are refined each by a few
    runs of the annealed particle filter (:mod:`humantrack.tracking.apf`) on the same frame,
    with a diffusion that shrinks from broad to fine; the candidate with the lowest cost wins.
@@ -60,6 +60,8 @@ from humantrack.likelihood.silhouette import view_costs
 from humantrack.render.rasterize import block_downsample, scaled_size
 from humantrack.tracking.apf import AnnealedParticleFilter, APFConfig
 from humantrack.tracking.body_model import BodyTrackingModel
+from humantrack.tracking.facing import FacingChoice, WalkingHeading, facing_towards, walking_heading
+from humantrack.tracking.hull import HullEstimate, rays_meeting_point, visual_hull
 from humantrack.tracking.shape_fit import fit_radii
 
 __all__ = [
@@ -69,7 +71,9 @@ __all__ = [
     "HullEstimate",
     "auto_start",
     "default_shape",
+    "hull_heading",
     "pose_state",
+    "rays_meeting_point",
     "visual_hull",
 ]
 
@@ -138,6 +142,14 @@ class AutoStartConfig:
         and refine that candidate again with the fitted body: a body thinner than the person
         makes the likelihood prefer wrong poses. Measured on the studio jog's first frame:
         3-D error of the start 72 -> 59 mm.
+    floor_z : float or None
+        The floor's height (mm); the hull is cut below it (None: not cut).
+    min_slice_share : float
+        Hull slices thinner than this share of the fullest do not count towards its height
+        (:func:`~humantrack.tracking.hull.visual_hull`).
+    min_walk_mm : float
+        Least travel of the hull's centre over the frames given to :func:`hull_heading` that
+        counts as a walking direction.
     """
 
     voxel_mm: float = 40.0
@@ -149,28 +161,9 @@ class AutoStartConfig:
     refine: APFConfig = field(default_factory=lambda: APFConfig(layers=4, particles=150))
     shrink: float = 0.6
     fit_radii: bool = True
-
-
-@dataclass(frozen=True)
-class HullEstimate:
-    """What the visual hull says about the person.
-
-    Attributes
-    ----------
-    voxels : (V, 3) ndarray
-        Centres of the voxels kept, world mm.
-    centre : (3,) ndarray
-        Pelvis-slice centroid (x, y) and the hull's mid-height (z), mm.
-    floor_z : float
-        Lowest voxel centre minus half a voxel, mm.
-    height : float
-        Hull height (top minus bottom, voxel edges included), mm: an estimate of the stature.
-    """
-
-    voxels: np.ndarray
-    centre: np.ndarray
-    floor_z: float
-    height: float
+    floor_z: float | None = 0.0
+    min_slice_share: float = 0.05
+    min_walk_mm: float = 150.0
 
 
 @dataclass(frozen=True)
@@ -191,8 +184,6 @@ class AutoStart:
         Where that height came from: ``"shape"`` (the body given), ``"height"`` (the
         ``height_mm`` given), ``"hull"`` (the hull's height) or ``"default"`` (the default
         body, the hull's height being no person's).
-    warnings : tuple of str
-        What a caller should tell: a hull outside what a person can be, and what was used.
     candidates : (C, D) ndarray
         The refined candidates, best first.
     candidate_costs : (C,) ndarray
@@ -202,6 +193,10 @@ class AutoStart:
     shape : BodyShape
         The body the search used: the one given, or :func:`default_shape` at ``stature``
         (radii as given; the radius fit of ``config.fit_radii`` is internal to the search).
+    warnings : tuple of str
+        What a caller should tell: a hull outside what a person can be, and what was used.
+    facing : FacingChoice
+        Which way the body was found to face, and on what evidence.
     """
 
     state: np.ndarray
@@ -214,90 +209,7 @@ class AutoStart:
     search_best: str
     shape: BodyShape
     warnings: tuple[str, ...] = ()
-
-
-def rays_meeting_point(cameras: Sequence[Camera], silhouettes: Sequence[np.ndarray]) -> np.ndarray:
-    """Least-squares point nearest the rays through each non-empty silhouette's centroid, (3,).
-
-    ``silhouettes`` are full-size (H, W) bool masks in camera order.
-
-    Raises
-    ------
-    ValueError
-        When fewer than two views show a silhouette.
-    """
-    a = np.zeros((3, 3))
-    b = np.zeros(3)
-    used = 0
-    for camera, mask in zip(cameras, silhouettes, strict=True):
-        rows, cols = np.nonzero(mask)
-        if len(rows) == 0:
-            continue
-        origin, direction = camera.backproject(np.array([cols.mean(), rows.mean()]))
-        if not np.all(np.isfinite(direction)):
-            continue
-        proj = np.eye(3) - np.outer(direction, direction)
-        a += proj
-        b += proj @ origin
-        used += 1
-    if used < 2:
-        raise InputError(
-            f"silhouettes: {used} of {len(cameras)} views show a person; at least two are needed "
-            "to place the body"
-        )
-    return np.linalg.solve(a, b)
-
-
-def visual_hull(
-    cameras: Sequence[Camera],
-    silhouettes: Sequence[np.ndarray],
-    config: AutoStartConfig | None = None,
-) -> HullEstimate:
-    """Coarse visual hull of the person on a voxel grid (module notes, step 1).
-
-    Parameters
-    ----------
-    cameras : sequence of K Camera
-    silhouettes : sequence of K (H, W) bool ndarray
-        Full-size silhouettes in camera order.
-    config : AutoStartConfig, optional
-
-    Raises
-    ------
-    ValueError
-        When fewer than two views show a person, or no voxel is inside every silhouette.
-    """
-    cfg = AutoStartConfig() if config is None else config
-    centre = rays_meeting_point(cameras, silhouettes)
-    step = cfg.voxel_mm
-    half = np.array([cfg.half_width_mm, cfg.half_width_mm, cfg.half_height_mm])
-    axes = [np.arange(c - h, c + h + step / 2, step) for c, h in zip(centre, half, strict=True)]
-    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    inside = np.ones(len(grid), dtype=bool)
-    seen = np.zeros(len(grid), dtype=np.int64)
-    for camera, mask in zip(cameras, silhouettes, strict=True):
-        uv, depth = camera.project(grid, return_depth=True)
-        visible = (depth > 0) & camera.in_image(uv)
-        cols = np.clip(np.rint(uv[:, 0]), 0, camera.width - 1).astype(np.int64)
-        rows = np.clip(np.rint(uv[:, 1]), 0, camera.height - 1).astype(np.int64)
-        hit = np.zeros(len(grid), dtype=bool)
-        hit[visible] = np.asarray(mask)[rows[visible], cols[visible]]
-        inside &= hit | ~visible
-        seen += visible
-    voxels = grid[inside & (seen >= 2)]
-    if len(voxels) == 0:
-        raise InputError(
-            "silhouettes: no point of the capture volume lies inside every view's silhouette; "
-            "the views do not show one person consistently with the calibration"
-        )
-    bottom = float(voxels[:, 2].min()) - step / 2
-    top = float(voxels[:, 2].max()) + step / 2
-    height = top - bottom
-    z = voxels[:, 2] - bottom
-    slab = voxels[(z >= 0.45 * height) & (z <= 0.65 * height)]
-    slab = voxels if len(slab) == 0 else slab
-    xy = slab[:, :2].mean(axis=0)
-    return HullEstimate(voxels, np.array([xy[0], xy[1], bottom + height / 2]), bottom, height)
+    facing: FacingChoice | None = None
 
 
 def default_shape(stature: float) -> BodyShape:
@@ -345,6 +257,7 @@ def auto_start(
     rng: np.random.Generator | None = None,
     config: AutoStartConfig | None = None,
     height_mm: float | None = None,
+    walking: WalkingHeading | None = None,
 ) -> AutoStart:
     """Find the first frame's body state from its silhouettes (see the module notes).
 
@@ -362,6 +275,9 @@ def auto_start(
     config : AutoStartConfig, optional
     height_mm : float, optional
         The subject's standing height (mm), when known; used only without ``shape``.
+    walking : WalkingHeading, optional
+        The hull's motion over the next frames (:func:`hull_heading`); with a heading, only
+        yaws facing along it are searched.
 
     Returns
     -------
@@ -369,7 +285,7 @@ def auto_start(
 
     Raises
     ------
-    ValueError
+    InputError
         When the silhouettes cannot place a person (fewer than two views show one, or no
         voxel is inside them all), or ``rng`` is missing.
     """
@@ -380,7 +296,7 @@ def auto_start(
     masks = [np.asarray(m, dtype=bool) for m in silhouettes]
     if len(masks) != len(cameras):
         raise InputError(f"silhouettes: expected {len(cameras)} masks, got {len(masks)}")
-    hull = visual_hull(cameras, masks, cfg)
+    hull = _hull(cameras, masks, cfg)
     body, stature, source, warnings = _choose_body(shape, height_mm, hull.height)
     small = [_small(c, m, scale) for c, m in zip(cameras, masks, strict=True)]
 
@@ -391,7 +307,13 @@ def auto_start(
     states[:, 2] = hull.floor_z - lowest_points(states, body)
     costs = _costs(states, body, cameras, small, scale)
 
+    heading = None if walking is None else walking.heading
+    if heading is not None:
+        costs = np.where(facing_towards(states, heading), costs, np.inf)
     picked = _distinct_yaws(states, costs, cfg.keep, np.deg2rad(45.0))
+    picked = [i for i in picked if np.isfinite(costs[i])]
+    if heading is None:
+        picked = _with_other_facing(states, costs, picked)
     model = BodyTrackingModel(body, cameras, scale=scale)
     model.set_frame(small)
     apf = AnnealedParticleFilter(cfg.refine)
@@ -411,6 +333,7 @@ def auto_start(
         model.set_frame(small)
         start_cost = float(-model.log_likelihood(candidates[0][None])[0])
         candidates[0], candidate_costs[0] = _refine(candidates[0], start_cost, model, apf, cfg, rng)
+    facing = _facing(candidates, candidate_costs, walking)
     return AutoStart(
         state=candidates[0].copy(),
         cost=float(candidate_costs[0]),
@@ -422,7 +345,82 @@ def auto_start(
         search_best=names[winner // len(yaws)],
         shape=body,
         warnings=warnings,
+        facing=facing,
     )
+
+
+def _hull(cameras: Sequence[Camera], masks: Sequence[np.ndarray], cfg: AutoStartConfig):
+    return visual_hull(
+        cameras,
+        masks,
+        voxel_mm=cfg.voxel_mm,
+        half_width_mm=cfg.half_width_mm,
+        half_height_mm=cfg.half_height_mm,
+        floor_z=cfg.floor_z,
+        min_slice_share=cfg.min_slice_share,
+    )
+
+
+def hull_heading(
+    cameras: Sequence[Camera],
+    frames: Sequence[int],
+    silhouettes: Sequence[Sequence[np.ndarray]],
+    config: AutoStartConfig | None = None,
+) -> WalkingHeading:
+    """The walking direction from the visual hull's centre over a few frames.
+
+    Parameters
+    ----------
+    cameras : sequence of K Camera
+    frames : sequence of F int
+        Frame numbers, increasing (F >= 2; for example 0, 3, ..., 12).
+    silhouettes : sequence of F sequences of K (H, W) bool ndarray
+        Full-size silhouettes of those frames, in camera order.
+    config : AutoStartConfig, optional
+        The hull's grid and ``min_walk_mm``.
+
+    Returns
+    -------
+    WalkingHeading
+        See :func:`humantrack.tracking.facing.walking_heading`; frames whose silhouettes place
+        no one are left out.
+    """
+    cfg = AutoStartConfig() if config is None else config
+    used, centres = [], []
+    for frame, masks in zip(frames, silhouettes, strict=True):
+        try:
+            hull = _hull(list(cameras), [np.asarray(m, dtype=bool) for m in masks], cfg)
+        except InputError:
+            continue
+        used.append(int(frame))
+        centres.append(hull.centre[:2])
+    if len(used) < 2:
+        return WalkingHeading(np.asarray(used, dtype=np.int64), np.zeros((len(used), 2)), 0.0, None)
+    return walking_heading(np.asarray(used), np.asarray(centres), cfg.min_walk_mm)
+
+
+def _with_other_facing(states: np.ndarray, costs: np.ndarray, picked: list[int]) -> list[int]:
+    """``picked`` with the best state facing more than 90 degrees from the best one added, when
+    none of ``picked`` does (both facings are then refined: module notes, step 2)."""
+    yaw = states[:, dof_index("root_yaw")]
+    best = yaw[picked[0]]
+    other = np.cos(yaw - best) < 0.0
+    if other[picked].any() or not other.any():
+        return picked
+    j = int(np.flatnonzero(other)[np.argmin(costs[other])])
+    return [*picked, j]
+
+
+def _facing(
+    candidates: np.ndarray, costs: np.ndarray, walking: WalkingHeading | None
+) -> FacingChoice:
+    """How the winner's facing was decided, with the best candidate facing the other way."""
+    yaw = candidates[:, dof_index("root_yaw")]
+    other = np.flatnonzero(np.cos(yaw - yaw[0]) < 0.0)
+    other_yaw = float(yaw[other[0]]) if len(other) else None
+    other_cost = float(costs[other[0]]) if len(other) else None
+    evidence = "walking" if walking is not None and walking.heading is not None else "cost"
+    return FacingChoice(evidence, float(yaw[0]), float(costs[0]), other_yaw, other_cost, walking)
 
 
 def _choose_body(

@@ -1,0 +1,162 @@
+"""The automatic start on rigs that are not the default ring, against the start from the truth.
+
+Every rig of :data:`humantrack.camera.rig.BENCHMARK_RIGS` (3 cameras; uneven heights; one
+strongly distorted lens; a camera aimed off the centre, so that the person is near the edge of
+its view) films the first ``--frames`` frames of a studio clip (cached under ``--studio``;
+``--calibrations DIR`` also writes each rig as a calibration TOML, which ``humantrack synth
+--calibration`` films). On the improved silhouettes, equal fusion, the frames are tracked:
+
+* ``truth``: from frame 0's ground-truth state, with the sequence's body;
+* ``auto``: from :func:`humantrack.tracking.auto_start.auto_start` as a lab without motion
+  capture runs it: the default body scaled to the subject's height (``--height``, default the
+  sequence body's standing height rounded to 10 mm, as a tape measure gives it), the facing
+  decided from the hull's motion over frames 0, 3, ..., 12;
+* ``auto_hull`` (with ``--hull``): the same without the height, the body scaled to the hull.
+
+Each run fits the radii on frame 0. Prints one row per rig and start: the start's own error
+(HumanEva mean marker distance at frame 0, mm), how far its pelvis and yaw are from the
+truth, the hull's height, the facing evidence, the mean error over the frames and its ratio to
+the truth start's. Writes ``errors.csv`` (every frame) and ``summary.csv`` into ``--out``.
+
+    python pipelines/benchmark_start_rigs.py --out out/start_rigs
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from humantrack._jit import tune_openmp
+from humantrack.body.kinematics import rest_height
+from humantrack.camera.calibration_io import write_calibration_toml
+from humantrack.camera.rig import BENCHMARK_RIGS, benchmark_rig
+from humantrack.fileio import atomic_write_text
+from humantrack.io.sequence import Sequence
+from humantrack.jobs.studio import synthesize_default
+from humantrack.tracking.apf import APFConfig
+from humantrack.tracking.auto_start import auto_start, default_shape, hull_heading
+
+try:  # run as a script: pipelines/ is on the path
+    from start_common import errors_of, full_silhouettes, track_from, yaw_error_deg
+except ImportError:  # imported as pipelines.benchmark_start_rigs
+    from pipelines.start_common import errors_of, full_silhouettes, track_from, yaw_error_deg
+
+#: Frames whose hull centres give the walking direction.
+HEADING_FRAMES = (0, 3, 6, 9, 12)
+
+
+def run_rig(rig: str, args: argparse.Namespace, apf: APFConfig) -> tuple[list[dict], list[dict]]:
+    """Film, start and track one rig; returns per-frame error rows and one row per start."""
+    cameras = benchmark_rig(rig)
+    folder = synthesize_default(
+        args.studio / rig, clips=[args.clip], cameras=cameras, max_frames=args.frames,
+        record=False,
+    )[0]  # fmt: skip
+    seq = Sequence(folder)
+    sils = full_silhouettes(seq, args.frames)
+    shape = seq.ground_truth_shape()
+    truth_state = seq.ground_truth_states()[1][0]
+    joints = seq.ground_truth_joints()[1]
+    height = args.height or round(rest_height(shape) / 10.0) * 10.0
+    frames, starts = [], []
+
+    def add(mode: str, errors: np.ndarray, extra: dict) -> None:
+        frames.extend(
+            {"rig": rig, "start": mode, "frame": t, "error_mm": float(e)}
+            for t, e in enumerate(errors)
+        )
+        starts.append({"rig": rig, "start": mode, "mean_mm": float(errors.mean()), **extra})
+        print(f"{rig} {mode}: mean {errors.mean():.1f} mm, {extra}", flush=True)
+
+    truth_errors = errors_of(
+        track_from(seq, sils, shape, truth_state, args.seed, apf, args.scale), shape, joints
+    )
+    add("truth", truth_errors, {"start_error_mm": float(truth_errors[0])})
+    used = [f for f in HEADING_FRAMES if f < len(sils)]
+    walking = hull_heading(seq.cameras, used, [sils[f] for f in used])
+    for mode in ("auto", "auto_hull") if args.hull else ("auto",):
+        t0 = time.perf_counter()
+        found = auto_start(
+            None, seq.cameras, sils[0], scale=args.scale,
+            rng=np.random.default_rng([args.seed, 1]),
+            height_mm=height if mode == "auto" else None, walking=walking,
+        )  # fmt: skip
+        seconds = time.perf_counter() - t0
+        body = default_shape(found.stature)
+        states = track_from(seq, sils, body, found.state, args.seed, apf, args.scale)
+        errors = errors_of(states, body, joints)
+        add(
+            mode,
+            errors,
+            {
+                "start_error_mm": float(errors_of(found.state, body, joints)[0]),
+                "pelvis_mm": float(np.linalg.norm(found.state[:3] - truth_state[:3])),
+                "yaw_deg": yaw_error_deg(found.state[3], truth_state[3]),
+                "hull_mm": found.hull.height,
+                "stature_mm": found.stature,
+                "facing": found.facing.evidence,
+                "walked_mm": walking.distance_mm,
+                "warnings": len(found.warnings),
+                "seconds": seconds,
+            },
+        )
+        print(f"  {found.facing.words()}", flush=True)
+    return frames, starts
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("out/start_rigs"))
+    parser.add_argument("--studio", type=Path, default=Path("out/start_rigs/studio"))
+    parser.add_argument("--calibrations", type=Path, default=None)
+    parser.add_argument("--rigs", nargs="+", default=list(BENCHMARK_RIGS), choices=BENCHMARK_RIGS)
+    parser.add_argument("--clip", default="walk")
+    parser.add_argument("--frames", type=int, default=31, help="frames 0..N-1 (default 31)")
+    parser.add_argument("--layers", type=int, default=5)
+    parser.add_argument("--particles", type=int, default=200)
+    parser.add_argument("--scale", type=int, default=4)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--height", type=float, default=0.0, help="subject height, mm")
+    parser.add_argument("--hull", action="store_true", help="also start without the height")
+    args = parser.parse_args(argv)
+    if args.calibrations is not None:
+        args.calibrations.mkdir(parents=True, exist_ok=True)
+        for rig in BENCHMARK_RIGS:
+            write_calibration_toml(args.calibrations / f"{rig}.toml", benchmark_rig(rig))
+            print(f"wrote {args.calibrations / f'{rig}.toml'}")
+    apf = APFConfig(layers=args.layers, particles=args.particles)
+    frames, starts = [], []
+    for rig in args.rigs:
+        f, s = run_rig(rig, args, apf)
+        frames += f
+        starts += s
+        args.out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(args.out / "errors.csv", pd.DataFrame(frames).to_csv(index=False))
+        atomic_write_text(
+            args.out / "summary.csv", pd.DataFrame(starts).to_csv(index=False, float_format="%.2f")
+        )
+    table = pd.DataFrame(starts)
+    print(
+        f"\n| rig | start | start error (mm) | pelvis (mm) | yaw (deg) | hull (mm) | facing | "
+        f"mean 0-{args.frames - 1} (mm) | x truth |\n|---|---|---|---|---|---|---|---|---|"
+    )
+    for rig, rows in table.groupby("rig", sort=False):
+        truth_mean = float(rows[rows.start == "truth"].mean_mm.iloc[0])
+        for _, r in rows.iterrows():
+            auto = r.start != "truth"
+            print(
+                f"| {rig} | {r.start} | {r.start_error_mm:.1f} | "
+                + (f"{r.pelvis_mm:.0f} | {r.yaw_deg:.0f} | {r.hull_mm:.0f} | {r.facing} | "
+                   if auto else "| | | | ")
+                + f"{r.mean_mm:.1f} | {r.mean_mm / truth_mean:.2f} |"
+            )  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    tune_openmp()
+    raise SystemExit(main())
