@@ -50,7 +50,8 @@ def track_from(
 
 def errors_of(states: np.ndarray, shape: BodyShape, truth_joints: np.ndarray) -> np.ndarray:
     """HumanEva mean marker error (mm) per frame of ``states`` (T, D) against the truth."""
-    return pose_error_3d(markers(np.atleast_2d(states), shape), truth_joints[: len(states)])
+    states = np.atleast_2d(states)
+    return pose_error_3d(markers(states, shape), truth_joints[: len(states)])
 
 
 def yaw_error_deg(a: float, b: float) -> float:

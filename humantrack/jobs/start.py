@@ -12,7 +12,10 @@ sequence has, before any long work:
     (:func:`humantrack.tracking.joints_start.joints_start`; the body measured from them too when
     the sequence has no ``groundtruth/shape.toml``): HumanEva's way to start.
 ``"auto"``
-    Found from frame 0's silhouettes (:func:`humantrack.tracking.auto_start.auto_start`).
+    Found from frame 0's silhouettes (:func:`humantrack.tracking.auto_start.auto_start`), the
+    way the body faces from the walking direction over frames :data:`HEADING_FRAMES`
+    (:func:`heading_evidence`), else from the lower cost of the two facings; the log and
+    ``start.toml`` (``facing``) say which and why.
 
 A track lost on the way (:attr:`humantrack.tracking.tracker.FrameEstimate.lost`) restarts, with
 ``tracker.restart_lost``, from the automatic start on that frame's silhouettes
@@ -44,7 +47,8 @@ from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.io.sequence import write_shape_toml
 from humantrack.pipeline.stages import SilhouetteStage, sequence_packets
 from humantrack.progress import LOGGER_NAME
-from humantrack.tracking.auto_start import auto_start
+from humantrack.tracking.auto_start import auto_start, hull_heading
+from humantrack.tracking.facing import WalkingHeading
 from humantrack.tracking.joints_start import JointsStart, joints_start
 from humantrack.tracking.tracker import BodyTracker
 
@@ -55,6 +59,7 @@ __all__ = [
     "choose_start",
     "first_masks",
     "find_auto",
+    "heading_evidence",
     "lost_track_restart",
 ]
 
@@ -64,6 +69,9 @@ log = logging.getLogger(LOGGER_NAME)
 START_FILE = "start.toml"
 #: The body a start without ``groundtruth/shape.toml`` began with (for ``--resume``).
 START_SHAPE = "start_shape.toml"
+#: Frames whose visual hulls give the automatic start's walking direction (a fifth of a second
+#: at 60 Hz: 170-270 mm at a walk, more at a jog).
+HEADING_FRAMES = (0, 3, 6, 9, 12)
 
 
 @dataclass
@@ -176,10 +184,34 @@ def first_masks(seq: SequenceFolder, stage: SilhouetteStage, kind: str) -> list[
     return [packet.data["silhouettes"][c][kind] for c in seq.camera_names]
 
 
-def find_auto(choice: StartChoice, seq: SequenceFolder, masks, config: TrackConfig) -> None:
+def heading_evidence(
+    seq: SequenceFolder, stage: SilhouetteStage, kind: str, first: list[np.ndarray]
+) -> WalkingHeading:
+    """The hull's motion over the frames of :data:`HEADING_FRAMES` that the sequence has
+    (frame 0's silhouettes ``first`` as given, the others extracted by ``stage``)."""
+    frames = [f for f in HEADING_FRAMES if f < seq.n_frames]
+    masks: list[list[np.ndarray]] = [first]
+    for packet in sequence_packets(seq, 1, frames[-1] + 1, truth=False):
+        if packet.index in frames:
+            stage.process(packet)
+            masks.append([packet.data["silhouettes"][c][kind] for c in seq.camera_names])
+    return hull_heading(seq.cameras, frames, masks)
+
+
+def find_auto(
+    choice: StartChoice,
+    seq: SequenceFolder,
+    masks,
+    config: TrackConfig,
+    stage: SilhouetteStage | None = None,
+) -> None:
     """Run the automatic start on frame 0's full-size silhouettes ``masks``; fills ``choice``'s
-    state, shape, warnings and info."""
+    state, shape, warnings and info. With the silhouette ``stage``, the walking direction over
+    the first frames (:func:`heading_evidence`) decides the way the body faces."""
     rng = np.random.default_rng([config.run.seed, 1])  # apart from the tracker's generator
+    walking = None
+    if stage is not None and seq.n_frames > 1:
+        walking = heading_evidence(seq, stage, config.run.silhouettes, masks)
     try:
         found = auto_start(
             choice.shape,
@@ -188,6 +220,7 @@ def find_auto(choice: StartChoice, seq: SequenceFolder, masks, config: TrackConf
             scale=config.tracker.scale,
             rng=rng,
             height_mm=config.subject.height,
+            walking=walking,
         )
     except ValueError as exc:
         raise SequenceError(
@@ -204,6 +237,7 @@ def find_auto(choice: StartChoice, seq: SequenceFolder, masks, config: TrackConf
         *state[:3], np.rad2deg(state[3]), found.search_best, found.cost, len(found.hull.voxels),
         found.hull.height, _body_words(found.stature_source, found.stature),
     )  # fmt: skip
+    log.info("automatic start: %s", found.facing.words())
     choice.info = {
         "cost": found.cost,
         "hull_height_mm": found.hull.height,
@@ -211,6 +245,8 @@ def find_auto(choice: StartChoice, seq: SequenceFolder, masks, config: TrackConf
         "stature_source": found.stature_source,
         "search_pose": found.search_best,
         "default_body": not choice.shape_given,
+        "facing": found.facing.words(),
+        "facing_evidence": found.facing.evidence,
     }
 
 

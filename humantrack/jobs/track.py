@@ -379,7 +379,7 @@ def _start_tracker(
         if choice.kind == "auto" or config.tracker.fit_shape:
             first = first_masks(seq, silhouettes, config.run.silhouettes)
         if choice.kind == "auto":
-            find_auto(choice, seq, first, config)
+            find_auto(choice, seq, first, config, silhouettes)
             state, shape = choice.state, choice.shape
         log_start(choice)
         write_start(out, choice)

@@ -144,9 +144,6 @@ class AutoStartConfig:
         3-D error of the start 72 -> 59 mm.
     floor_z : float or None
         The floor's height (mm); the hull is cut below it (None: not cut).
-    min_slice_share : float
-        Hull slices thinner than this share of the fullest do not count towards its height
-        (:func:`~humantrack.tracking.hull.visual_hull`).
     min_walk_mm : float
         Least travel of the hull's centre over the frames given to :func:`hull_heading` that
         counts as a walking direction.
@@ -162,7 +159,6 @@ class AutoStartConfig:
     shrink: float = 0.6
     fit_radii: bool = True
     floor_z: float | None = 0.0
-    min_slice_share: float = 0.05
     min_walk_mm: float = 150.0
 
 
@@ -357,7 +353,6 @@ def _hull(cameras: Sequence[Camera], masks: Sequence[np.ndarray], cfg: AutoStart
         half_width_mm=cfg.half_width_mm,
         half_height_mm=cfg.half_height_mm,
         floor_z=cfg.floor_z,
-        min_slice_share=cfg.min_slice_share,
     )
 
 

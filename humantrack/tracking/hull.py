@@ -11,10 +11,11 @@ What a person is not is then cut away, so that it does not size the body:
   target): a cast shadow or a reflection on the floor, seen by every view, makes voxels under
   the feet consistent with all silhouettes;
 * **other blobs**: only the 26-connected component with the most voxels is kept (a second
-  person, a patch of shadow or a ghost of the background model are not part of it);
-* **a loose hull's cap**: with few views, or two facing cameras, the cones of the silhouettes
-  meet in long wedges above the head and under the feet. The hull's height is measured on the
-  horizontal slices that hold at least ``min_slice_share`` of the fullest slice's voxels.
+  person, a patch of shadow or a ghost of the background model are not part of it).
+
+(Measuring the height only on slices that hold a share of the fullest slice's voxels, against
+the wedges of a loose hull, was tried and left out: a shadow kept on the floor makes the bottom
+slice the fullest one, and a 5 % share then cut 200 mm off the head.)
 
 The hull's bottom is then the floor under the feet, its height the stature, and the centroid of
 its pelvis slice (between 45% and 65% of the stature above the floor) the pelvis position on
@@ -51,13 +52,12 @@ class HullEstimate:
     centre : (3,) ndarray
         Pelvis-slice centroid (x, y) and the hull's mid-height (z), mm.
     floor_z : float
-        Bottom of the lowest slice kept (minus half a voxel), mm.
+        Lowest voxel centre kept minus half a voxel, mm.
     height : float
-        Hull height (top minus bottom of the slices kept, voxel edges included), mm: an
-        estimate of the stature.
+        Hull height (top minus bottom, voxel edges included), mm: an estimate of the stature.
     dropped : int
-        Voxels consistent with every silhouette that were cut away (below the floor, in other
-        components, or in slices too thin to count).
+        Voxels consistent with every silhouette that were cut away (below the floor, or in
+        other components).
     """
 
     voxels: np.ndarray
@@ -106,7 +106,6 @@ def visual_hull(
     half_width_mm: float = 1200.0,
     half_height_mm: float = 1400.0,
     floor_z: float | None = 0.0,
-    min_slice_share: float = 0.1,
 ) -> HullEstimate:
     """Coarse visual hull of the person on a voxel grid, cut as the module notes say.
 
@@ -122,9 +121,6 @@ def visual_hull(
     floor_z : float or None
         Height of the floor, mm: voxels whose centre is below it are cut. None keeps them (a
         calibration whose floor is not z = 0).
-    min_slice_share : float
-        Slices (one voxel high) with fewer voxels than this share of the fullest one do not
-        count towards the height and the floor (they stay in ``voxels``).
 
     Raises
     ------
@@ -161,10 +157,8 @@ def visual_hull(
     if not kept.any():  # everything was under the floor: the floor is not at floor_z
         kept = _largest_component(consistent.reshape(shape)).reshape(-1)
     voxels = grid[kept]
-    counts = kept.reshape(shape).sum(axis=(0, 1))
-    full = np.nonzero(counts >= min_slice_share * counts.max())[0]
-    bottom = float(axes[2][full[0]]) - step / 2
-    top = float(axes[2][full[-1]]) + step / 2
+    bottom = float(voxels[:, 2].min()) - step / 2
+    top = float(voxels[:, 2].max()) + step / 2
     height = top - bottom
     z = voxels[:, 2] - bottom
     slab = voxels[(z >= 0.45 * height) & (z <= 0.65 * height)]
