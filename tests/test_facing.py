@@ -9,10 +9,19 @@ import numpy as np
 import pytest
 
 from humantrack.body.kinematics import lowest_points
+from humantrack.body.layout import N_DOF
 from humantrack.camera import humaneva_like_rig
 from humantrack.errors import InputError
 from humantrack.render.rasterize import render_labels
-from humantrack.tracking.auto_start import _with_other_facing, default_shape, pose_state
+from humantrack.tracking.apf import APFConfig
+from humantrack.tracking.auto_start import (
+    AutoStartConfig,
+    _with_other_facing,
+    auto_start,
+    default_shape,
+    hull_heading,
+    pose_state,
+)
 from humantrack.tracking.facing import FacingChoice, facing_towards, walking_heading
 from humantrack.tracking.hull import visual_hull
 
@@ -116,3 +125,31 @@ def test_the_facing_says_what_it_was_decided_on():
     assert by_cost.words() == (
         "facing 0 deg, the lower cost: cost 0.2000, while facing 180 deg costs 0.2125"
     )
+
+
+@pytest.mark.slow
+def test_the_walking_direction_turns_a_wrong_facing_round():
+    """A body with its arms down and legs straight (front and back differ little) walking
+    towards 29 degrees: from frame 0 alone the quick start faces it the wrong way (measured:
+    -136 degrees, cost 0.0869 against 0.0902 facing 41 degrees); with the hull's motion over
+    frames 0-12 it faces along the walk (41 degrees)."""
+    shape = default_shape(1700.0)
+    yaw = 0.5
+    frames = []
+    for i in range(5):
+        state = np.zeros(N_DOF)
+        state[:2] = 60.0 * i * np.cos(yaw), 60.0 * i * np.sin(yaw)
+        state[3] = yaw
+        state[2] -= lowest_points(state[None], shape)[0]
+        frames.append([render_labels(state[None], shape, cam, 1)[0] > 0 for cam in RIG])
+    quick = AutoStartConfig(
+        yaws=8, keep=2, refine_runs=1, refine=APFConfig(layers=2, particles=20), fit_radii=False
+    )
+    walking = hull_heading(RIG, [0, 3, 6, 9, 12], frames, quick)
+    assert walking.heading == pytest.approx(yaw, abs=np.deg2rad(10.0))
+    guess = auto_start(shape, RIG, frames[0], 4, np.random.default_rng(0), quick)
+    found = auto_start(shape, RIG, frames[0], 4, np.random.default_rng(0), quick, walking=walking)
+    assert np.cos(guess.state[3] - yaw) < 0.0 and guess.facing.evidence == "cost"
+    assert np.cos(found.state[3] - yaw) > np.cos(np.deg2rad(45.0))
+    assert found.facing.evidence == "walking"
+    assert found.facing.words().startswith("facing 41 deg, the walking direction: the hull's")
