@@ -11,7 +11,9 @@ its view) films the first ``--frames`` frames of a studio clip (cached under ``-
   capture runs it: the default body scaled to the subject's height (``--height``, default the
   sequence body's standing height rounded to 10 mm, as a tape measure gives it), the facing
   decided from the hull's motion over frames 0, 3, ..., 12;
-* ``auto_hull`` (with ``--hull``): the same without the height, the body scaled to the hull.
+* ``auto_hull`` (with ``--hull``): the same without the height, the body scaled to the hull;
+* ``auto_shape`` (with ``--shape``): the automatic start with the sequence's body, as for a
+  measured subject (what the start itself costs, apart from the default body's proportions).
 
 Each run fits the radii on frame 0. Prints one row per rig and start: the start's own error
 (HumanEva mean marker distance at frame 0, mm), how far its pelvis and yaw are from the
@@ -78,15 +80,16 @@ def run_rig(rig: str, args: argparse.Namespace, apf: APFConfig) -> tuple[list[di
     add("truth", truth_errors, {"start_error_mm": float(truth_errors[0])})
     used = [f for f in HEADING_FRAMES if f < len(sils)]
     walking = hull_heading(seq.cameras, used, [sils[f] for f in used])
-    for mode in ("auto", "auto_hull") if args.hull else ("auto",):
+    modes = ["auto"] * (not args.no_auto) + ["auto_hull"] * args.hull + ["auto_shape"] * args.shape
+    for mode in modes:
         t0 = time.perf_counter()
         found = auto_start(
-            None, seq.cameras, sils[0], scale=args.scale,
+            shape if mode == "auto_shape" else None, seq.cameras, sils[0], scale=args.scale,
             rng=np.random.default_rng([args.seed, 1]),
             height_mm=height if mode == "auto" else None, walking=walking,
         )  # fmt: skip
         seconds = time.perf_counter() - t0
-        body = default_shape(found.stature)
+        body = shape if mode == "auto_shape" else default_shape(found.stature)
         states = track_from(seq, sils, body, found.state, args.seed, apf, args.scale)
         errors = errors_of(states, body, joints)
         add(
@@ -122,6 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--height", type=float, default=0.0, help="subject height, mm")
     parser.add_argument("--hull", action="store_true", help="also start without the height")
+    parser.add_argument("--shape", action="store_true", help="also start with the true body")
+    parser.add_argument("--no-auto", action="store_true", help="no default-body start")
     args = parser.parse_args(argv)
     if args.calibrations is not None:
         args.calibrations.mkdir(parents=True, exist_ok=True)
