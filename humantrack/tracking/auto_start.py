@@ -147,6 +147,12 @@ class AutoStartConfig:
     min_walk_mm : float
         Least travel of the hull's centre over the frames given to :func:`hull_heading` that
         counts as a walking direction.
+    walk_yaw_deg : float
+        With a walking direction, the yaws searched and refined stay within this of it (a
+        person walking or running forwards faces along the walk; on the studio walk the hull's
+        heading over frames 0-12 was 3-8 degrees from the true yaw). Measured on the
+        benchmark rig "three_cameras" (docs/tracking.md), where frame 0's likelihood alone
+        turned the start 45 degrees away.
     """
 
     voxel_mm: float = 40.0
@@ -160,6 +166,7 @@ class AutoStartConfig:
     fit_radii: bool = True
     floor_z: float | None = 0.0
     min_walk_mm: float = 150.0
+    walk_yaw_deg: float = 30.0
 
 
 @dataclass(frozen=True)
@@ -304,8 +311,9 @@ def auto_start(
     costs = _costs(states, body, cameras, small, scale)
 
     heading = None if walking is None else walking.heading
+    within = np.deg2rad(cfg.walk_yaw_deg)
     if heading is not None:
-        costs = np.where(facing_towards(states, heading), costs, np.inf)
+        costs = np.where(facing_towards(states, heading, within), costs, np.inf)
     picked = _distinct_yaws(states, costs, cfg.keep, np.deg2rad(45.0))
     picked = [i for i in picked if np.isfinite(costs[i])]
     if heading is None:
@@ -315,6 +323,8 @@ def auto_start(
     apf = AnnealedParticleFilter(cfg.refine)
     refined, refined_costs = [], []
     for i in picked:
+        if heading is not None:
+            _keep_yaw_near(model, states[i], heading, within)
         best, best_cost = _refine(states[i], float(costs[i]), model, apf, cfg, rng)
         refined.append(best)
         refined_costs.append(best_cost)
@@ -327,6 +337,8 @@ def auto_start(
         fitted = fit_radii(candidates[0], body, cameras, [small], scale=scale).shape
         model = BodyTrackingModel(fitted, cameras, scale=scale)
         model.set_frame(small)
+        if heading is not None:
+            _keep_yaw_near(model, candidates[0], heading, within)
         start_cost = float(-model.log_likelihood(candidates[0][None])[0])
         candidates[0], candidate_costs[0] = _refine(candidates[0], start_cost, model, apf, cfg, rng)
     facing = _facing(candidates, candidate_costs, walking)
@@ -392,6 +404,15 @@ def hull_heading(
     if len(used) < 2:
         return WalkingHeading(np.asarray(used, dtype=np.int64), np.zeros((len(used), 2)), 0.0, None)
     return walking_heading(np.asarray(used), np.asarray(centres), cfg.min_walk_mm)
+
+
+def _keep_yaw_near(model: BodyTrackingModel, state: np.ndarray, heading: float, within: float):
+    """Bound the model's yaw to ``heading`` +- ``within``, unwrapped next to ``state``'s yaw."""
+    yaw = dof_index("root_yaw")
+    centre = state[yaw] + (heading - state[yaw] + np.pi) % (2.0 * np.pi) - np.pi
+    model.lower = model.lower.copy()
+    model.upper = model.upper.copy()
+    model.lower[yaw], model.upper[yaw] = centre - within, centre + within
 
 
 def _with_other_facing(states: np.ndarray, costs: np.ndarray, picked: list[int]) -> list[int]:
