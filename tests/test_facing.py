@@ -132,7 +132,8 @@ def test_the_walking_direction_turns_a_wrong_facing_round():
     """A body with its arms down and legs straight (front and back differ little) walking
     towards 29 degrees: from frame 0 alone the quick start faces it the wrong way (measured:
     -136 degrees, cost 0.0869 against 0.0902 facing 41 degrees); with the hull's motion over
-    frames 0-12 it faces along the walk (41 degrees)."""
+    frames 0-12 it faces along the walk (45 degrees: only yaws within 30 degrees of the walk's
+    direction are searched and refined)."""
     shape = default_shape(1700.0)
     yaw = 0.5
     frames = []
@@ -152,4 +153,4 @@ def test_the_walking_direction_turns_a_wrong_facing_round():
     assert np.cos(guess.state[3] - yaw) < 0.0 and guess.facing.evidence == "cost"
     assert np.cos(found.state[3] - yaw) > np.cos(np.deg2rad(45.0))
     assert found.facing.evidence == "walking"
-    assert found.facing.words().startswith("facing 41 deg, the walking direction: the hull's")
+    assert found.facing.words().startswith("facing 45 deg, the walking direction: the hull's")
