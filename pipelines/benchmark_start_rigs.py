@@ -71,13 +71,16 @@ def run_rig(rig: str, args: argparse.Namespace, apf: APFConfig) -> tuple[list[di
             {"rig": rig, "start": mode, "frame": t, "error_mm": float(e)}
             for t, e in enumerate(errors)
         )
-        starts.append({"rig": rig, "start": mode, "mean_mm": float(errors.mean()), **extra})
+        starts.append(
+            {"rig": rig, "start": mode, "mean_mm": float(errors.mean()),
+             "frame0_mm": float(errors[0]), **extra}
+        )  # fmt: skip
         print(f"{rig} {mode}: mean {errors.mean():.1f} mm, {extra}", flush=True)
 
     truth_errors = errors_of(
         track_from(seq, sils, shape, truth_state, args.seed, apf, args.scale), shape, joints
     )
-    add("truth", truth_errors, {"start_error_mm": float(truth_errors[0])})
+    add("truth", truth_errors, {"start_error_mm": 0.0})
     used = [f for f in HEADING_FRAMES if f < len(sils)]
     walking = hull_heading(seq.cameras, used, [sils[f] for f in used])
     modes = ["auto"] * (not args.no_auto) + ["auto_hull"] * args.hull + ["auto_shape"] * args.shape
@@ -146,15 +149,15 @@ def main(argv: list[str] | None = None) -> int:
         )
     table = pd.DataFrame(starts)
     print(
-        f"\n| rig | start | start error (mm) | pelvis (mm) | yaw (deg) | hull (mm) | facing | "
-        f"mean 0-{args.frames - 1} (mm) | x truth |\n|---|---|---|---|---|---|---|---|---|"
+        "\n| rig | start | start error (mm) | frame 0 (mm) | pelvis (mm) | yaw (deg) | hull (mm) | "
+        f"facing | mean 0-{args.frames - 1} (mm) | x truth |\n" + "|---" * 10 + "|"
     )
     for rig, rows in table.groupby("rig", sort=False):
         truth_mean = float(rows[rows.start == "truth"].mean_mm.iloc[0])
         for _, r in rows.iterrows():
             auto = r.start != "truth"
             print(
-                f"| {rig} | {r.start} | {r.start_error_mm:.1f} | "
+                f"| {rig} | {r.start} | {r.start_error_mm:.1f} | {r.frame0_mm:.1f} | "
                 + (f"{r.pelvis_mm:.0f} | {r.yaw_deg:.0f} | {r.hull_mm:.0f} | {r.facing} | "
                    if auto else "| | | | ")
                 + f"{r.mean_mm:.1f} | {r.mean_mm / truth_mean:.2f} |"
