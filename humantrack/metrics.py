@@ -7,7 +7,8 @@ Shadow detection
 Pose
     :func:`pose_error_3d`, :func:`pose_error_2d`: the HumanEva marker errors against ground truth;
     :func:`marker_agreement`: agreement with a peer's estimate of the same markers, raw and with
-    each marker's constant offset removed.
+    each marker's constant offset removed;
+    :func:`limb_swaps`: the frames in which a leg or an arm is nearer the other side's truth.
 
 Every score also carries its pixel counts, so a sequence's score is computed from counts summed
 over frames (``from_counts``), not by averaging per-frame ratios.
@@ -38,6 +39,9 @@ __all__ = [
     "sequence_error",
     "MarkerAgreement",
     "marker_agreement",
+    "LIMB_MARKERS",
+    "LimbSwaps",
+    "limb_swaps",
 ]
 
 
@@ -390,3 +394,97 @@ def marker_agreement(estimate: np.ndarray, reference: np.ndarray) -> MarkerAgree
     rest = np.where(seen[:, :, None], diff - np.nan_to_num(offset)[None], 0.0)
     aligned = np.where(seen, np.linalg.norm(rest, axis=2), np.nan)
     return MarkerAgreement(raw, offset, aligned)
+
+
+#: The distal markers of each limb in the HumanEva order of 15 markers (pelvis, thorax, head,
+#: shoulder, elbow, wrist left, the same right, hip, knee, ankle left, the same right): a limb
+#: is judged by the markers its own joints move (elbow and wrist; knee and ankle).
+LIMB_MARKERS: dict[str, tuple[int, ...]] = {
+    "arm_l": (4, 5),
+    "arm_r": (7, 8),
+    "leg_l": (10, 11),
+    "leg_r": (13, 14),
+}
+
+
+@dataclass(frozen=True)
+class LimbSwaps:
+    """Left-right swaps of an estimate against the truth.
+
+    Attributes
+    ----------
+    limbs : tuple of str
+        Limb names, the columns of :attr:`swapped` (keys of :data:`LIMB_MARKERS`).
+    swapped : (T, L) bool ndarray
+        Whether the limb's markers are nearer, in sum, to the other side's true markers than to
+        their own.
+    """
+
+    limbs: tuple[str, ...]
+    swapped: np.ndarray
+
+    @property
+    def frames(self) -> np.ndarray:
+        """(T,) bool: some leg or arm is on the wrong side in the frame."""
+        return self.swapped.any(axis=1)
+
+    @property
+    def share(self) -> float:
+        """Share of frames with a leg or an arm on the wrong side, in [0, 1]."""
+        return float(self.frames.mean())
+
+    def limb_share(self, limb: str) -> float:
+        """Share of frames in which ``limb`` is on the wrong side."""
+        return float(self.swapped[:, self.limbs.index(limb)].mean())
+
+
+def limb_swaps(
+    estimate: np.ndarray,
+    truth: np.ndarray,
+    limbs: dict[str, tuple[int, ...]] | None = None,
+) -> LimbSwaps:
+    """Frames in which a leg or an arm is closer to the other side's true position.
+
+    For a limb with markers ``i`` and its mirror with markers ``j`` (same order), the limb is
+    swapped in frame t when ``sum |e[t, i] - g[t, j]| < sum |e[t, i] - g[t, i]|``: the estimated
+    limb sits nearer where the other side truly is than where it should be. A leg that has
+    crossed over, or an arm tracked on the other arm's silhouette, counts; a limb merely lost
+    somewhere away from both does not.
+
+    Parameters
+    ----------
+    estimate, truth : (T, 15, 3) or (15, 3) ndarray
+        HumanEva markers, mm.
+    limbs : dict, optional
+        Limb name -> marker indices; default :data:`LIMB_MARKERS`. Every limb needs its mirror
+        (``_l`` and ``_r``) with as many markers.
+
+    Returns
+    -------
+    LimbSwaps
+    """
+    a, b = _markers("estimate", estimate, 3), _markers("truth", truth, 3)
+    if a.shape != b.shape:
+        raise InputError(f"estimate and truth: shapes differ, {a.shape} and {b.shape}")
+    table = LIMB_MARKERS if limbs is None else limbs
+    names = tuple(table)
+    out = np.zeros((a.shape[0], len(names)), dtype=bool)
+    for c, name in enumerate(names):
+        mirror = _mirror_name(name)
+        if mirror not in table or len(table[mirror]) != len(table[name]):
+            raise InputError(f"limbs: {name!r} needs its mirror {mirror!r} with as many markers")
+        own, other = list(table[name]), list(table[mirror])
+        if max(own + other) >= a.shape[1]:
+            raise InputError(f"limbs: marker index out of range for {a.shape[1]} markers")
+        d_own = np.linalg.norm(a[:, own] - b[:, own], axis=2).sum(axis=1)
+        d_other = np.linalg.norm(a[:, own] - b[:, other], axis=2).sum(axis=1)
+        out[:, c] = d_other < d_own
+    return LimbSwaps(names, out)
+
+
+def _mirror_name(name: str) -> str:
+    if name.endswith("_l"):
+        return name[:-2] + "_r"
+    if name.endswith("_r"):
+        return name[:-2] + "_l"
+    return name

@@ -126,3 +126,33 @@ def test_pose_errors_on_hand_computed_markers():
         pose_error_3d(est, truth[:, :2])
     with pytest.raises(ValueError, match=r"\(T, M, 3\)"):
         pose_error_3d(est[..., :2], truth[..., :2])
+
+
+def test_limb_swaps_finds_a_crossed_leg_and_ignores_a_lost_arm():
+    from humantrack.metrics import LIMB_MARKERS, limb_swaps
+
+    rng = np.random.default_rng(0)
+    truth = rng.normal(0.0, 10.0, (4, 15, 3))
+    truth[:, [4, 5, 10, 11], 1] += 200.0  # left side at +y
+    truth[:, [7, 8, 13, 14], 1] -= 200.0
+    est = truth + rng.normal(0.0, 5.0, truth.shape)
+    est[1, [10, 11]] = truth[1, [13, 14]] + 3.0  # frame 1: left leg on the right leg
+    est[2, [4, 5]] += np.array([0.0, 0.0, 900.0])  # frame 2: left arm lost, far from both
+    swaps = limb_swaps(est, truth)
+    assert swaps.limbs == tuple(LIMB_MARKERS)
+    np.testing.assert_array_equal(swaps.frames, [False, True, False, False])
+    assert swaps.share == 0.25 and swaps.limb_share("leg_l") == 0.25
+    assert swaps.limb_share("arm_l") == 0.0
+    # a swap of both legs marks both
+    est[3, [10, 11]], est[3, [13, 14]] = truth[3, [13, 14]], truth[3, [10, 11]]
+    assert limb_swaps(est, truth).swapped[3].tolist() == [False, False, True, True]
+
+
+def test_limb_swaps_rejects_a_limb_without_its_mirror():
+    from humantrack.errors import InputError
+    from humantrack.metrics import limb_swaps
+
+    with pytest.raises(InputError, match="mirror"):
+        limb_swaps(np.zeros((15, 3)), np.zeros((15, 3)), {"leg_l": (10, 11)})
+    with pytest.raises(InputError, match="shapes differ"):
+        limb_swaps(np.zeros((15, 3)), np.zeros((2, 15, 3)))
