@@ -26,8 +26,10 @@ from humantrack.errors import InputError
 from humantrack.likelihood.edge import edge_map
 from humantrack.likelihood.fusion import fuse_equal, view_weights
 from humantrack.render.rasterize import scaled_size
-from humantrack.tracking.apf import AnnealedParticleFilter, APFConfig, LayerCallback
+from humantrack.tracking.apf import APFConfig, LayerCallback
 from humantrack.tracking.body_model import BodyTrackingModel, default_sigma
+from humantrack.tracking.motion_prior import MotionPrior
+from humantrack.tracking.search import SearchConfig, make_filter
 from humantrack.tracking.shape_fit import ShapeFit, fit_radii
 
 __all__ = ["TRACKER_RING_POINTS", "TrackerConfig", "FrameEstimate", "BodyTracker"]
@@ -93,6 +95,11 @@ class TrackerConfig:
         When the track is lost, ``humantrack track`` restarts it from the automatic start
         (:mod:`humantrack.tracking.auto_start`) on that frame's silhouettes and tracks the
         frame again from there; the tables and the log mark the frame.
+    search : SearchConfig
+        Method 4's search beyond the paper (:mod:`humantrack.tracking.search`): partitioned
+        annealing, a covariance that follows the particles, a learned motion prior, a local
+        refinement and left-right swap moves. The default turns everything off: the paper's
+        annealed particle filter.
     """
 
     apf: APFConfig = field(default_factory=APFConfig)
@@ -109,6 +116,7 @@ class TrackerConfig:
     lost_explained: float = 0.55
     lost_frames: int = 3
     restart_lost: bool = True
+    search: SearchConfig = field(default_factory=SearchConfig)
 
     def __post_init__(self) -> None:
         if self.fusion not in FUSIONS:
@@ -211,6 +219,8 @@ class BodyTracker:
     config : TrackerConfig
     rng : numpy.random.Generator
         The only source of randomness.
+    prior : MotionPrior, optional
+        The motion prior of ``config.search.prior = "mocap"`` (needed then, unused otherwise).
 
     Attributes
     ----------
@@ -228,6 +238,7 @@ class BodyTracker:
         cameras: Sequence[Camera],
         config: TrackerConfig,
         rng: np.random.Generator,
+        prior: MotionPrior | None = None,
     ) -> None:
         self.config = config
         self.shape = shape
@@ -235,7 +246,7 @@ class BodyTracker:
         self.shape_fit: ShapeFit | None = None
         self._fit_pending = False
         self.model = self._model(shape, cameras)
-        self.filter = AnnealedParticleFilter(config.apf)
+        self.filter = make_filter(config.apf, config.search, prior)
         self.sigma = default_sigma() if config.sigma is None else np.asarray(config.sigma)
         self.rng = rng
         k = len(self.model.cameras)
