@@ -14,8 +14,10 @@ value out of range each raise one :class:`ConfigError` naming the file and the k
 (``tracker.apf.particles``) and what was expected. Precedence: defaults, then the file, then
 ``--set KEY=VALUE`` and the dedicated command-line options.
 
-The paper's three methods (section III) are one table, :data:`PAPER_METHODS`: every spelling of
-a method (``--method`` name, label, folder name) comes from it.
+The paper's three methods (section III) are one table, :data:`PAPER_METHODS`; :data:`METHODS`
+adds method 4, humantrack's default (the improved silhouettes, view adaptive fusion and the
+search of :data:`METHOD4_SEARCH`, beyond the paper). Every spelling of a method (``--method``
+name, label, folder name) comes from these tables.
 """
 
 from __future__ import annotations
@@ -34,12 +36,17 @@ from humantrack.settings import setting
 from humantrack.settings import to_dict as config_to_dict
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.tracking.body_model import default_sigma
+from humantrack.tracking.search import SearchConfig
 from humantrack.tracking.tracker import TrackerConfig
 
 __all__ = [
     "Method",
     "PAPER_METHODS",
+    "METHOD4",
+    "METHOD4_SEARCH",
+    "METHODS",
     "METHOD_NAMES",
+    "ALL_METHOD_NAMES",
     "find_method",
     "ConfigError",
     "RunSettings",
@@ -59,32 +66,44 @@ SILHOUETTES = ("improved", "baseline")
 RECORDED_STAGES = ("eq5", "shadow", "improved", "baseline", "contour")
 
 
-def _method_name(silhouettes: str, fusion: str) -> str:
-    return f"{silhouettes}+{fusion}"
+def _method_name(silhouettes: str, fusion: str, search: SearchConfig | None = None) -> str:
+    name = f"{silhouettes}+{fusion}"
+    return f"{name}+search" if search is not None and search.active else name
 
 
 @dataclass(frozen=True)
 class Method:
-    """One of the three methods of the paper's experiment (section III).
+    """One of the methods: the paper's three (section III) and humantrack's method 4.
 
     Attributes
     ----------
     number : int
-        1, 2 or 3, as the paper numbers them.
+        1, 2 or 3, as the paper numbers them; 4 for the search beyond the paper.
     silhouettes : str
         ``run.silhouettes``: ``"baseline"`` or ``"improved"``.
     fusion : str
         ``tracker.fusion``: ``"equal"`` (eq. 7) or ``"adaptive"`` (eqs. 8-9).
+    search : SearchConfig
+        ``tracker.search``: everything off for the paper's methods.
     """
 
     number: int
     silhouettes: str
     fusion: str
+    search: SearchConfig = field(default_factory=SearchConfig)
 
     @property
     def name(self) -> str:
-        """The ``--method`` name and :attr:`TrackConfig.method`: ``"improved+adaptive"``."""
-        return _method_name(self.silhouettes, self.fusion)
+        """The ``--method`` name and :attr:`TrackConfig.method`: ``"improved+adaptive"``
+        (``"improved+adaptive+search"`` for method 4)."""
+        return _method_name(self.silhouettes, self.fusion, self.search)
+
+    def overrides(self) -> dict[str, Any]:
+        """The settings that select this method, as a nested dict for :func:`apply_overrides`."""
+        return {
+            "run": {"silhouettes": self.silhouettes},
+            "tracker": {"fusion": self.fusion, "search": config_to_dict(self.search)},
+        }
 
     @property
     def label(self) -> str:
@@ -104,24 +123,41 @@ PAPER_METHODS: tuple[Method, ...] = (
     Method(2, "improved", "equal"),
     Method(3, "improved", "adaptive"),
 )
+#: Method 4's search (:mod:`humantrack.tracking.search`), chosen by the ablation of
+#: docs/results.md: partitioned annealing (pelvis, torso and head, then the limbs), the motion
+#: prior learned from motion capture as the diffusion, and a local refinement with swap moves.
+METHOD4_SEARCH = SearchConfig(
+    partitions="torso_limbs",
+    torso_layers=3,
+    limb_layers=2,
+    prior="mocap",
+    refine_iterations=10,
+    swap_moves=True,
+)
+#: Humantrack's default: the improved silhouettes, view adaptive fusion and method 4's search.
+METHOD4 = Method(4, "improved", "adaptive", METHOD4_SEARCH)
+#: Every method: the paper's three, then method 4.
+METHODS: tuple[Method, ...] = (*PAPER_METHODS, METHOD4)
 #: ``--method`` names -> (silhouettes, fusion), from :data:`PAPER_METHODS`.
 METHOD_NAMES: dict[str, tuple[str, str]] = {
     m.name: (m.silhouettes, m.fusion) for m in PAPER_METHODS
 }
+#: ``--method`` names of :data:`METHODS` -> the method.
+ALL_METHOD_NAMES: dict[str, Method] = {m.name: m for m in METHODS}
 
 
 def find_method(spelling: str) -> Method:
-    """The method of :data:`PAPER_METHODS` spelled ``spelling``: its name, label or slug.
+    """The method of :data:`METHODS` spelled ``spelling``: its name, label or slug.
 
     Raises
     ------
     InputError
         If no method is spelled so.
     """
-    for method in PAPER_METHODS:
+    for method in METHODS:
         if spelling in (method.name, method.label, method.slug):
             return method
-    names = ", ".join(m.name for m in PAPER_METHODS)
+    names = ", ".join(m.name for m in METHODS)
     raise InputError(
         f"expected one of {names} (or a label or slug), found {spelling!r}", field="method"
     )
@@ -234,16 +270,22 @@ class TrackConfig:
     """
 
     run: RunSettings = field(default_factory=RunSettings)
-    tracker: TrackerConfig = field(default_factory=TrackerConfig)
+    tracker: TrackerConfig = field(default_factory=lambda: _method4_tracker())
     silhouette: SilhouetteConfig = field(default_factory=SilhouetteConfig)
     output: OutputSettings = field(default_factory=OutputSettings)
     subject: SubjectMeasurements = field(default_factory=SubjectMeasurements)
 
     @property
     def method(self) -> str:
-        """The ``--method`` name of (silhouettes, fusion), e.g. ``"improved+equal"`` (any pair,
-        not only those of :data:`PAPER_METHODS`)."""
-        return _method_name(self.run.silhouettes, self.tracker.fusion)
+        """The ``--method`` name of (silhouettes, fusion, search), e.g. ``"improved+equal"``
+        or ``"improved+adaptive+search"`` (any combination, not only those of
+        :data:`METHODS`)."""
+        return _method_name(self.run.silhouettes, self.tracker.fusion, self.tracker.search)
+
+
+def _method4_tracker() -> TrackerConfig:
+    """The tracker settings of :data:`METHOD4`, the default of ``humantrack track``."""
+    return TrackerConfig(fusion=METHOD4.fusion, search=METHOD4.search)
 
 
 def _merge(into: dict[str, Any], data: dict[str, Any]) -> dict[str, Any]:

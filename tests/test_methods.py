@@ -9,13 +9,15 @@ import pandas as pd
 import pytest
 
 from humantrack.config import (
+    ALL_METHOD_NAMES,
+    METHOD4,
     METHOD_NAMES,
     PAPER_METHODS,
     TrackConfig,
     find_method,
     load_config,
-    parse_override,
 )
+from humantrack.config import METHODS as ALL_METHODS
 from humantrack.errors import InputError
 from humantrack.jobs.demo import summary_table
 from humantrack.jobs.experiment import METHODS
@@ -37,7 +39,17 @@ def test_the_spellings_are_unchanged():
         assert METHOD_NAMES[method.name] == pair and METHODS[method.label] == pair
 
 
-@pytest.mark.parametrize("method", PAPER_METHODS, ids=SLUGS)
+def test_method4_is_the_default_and_beyond_the_papers_table():
+    assert ALL_METHODS == (*PAPER_METHODS, METHOD4)
+    assert METHOD4.name == "improved+adaptive+search" and METHOD4.slug == "method4"
+    assert METHOD4.label == "4 improved + adaptive" and METHOD4.search.active
+    assert all(not m.search.active for m in PAPER_METHODS)
+    assert list(ALL_METHOD_NAMES) == [*NAMES, METHOD4.name]
+    assert find_method(TrackConfig().method) is METHOD4
+    assert find_method(load_config(None, []).method) is METHOD4
+
+
+@pytest.mark.parametrize("method", ALL_METHODS, ids=[*SLUGS, "method4"])
 def test_every_spelling_round_trips(method):
     for spelling in (method.name, method.label, method.slug):
         assert find_method(spelling) is method
@@ -45,21 +57,16 @@ def test_every_spelling_round_trips(method):
     config = replace(
         config,
         run=replace(config.run, silhouettes=method.silhouettes),
-        tracker=replace(config.tracker, fusion=method.fusion),
+        tracker=replace(config.tracker, fusion=method.fusion, search=method.search),
     )
     assert config.method == method.name and find_method(config.method) is method
-    loaded = load_config(
-        None,
-        [
-            parse_override(f"run.silhouettes={method.silhouettes}"),
-            parse_override(f"tracker.fusion={method.fusion}"),
-        ],
-    )
+    loaded = load_config(None, [method.overrides()])
     assert find_method(loaded.method) is method
+    assert loaded.tracker.search == method.search
 
 
 def test_a_pair_outside_the_table_is_still_a_method_name_but_not_a_paper_method():
-    config = load_config(None, [parse_override("run.silhouettes=baseline")])
+    config = load_config(None, [PAPER_METHODS[0].overrides()])
     config = replace(config, tracker=replace(config.tracker, fusion="adaptive"))
     assert config.method == "baseline+adaptive"
     with pytest.raises(InputError, match="baseline\\+adaptive") as info:

@@ -25,7 +25,7 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add the ``track`` command and its options to the subcommands ``sub``."""
-    from humantrack.config import METHOD_NAMES
+    from humantrack.config import ALL_METHOD_NAMES
 
     track = sub.add_parser(
         "track",
@@ -72,10 +72,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     track.add_argument(
         "--method",
-        choices=list(METHOD_NAMES),
+        choices=list(ALL_METHOD_NAMES),
         default=None,
-        help="silhouettes and view fusion (run.silhouettes, tracker.fusion; default "
-        "improved+equal)",
+        help="silhouettes, view fusion and search (run.silhouettes, tracker.fusion, "
+        "tracker.search; default improved+adaptive+search, method 4; the paper's are the "
+        "other three)",
     )
     track.add_argument(
         "--resume",
@@ -93,7 +94,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Track with the parsed options; print the frames, the mean error and the recording."""
-    from humantrack.config import METHOD_NAMES, load_config
+    from humantrack.config import ALL_METHOD_NAMES, load_config
     from humantrack.jobs.track import run_track
 
     out = args.out if args.out is not None else Path("out/track") / args.sequence.name
@@ -106,8 +107,7 @@ def run(args: argparse.Namespace) -> int:
     if args.frames is not None:
         overrides.append({"run": {"max_frames": args.frames}})
     if args.method is not None:
-        kind, fusion = METHOD_NAMES[args.method]
-        overrides.append({"run": {"silhouettes": kind}, "tracker": {"fusion": fusion}})
+        overrides.append(ALL_METHOD_NAMES[args.method].overrides())
     if args.no_record:
         overrides.append({"output": {"record": False}})
     config = load_config(config_path, overrides)

@@ -42,6 +42,7 @@ from humantrack.fileio import atomic_write_bytes, atomic_write_text
 from humantrack.io.acclaim import load_cmu_clip
 from humantrack.io.retarget import retarget
 from humantrack.io.sequence import Sequence as SequenceFolder
+from humantrack.jobs.motion_prior import bundled_motion_prior
 from humantrack.jobs.studio import synthesize_default
 from humantrack.metrics import pose_error_3d
 from humantrack.pipeline.runner import FramePacket, RunContext
@@ -53,11 +54,15 @@ from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.silhouette.delta import calibrate_baseline_delta
 from humantrack.tracking.apf import APFConfig
 from humantrack.tracking.body_model import sigma_from_states
+from humantrack.tracking.motion_prior import MotionPrior
+from humantrack.tracking.search import SearchConfig
 from humantrack.tracking.tracker import TRACKER_RING_POINTS, BodyTracker, TrackerConfig
 
 __all__ = [
     "METHODS",
     "subject_sigma",
+    "subject_prior",
+    "true_silhouettes",
     "ExperimentResult",
     "clip_silhouettes",
     "error_figure",
@@ -123,6 +128,36 @@ def subject_sigma(clip: str, gain: float = 2.0) -> np.ndarray:
     return sigma_from_states(states, gain=gain)
 
 
+def subject_prior(clip: str, gain: float = 2.0) -> MotionPrior:
+    """Motion prior learned from the retargeted motion capture of the bundled clips other than
+    ``clip`` (:func:`~humantrack.tracking.motion_prior.learn_motion_prior`), leave-one-clip-out
+    as :func:`subject_sigma`."""
+    if clip not in CMU_CLIPS:
+        raise InputError(f"unknown {clip!r}; expected one of {list(CMU_CLIPS)}", field="clip")
+    return bundled_motion_prior((clip,), gain)
+
+
+def true_silhouettes(
+    seq: SequenceFolder, scale: int, stop: int | None = None
+) -> tuple[list[list[np.ndarray]], list[np.ndarray]]:
+    """The studio's true person masks of every frame and view at 1/``scale`` (T, K), and frame
+    0's at full size (K), in the layout of :func:`clip_silhouettes` (to measure the search
+    without silhouette errors)."""
+    n = seq.n_frames if stop is None else min(stop, seq.n_frames)
+    out, first = [], []
+    for t in range(n):
+        views = []
+        for cam in seq.camera_names:
+            mask = seq.ground_truth_mask(cam, t)
+            if mask is None:
+                raise SequenceError("no true person mask", path=seq.root, camera=cam, frame=t)
+            views.append(block_downsample(mask, scale))
+            if t == 0:
+                first.append(mask)
+        out.append(views)
+    return out, first
+
+
 def track_clip(
     seq: SequenceFolder,
     silhouettes: list[list[np.ndarray]],
@@ -134,11 +169,14 @@ def track_clip(
     first_silhouettes: list[np.ndarray] | None = None,
     fit_shape: bool = True,
     ring_points: int = TRACKER_RING_POINTS,
+    search: SearchConfig | None = None,
+    prior: MotionPrior | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Track a clip from its first ground-truth state; returns states (T, D) and 3-D errors (T,).
 
     ``first_silhouettes`` (K full-size masks of frame 0), when given, are what the radius fit
-    uses instead of ``silhouettes[0]`` (finer than the tracker's resolution).
+    uses instead of ``silhouettes[0]`` (finer than the tracker's resolution). ``search`` and
+    ``prior`` configure method 4's search (default: the paper's filter).
     """
     shape = seq.ground_truth_shape()
     truth_states = seq.ground_truth_states()
@@ -154,8 +192,9 @@ def track_clip(
         sigma=None if sigma is None else tuple(float(v) for v in sigma),
         fit_shape=fit_shape,
         ring_points=ring_points,
+        search=SearchConfig() if search is None else search,
     )
-    tracker = BodyTracker(shape, seq.cameras, config, np.random.default_rng(seed))
+    tracker = BodyTracker(shape, seq.cameras, config, np.random.default_rng(seed), prior)
     tracker.initialise(truth_states[1][0])
     states = []
     for t, frame in enumerate(silhouettes):

@@ -51,6 +51,7 @@ from humantrack.io import toml_write
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.io.sequence import read_shape_toml, write_shape_toml
 from humantrack.io.tables import joint_columns, read_joints_csv
+from humantrack.jobs.motion_prior import sequence_motion_prior
 from humantrack.jobs.start import (
     START_FILE,
     START_SHAPE,
@@ -387,7 +388,8 @@ def _start_tracker(
     elif shape is None:
         shape = read_shape_toml(out / START_SHAPE)
     rng = np.random.default_rng(config.run.seed)
-    tracker = BodyTracker(shape, seq.cameras, config.tracker, rng)
+    prior = sequence_motion_prior(seq) if config.tracker.search.prior == "mocap" else None
+    tracker = BodyTracker(shape, seq.cameras, config.tracker, rng, prior)
     if checkpoint is None:
         tracker.initialise(state)
         if config.tracker.fit_shape:

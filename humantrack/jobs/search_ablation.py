@@ -1,0 +1,166 @@
+"""Ablation of method 4's search on the studio clips: each idea alone, then combined.
+
+Every variant tracks with the improved silhouettes (or the studio's true person masks) and view
+adaptive fusion, from the first frame's true state, as method 3 of the paper's experiment
+(:mod:`humantrack.jobs.experiment`); only :class:`~humantrack.tracking.search.SearchConfig`
+differs. The motion prior, where a variant uses it, is learned from the bundled clips other
+than the tracked one (:func:`~humantrack.jobs.experiment.subject_prior`).
+
+Each run reports the mean 3-D error, the error of every marker, the share of frames with a leg
+or an arm on the wrong side (:func:`~humantrack.metrics.limb_swaps`), the fused cost of the
+estimate against the truth's, and the seconds per frame.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from humantrack.body.kinematics import markers
+from humantrack.body.layout import MARKER_NAMES
+from humantrack.config import METHOD4_SEARCH
+from humantrack.datasets import CMU_CLIPS
+from humantrack.errors import InputError
+from humantrack.fileio import atomic_write_text
+from humantrack.io.sequence import Sequence as SequenceFolder
+from humantrack.jobs.experiment import (
+    clip_silhouettes,
+    subject_prior,
+    track_clip,
+    true_silhouettes,
+)
+from humantrack.jobs.studio import synthesize_default
+from humantrack.likelihood.fusion import fuse_equal
+from humantrack.likelihood.silhouette import prepare_silhouettes, view_costs
+from humantrack.metrics import limb_swaps
+from humantrack.silhouette.config import SilhouetteConfig
+from humantrack.tracking.apf import APFConfig
+from humantrack.tracking.search import SearchConfig
+
+__all__ = ["VARIANTS", "search_ablation"]
+
+_OFF = SearchConfig()
+#: Variant name -> search. "paper" is method 3's filter; each other single idea changes one
+#: thing; "method4" is the combination :data:`humantrack.config.METHOD4_SEARCH`.
+VARIANTS: dict[str, SearchConfig] = {
+    "paper": _OFF,
+    "partitions": replace(_OFF, partitions="torso_limbs", torso_layers=3, limb_layers=2),
+    "chains": replace(_OFF, partitions="chains", torso_layers=3, limb_layers=2),
+    "spread": replace(_OFF, spread=0.7),
+    "prior": replace(_OFF, prior="mocap"),
+    "refine": replace(_OFF, refine_iterations=10),
+    "swaps": replace(_OFF, swap_moves=True),
+    "method4": METHOD4_SEARCH,
+}
+
+
+def _cost(seq, shape, masks, states, scale: int) -> np.ndarray:
+    """Fused equal-weight cost (eq. 7) of one state per frame, (T,)."""
+    out = []
+    for t, state in enumerate(states):
+        prepared = prepare_silhouettes(seq.cameras, masks[t], scale)
+        out.append(fuse_equal(view_costs(state[None], shape, seq.cameras, prepared, scale))[0])
+    return np.array(out)
+
+
+def search_ablation(
+    out_dir: str | Path,
+    variants: Sequence[str],
+    clips: Sequence[str] = ("jog",),
+    seeds: Sequence[int] = (0,),
+    max_frames: int | None = 40,
+    masks: str = "improved",
+    apf: APFConfig | None = None,
+    scale: int = 4,
+    studio_root: str | Path | None = None,
+    log: Callable[[str], None] = print,
+) -> pd.DataFrame:
+    """Track every clip with every variant and seed; write and return one row per run.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Where ``ablation.csv`` is written.
+    variants : sequence of str
+        Keys of :data:`VARIANTS`.
+    clips, seeds, max_frames
+        The bundled clips, tracker seeds and the first frames tracked (None: all).
+    masks : str
+        ``"improved"`` (the paper's silhouettes) or ``"true"`` (the studio's person masks).
+    apf : APFConfig, optional
+        Layers and particles (default: the paper's 5 x 200).
+    scale : int
+        Resolution divisor of the silhouette comparison.
+    studio_root : str or Path, optional
+        Where the studio clips are rendered (whole, once) or found; default the cache.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns clip, variant, masks, seed, frames, mean_mm, swap_share, cost, truth_cost,
+        s_per_frame, and ``<marker>_mm`` for each of the 15 markers.
+    """
+    unknown = [v for v in variants if v not in VARIANTS]
+    if unknown:
+        raise InputError(f"unknown {unknown}; expected some of {list(VARIANTS)}", field="variants")
+    if masks not in ("improved", "true"):
+        raise InputError(f"expected 'improved' or 'true', found {masks!r}", field="masks")
+    bad = [c for c in clips if c not in CMU_CLIPS]
+    if bad:
+        raise InputError(f"unknown {bad}; expected some of {list(CMU_CLIPS)}", field="clips")
+    apf = APFConfig() if apf is None else apf
+    folders = synthesize_default(studio_root, clips=clips, record=False)
+    rows = []
+    for clip, folder in zip(clips, folders, strict=True):
+        seq = SequenceFolder(folder)
+        if masks == "true":
+            sils, first = true_silhouettes(seq, scale, max_frames)
+        else:
+            extracted = clip_silhouettes(seq, SilhouetteConfig(), scale, max_frames)
+            sils, first = extracted["improved"], extracted["improved_first"][0]
+        prior = subject_prior(clip)
+        shape = seq.ground_truth_shape()
+        truth_states = seq.ground_truth_states()[1][: len(sils)]
+        truth = seq.ground_truth_joints()[1][: len(sils)]
+        truth_cost = float(_cost(seq, shape, sils, truth_states, scale).mean())
+        for name in variants:
+            search = VARIANTS[name]
+            for seed in seeds:
+                t0 = time.perf_counter()
+                states, errors = track_clip(
+                    seq, sils, "adaptive", seed, apf, scale, None, first,
+                    search=search, prior=prior if search.prior == "mocap" else None,
+                )  # fmt: skip
+                seconds = (time.perf_counter() - t0) / len(states)
+                est = markers(states, shape)
+                per_marker = np.linalg.norm(est - truth, axis=2).mean(axis=0)
+                row = {
+                    "clip": clip,
+                    "variant": name,
+                    "masks": masks,
+                    "seed": seed,
+                    "frames": len(states),
+                    "mean_mm": float(errors.mean()),
+                    "swap_share": limb_swaps(est, truth).share,
+                    "cost": float(_cost(seq, shape, sils, states, scale).mean()),
+                    "truth_cost": truth_cost,
+                    "s_per_frame": seconds,
+                }
+                pairs = zip(MARKER_NAMES, per_marker, strict=True)
+                row.update({f"{m}_mm": float(v) for m, v in pairs})
+                rows.append(row)
+                log(
+                    f"{clip} {masks} {name} seed {seed}: {errors.mean():.1f} mm, swaps "
+                    f"{row['swap_share']:.2f}, cost {row['cost']:.4f} (truth {truth_cost:.4f}), "
+                    f"{seconds:.2f} s/frame"
+                )
+                table = pd.DataFrame(rows)
+                atomic_write_text(
+                    Path(out_dir) / "ablation.csv", table.to_csv(index=False, float_format="%.4f")
+                )
+    return pd.DataFrame(rows)
