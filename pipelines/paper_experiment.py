@@ -1,7 +1,9 @@
-"""The paper's experiment on the studio clips: three methods x clips x seeds.
+"""The paper's experiment on the studio clips: the paper's three methods and method 4 x clips x
+seeds.
 
 python pipelines/paper_experiment.py --out out/experiment
 python pipelines/paper_experiment.py --clips jog --seeds 2 --frames 60 --out out/quick
+python pipelines/paper_experiment.py --methods 3,4 --frames 40 --out out/quick34
 """
 
 from __future__ import annotations
@@ -38,6 +40,12 @@ def main() -> int:
     parser.add_argument(
         "--ring-points", type=int, default=None, help="samples per cone end ring (default: 8)"
     )
+    parser.add_argument(
+        "--methods", default="1,2,3,4", help="comma-separated method numbers (default: all four)"
+    )
+    parser.add_argument(
+        "--studio", type=Path, default=None, help="folder of the rendered studio clips"
+    )
     args = parser.parse_args()
     extra = {} if args.ring_points is None else {"ring_points": args.ring_points}
     result = paper_experiment(
@@ -49,6 +57,8 @@ def main() -> int:
         scale=args.scale,
         sigma=args.sigma,
         fit_shape=not args.no_fit_shape,
+        methods=tuple(int(m) for m in args.methods.split(",") if m),
+        cache_root=args.studio,
         **extra,
     )
     print(result.summary.to_string(index=False))

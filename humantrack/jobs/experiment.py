@@ -1,11 +1,14 @@
 """The paper's experiment (section III) on the studio's S2-like clips.
 
 Three methods, in the paper's configuration (5 layers, 200 particles, 4 views, initialised at the
-first frame's ground-truth state):
+first frame's ground-truth state), and humantrack's method 4:
 
 1. baseline silhouettes, equal fusion (eq. 7): the HumanEva baseline;
 2. improved silhouettes, equal fusion;
-3. improved silhouettes, view adaptive fusion (eqs. 8-9).
+3. improved silhouettes, view adaptive fusion (eqs. 8-9);
+4. as 3, with the search of :data:`humantrack.config.METHOD4_SEARCH` (beyond the paper), whose
+   motion prior is learned from the bundled clips other than the tracked one
+   (:func:`subject_prior`).
 
 Silhouettes are extracted once per clip (they do not depend on the seed) and compared at the
 tracker's resolution. The 3-D error is the HumanEva mean marker distance (mm) per frame.
@@ -35,6 +38,7 @@ import numpy as np
 import pandas as pd
 
 from humantrack.body.kinematics import markers
+from humantrack.config import METHODS as ALL_METHODS
 from humantrack.config import PAPER_METHODS, Method
 from humantrack.datasets import CMU_CLIPS, cmu_clip_paths
 from humantrack.errors import InputError, SequenceError
@@ -72,8 +76,8 @@ __all__ = [
 
 #: method label -> (silhouette kind, fusion), from :data:`humantrack.config.PAPER_METHODS`.
 METHODS: dict[str, tuple[str, str]] = {m.label: (m.silhouettes, m.fusion) for m in PAPER_METHODS}
-_COLORS = [(40, 40, 220), (40, 160, 40), (200, 90, 20)]  # BGR for the figure
-_RGB = {1: (220, 40, 40), 2: (40, 160, 40), 3: (20, 90, 200)}  # by method number
+_COLORS = [(40, 40, 220), (40, 160, 40), (200, 90, 20), (150, 40, 150)]  # BGR for the figure
+_RGB = {1: (220, 40, 40), 2: (40, 160, 40), 3: (20, 90, 200), 4: (150, 40, 150)}  # by number
 
 
 @dataclass(frozen=True)
@@ -221,10 +225,10 @@ def error_figure(errors: pd.DataFrame, clip: str, path: Path) -> None:
         xs = pad + (w - 1.5 * pad) * np.arange(len(curve)) / max(n - 1, 1)
         ys = h - pad - (h - 1.5 * pad) * curve.to_numpy() / top
         pts = np.stack([xs, ys], axis=1).astype(np.int32)
-        cv2.polylines(img, [pts], False, _COLORS[k % 3], 2, cv2.LINE_AA)
+        cv2.polylines(img, [pts], False, _COLORS[k % 4], 2, cv2.LINE_AA)
         cv2.putText(
             img, f"{method}: {curve.mean():.1f} mm", (pad + 10, pad // 2 + 20 + 18 * k),
-            cv2.FONT_HERSHEY_SIMPLEX, 0.5, _COLORS[k % 3], 1, cv2.LINE_AA,
+            cv2.FONT_HERSHEY_SIMPLEX, 0.5, _COLORS[k % 4], 1, cv2.LINE_AA,
         )  # fmt: skip
     cv2.putText(img, f"{clip}: 3-D error (mm) per frame", (pad, h - 20),
                 cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1, cv2.LINE_AA)  # fmt: skip
@@ -247,8 +251,11 @@ def paper_experiment(
     sigma: str = "default",
     fit_shape: bool = True,
     ring_points: int = TRACKER_RING_POINTS,
+    methods: Sequence[int] = (1, 2, 3, 4),
 ) -> ExperimentResult:
-    """Run the three methods on the clips for every seed; write the outputs (module notes).
+    """Run the methods on the clips for every seed; write the outputs (module notes).
+
+    ``methods`` are the numbers of :data:`humantrack.config.METHODS` to run (default all four).
 
     ``sigma="default"`` uses :func:`~humantrack.tracking.body_model.default_sigma` (estimated
     from all three clips of the subject, the tracked one included); ``"subject"`` estimates
@@ -259,6 +266,10 @@ def paper_experiment(
     if sigma not in ("subject", "default"):
         raise InputError(f"expected 'subject' or 'default', got {sigma!r}", field="sigma")
     out_dir = Path(out_dir)
+    chosen = [m for m in ALL_METHODS if m.number in methods]
+    if len(chosen) != len(set(methods)):
+        numbers = [m.number for m in ALL_METHODS]
+        raise InputError(f"expected method numbers among {numbers}, found {list(methods)}")
     apf = APFConfig() if apf is None else apf
     unknown = [c for c in clips if c not in CMU_CLIPS]
     if unknown:
@@ -274,12 +285,14 @@ def paper_experiment(
         sils = clip_silhouettes(seq, config, scale)
         clip_sigma = subject_sigma(clip) if sigma == "subject" else None
         log(f"{clip}: silhouettes of {len(sils['improved'])} frames extracted")
-        for method in PAPER_METHODS:
+        prior = subject_prior(clip) if any(m.search.prior == "mocap" for m in chosen) else None
+        for method in chosen:
             kind = method.silhouettes
             for seed in seeds:
                 states, errors = track_clip(
                     seq, sils[kind], method.fusion, seed, apf, scale, clip_sigma,
-                    sils[f"{kind}_first"][0], fit_shape, ring_points,
+                    sils[f"{kind}_first"][0], fit_shape, ring_points, method.search,
+                    prior if method.search.prior == "mocap" else None,
                 )  # fmt: skip
                 rows += [
                     {"clip": clip, "method": method.label, "seed": seed, "frame": t, "error_mm": e}

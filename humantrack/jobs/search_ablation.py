@@ -55,6 +55,12 @@ VARIANTS: dict[str, SearchConfig] = {
     "prior": replace(_OFF, prior="mocap"),
     "refine": replace(_OFF, refine_iterations=10),
     "swaps": replace(_OFF, swap_moves=True),
+    "refine20": replace(_OFF, refine_iterations=20),
+    "refine+swaps": replace(_OFF, refine_iterations=10, swap_moves=True),
+    "refine+partitions": replace(
+        _OFF, partitions="torso_limbs", torso_layers=3, limb_layers=2, refine_iterations=10
+    ),
+    "refine+prior": replace(_OFF, prior="mocap", refine_iterations=10),
     "method4": METHOD4_SEARCH,
 }
 
