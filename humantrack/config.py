@@ -124,16 +124,10 @@ PAPER_METHODS: tuple[Method, ...] = (
     Method(3, "improved", "adaptive"),
 )
 #: Method 4's search (:mod:`humantrack.tracking.search`), chosen by the ablation of
-#: docs/results.md: partitioned annealing (pelvis, torso and head, then the limbs), the motion
-#: prior learned from motion capture as the diffusion, and a local refinement with swap moves.
-METHOD4_SEARCH = SearchConfig(
-    partitions="torso_limbs",
-    torso_layers=3,
-    limb_layers=2,
-    prior="mocap",
-    refine_iterations=10,
-    swap_moves=True,
-)
+#: docs/results.md: the motion prior learned from motion capture as the diffusion, and 20 rounds
+#: of local refinement after the last layer. Partitioned annealing and swap moves are available
+#: but left off (they did not help on top of these).
+METHOD4_SEARCH = SearchConfig(prior="mocap", refine_iterations=20)
 #: Humantrack's default: the improved silhouettes, view adaptive fusion and method 4's search.
 METHOD4 = Method(4, "improved", "adaptive", METHOD4_SEARCH)
 #: Every method: the paper's three, then method 4.

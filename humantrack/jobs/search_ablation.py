@@ -61,8 +61,41 @@ VARIANTS: dict[str, SearchConfig] = {
         _OFF, partitions="torso_limbs", torso_layers=3, limb_layers=2, refine_iterations=10
     ),
     "refine+prior": replace(_OFF, prior="mocap", refine_iterations=10),
+    "refine+chains": replace(
+        _OFF, partitions="chains", torso_layers=3, limb_layers=2, refine_iterations=10
+    ),
     "method4": METHOD4_SEARCH,
+    "all": replace(
+        METHOD4_SEARCH,
+        partitions="torso_limbs",
+        torso_layers=3,
+        limb_layers=2,
+        refine_iterations=10,
+        swap_moves=True,
+    ),
 }
+
+
+def _silhouettes(
+    seq: SequenceFolder, masks: str, scale: int, stop: int | None, cache: Path
+) -> tuple[list[list[np.ndarray]], list[np.ndarray]]:
+    """The tracker's masks (T, K) at 1/``scale`` and frame 0's at full size (K), kept in
+    ``cache`` (an ``.npz`` per clip, kind, scale and length) so that later runs reuse them."""
+    path = cache / f"{masks}-s{scale}-n{stop or 0}.npz"
+    if path.is_file():
+        with np.load(path) as data:
+            small, full = data["small"], data["first"]
+        return [list(views) for views in small], list(full)
+    if masks == "true":
+        sils, first = true_silhouettes(seq, scale, stop)
+    else:
+        extracted = clip_silhouettes(seq, SilhouetteConfig(), scale, stop)
+        sils, first = extracted["improved"], extracted["improved_first"][0]
+    cache.mkdir(parents=True, exist_ok=True)
+    partial = path.with_suffix(".partial.npz")
+    np.savez_compressed(partial, small=np.array(sils), first=np.array(first))
+    partial.replace(path)
+    return sils, first
 
 
 def _cost(seq, shape, masks, states, scale: int) -> np.ndarray:
@@ -91,7 +124,8 @@ def search_ablation(
     Parameters
     ----------
     out_dir : str or Path
-        Where ``ablation.csv`` is written.
+        Where ``ablation.csv`` is written; the masks are kept beside it, in
+        ``../ablation-masks/<clip>/``, for the next runs.
     variants : sequence of str
         Keys of :data:`VARIANTS`.
     clips, seeds, max_frames
@@ -124,11 +158,8 @@ def search_ablation(
     rows = []
     for clip, folder in zip(clips, folders, strict=True):
         seq = SequenceFolder(folder)
-        if masks == "true":
-            sils, first = true_silhouettes(seq, scale, max_frames)
-        else:
-            extracted = clip_silhouettes(seq, SilhouetteConfig(), scale, max_frames)
-            sils, first = extracted["improved"], extracted["improved_first"][0]
+        cache = Path(out_dir).parent / "ablation-masks" / clip
+        sils, first = _silhouettes(seq, masks, scale, max_frames, cache)
         prior = subject_prior(clip)
         shape = seq.ground_truth_shape()
         truth_states = seq.ground_truth_states()[1][: len(sils)]
