@@ -11,7 +11,8 @@ import pytest
 
 from humantrack.body.layout import dof_index
 from humantrack.io.sequence import Sequence
-from humantrack.jobs.experiment import clip_silhouettes, track_clip
+from humantrack.config import METHOD4
+from humantrack.jobs.experiment import clip_silhouettes, subject_prior, track_clip
 from humantrack.jobs.studio import synthesize_default
 from humantrack.likelihood.fusion import fuse_equal
 from humantrack.likelihood.silhouette import view_costs
@@ -42,6 +43,18 @@ def test_paper_configuration_tracks_the_studio_jog_within_bound(jog):
         seq, sils["improved"], "equal", 0, APFConfig(), 4, None, sils["improved_first"][0]
     )[0]
     np.testing.assert_array_equal(states, again)  # one seed, bit-identical
+
+
+def test_method4_search_tracks_the_studio_jog_within_a_tighter_bound(jog):
+    seq, sils = jog
+    states, errors = track_clip(
+        seq, sils["improved"], METHOD4.fusion, 0, APFConfig(), 4, None, sils["improved_first"][0],
+        search=METHOD4.search, prior=subject_prior("jog"),
+    )  # fmt: skip
+    assert states.shape == (FRAMES, 32) and np.all(np.isfinite(states))
+    # Measured (this machine): MEASURED_M4 mm for seed 0, where the paper's filter gives 45.9; the
+    # bound fails when the search falls back to the paper's accuracy.
+    assert errors.mean() < BOUND_M4, errors.round(1)
 
 
 def test_likelihood_is_lowest_at_the_true_pose_on_a_studio_frame(jog):
