@@ -65,7 +65,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def add_settings_options(parser: argparse.ArgumentParser) -> None:
     """The options that make a run's settings (:func:`settings_from_args` reads them)."""
-    from humantrack.config import METHOD_NAMES
+    from humantrack.config import ALL_METHOD_NAMES
 
     parser.add_argument(
         "--config", type=existing_file, default=None, help="settings TOML (any subset)"
@@ -90,10 +90,11 @@ def add_settings_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--method",
-        choices=list(METHOD_NAMES),
+        choices=list(ALL_METHOD_NAMES),
         default=None,
-        help="silhouettes and view fusion (run.silhouettes, tracker.fusion; default "
-        "improved+equal)",
+        help="silhouettes, view fusion and search (run.silhouettes, tracker.fusion, "
+        "tracker.search; default improved+adaptive+search, method 4; the paper's are the "
+        "other three)",
     )
     parser.add_argument(
         "--no-record", action="store_true", help="do not write the recording (output.record)"
@@ -103,7 +104,7 @@ def add_settings_options(parser: argparse.ArgumentParser) -> None:
 def settings_from_args(args: argparse.Namespace, config_path: Path | None) -> TrackConfig:
     """The settings of ``track`` and ``batch``: defaults < ``config_path`` < ``--set`` < the
     dedicated options (``--seed``, ``--frames``, ``--method``, ``--no-record``)."""
-    from humantrack.config import METHOD_NAMES, load_config
+    from humantrack.config import ALL_METHOD_NAMES, load_config
 
     overrides = list(args.overrides)
     if args.seed is not None:
@@ -111,8 +112,7 @@ def settings_from_args(args: argparse.Namespace, config_path: Path | None) -> Tr
     if args.frames is not None:
         overrides.append({"run": {"max_frames": args.frames}})
     if args.method is not None:
-        kind, fusion = METHOD_NAMES[args.method]
-        overrides.append({"run": {"silhouettes": kind}, "tracker": {"fusion": fusion}})
+        overrides.append(ALL_METHOD_NAMES[args.method].overrides())
     if args.no_record:
         overrides.append({"output": {"record": False}})
     return load_config(config_path, overrides)

@@ -1,11 +1,14 @@
 """The paper's experiment (section III) on the studio's S2-like clips.
 
 Three methods, in the paper's configuration (5 layers, 200 particles, 4 views, initialised at the
-first frame's ground-truth state):
+first frame's ground-truth state), and humantrack's method 4:
 
 1. baseline silhouettes, equal fusion (eq. 7): the HumanEva baseline;
 2. improved silhouettes, equal fusion;
-3. improved silhouettes, view adaptive fusion (eqs. 8-9).
+3. improved silhouettes, view adaptive fusion (eqs. 8-9);
+4. as 3, with the search of :data:`humantrack.config.METHOD4_SEARCH` (beyond the paper), whose
+   motion prior is learned from the bundled clips other than the tracked one
+   (:func:`subject_prior`).
 
 Silhouettes are extracted once per clip (they do not depend on the seed) and compared at the
 tracker's resolution. The 3-D error is the HumanEva mean marker distance (mm) per frame.
@@ -36,6 +39,7 @@ import numpy as np
 import pandas as pd
 
 from humantrack.body.kinematics import markers
+from humantrack.config import METHODS as ALL_METHODS
 from humantrack.config import PAPER_METHODS, Method
 from humantrack.datasets import CMU_CLIPS, cmu_clip_paths
 from humantrack.errors import InputError, SequenceError
@@ -43,6 +47,7 @@ from humantrack.fileio import atomic_write_bytes, atomic_write_text
 from humantrack.io.acclaim import load_cmu_clip
 from humantrack.io.retarget import retarget
 from humantrack.io.sequence import Sequence as SequenceFolder
+from humantrack.jobs.motion_prior import bundled_motion_prior
 from humantrack.jobs.studio import synthesize_default
 from humantrack.metrics import pose_error_3d
 from humantrack.pipeline.executor import Cell, CellOutcome, Executor, SerialExecutor
@@ -55,11 +60,15 @@ from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.silhouette.delta import calibrate_baseline_delta
 from humantrack.tracking.apf import APFConfig
 from humantrack.tracking.body_model import sigma_from_states
+from humantrack.tracking.motion_prior import MotionPrior
+from humantrack.tracking.search import SearchConfig
 from humantrack.tracking.tracker import TRACKER_RING_POINTS, BodyTracker, TrackerConfig
 
 __all__ = [
     "METHODS",
     "subject_sigma",
+    "subject_prior",
+    "true_silhouettes",
     "ExperimentResult",
     "clip_silhouettes",
     "error_figure",
@@ -71,8 +80,8 @@ __all__ = [
 
 #: method label -> (silhouette kind, fusion), from :data:`humantrack.config.PAPER_METHODS`.
 METHODS: dict[str, tuple[str, str]] = {m.label: (m.silhouettes, m.fusion) for m in PAPER_METHODS}
-_COLORS = [(40, 40, 220), (40, 160, 40), (200, 90, 20)]  # BGR for the figure
-_RGB = {1: (220, 40, 40), 2: (40, 160, 40), 3: (20, 90, 200)}  # by method number
+_COLORS = [(40, 40, 220), (40, 160, 40), (200, 90, 20), (150, 40, 150)]  # BGR for the figure
+_RGB = {1: (220, 40, 40), 2: (40, 160, 40), 3: (20, 90, 200), 4: (150, 40, 150)}  # by number
 
 
 @dataclass(frozen=True)
@@ -127,6 +136,36 @@ def subject_sigma(clip: str, gain: float = 2.0) -> np.ndarray:
     return sigma_from_states(states, gain=gain)
 
 
+def subject_prior(clip: str, gain: float = 2.0) -> MotionPrior:
+    """Motion prior learned from the retargeted motion capture of the bundled clips other than
+    ``clip`` (:func:`~humantrack.tracking.motion_prior.learn_motion_prior`), leave-one-clip-out
+    as :func:`subject_sigma`."""
+    if clip not in CMU_CLIPS:
+        raise InputError(f"unknown {clip!r}; expected one of {list(CMU_CLIPS)}", field="clip")
+    return bundled_motion_prior((clip,), gain)
+
+
+def true_silhouettes(
+    seq: SequenceFolder, scale: int, stop: int | None = None
+) -> tuple[list[list[np.ndarray]], list[np.ndarray]]:
+    """The studio's true person masks of every frame and view at 1/``scale`` (T, K), and frame
+    0's at full size (K), in the layout of :func:`clip_silhouettes` (to measure the search
+    without silhouette errors)."""
+    n = seq.n_frames if stop is None else min(stop, seq.n_frames)
+    out, first = [], []
+    for t in range(n):
+        views = []
+        for cam in seq.camera_names:
+            mask = seq.ground_truth_mask(cam, t)
+            if mask is None:
+                raise SequenceError("no true person mask", path=seq.root, camera=cam, frame=t)
+            views.append(block_downsample(mask, scale))
+            if t == 0:
+                first.append(mask)
+        out.append(views)
+    return out, first
+
+
 def track_clip(
     seq: SequenceFolder,
     silhouettes: list[list[np.ndarray]],
@@ -138,11 +177,14 @@ def track_clip(
     first_silhouettes: list[np.ndarray] | None = None,
     fit_shape: bool = True,
     ring_points: int = TRACKER_RING_POINTS,
+    search: SearchConfig | None = None,
+    prior: MotionPrior | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Track a clip from its first ground-truth state; returns states (T, D) and 3-D errors (T,).
 
     ``first_silhouettes`` (K full-size masks of frame 0), when given, are what the radius fit
-    uses instead of ``silhouettes[0]`` (finer than the tracker's resolution).
+    uses instead of ``silhouettes[0]`` (finer than the tracker's resolution). ``search`` and
+    ``prior`` configure method 4's search (default: the paper's filter).
     """
     shape = seq.ground_truth_shape()
     truth_states = seq.ground_truth_states()
@@ -158,8 +200,9 @@ def track_clip(
         sigma=None if sigma is None else tuple(float(v) for v in sigma),
         fit_shape=fit_shape,
         ring_points=ring_points,
+        search=SearchConfig() if search is None else search,
     )
-    tracker = BodyTracker(shape, seq.cameras, config, np.random.default_rng(seed))
+    tracker = BodyTracker(shape, seq.cameras, config, np.random.default_rng(seed), prior)
     tracker.initialise(truth_states[1][0])
     states = []
     for t, frame in enumerate(silhouettes):
@@ -186,10 +229,10 @@ def error_figure(errors: pd.DataFrame, clip: str, path: Path) -> None:
         xs = pad + (w - 1.5 * pad) * np.arange(len(curve)) / max(n - 1, 1)
         ys = h - pad - (h - 1.5 * pad) * curve.to_numpy() / top
         pts = np.stack([xs, ys], axis=1).astype(np.int32)
-        cv2.polylines(img, [pts], False, _COLORS[k % 3], 2, cv2.LINE_AA)
+        cv2.polylines(img, [pts], False, _COLORS[k % 4], 2, cv2.LINE_AA)
         cv2.putText(
             img, f"{method}: {curve.mean():.1f} mm", (pad + 10, pad // 2 + 20 + 18 * k),
-            cv2.FONT_HERSHEY_SIMPLEX, 0.5, _COLORS[k % 3], 1, cv2.LINE_AA,
+            cv2.FONT_HERSHEY_SIMPLEX, 0.5, _COLORS[k % 4], 1, cv2.LINE_AA,
         )  # fmt: skip
     cv2.putText(img, f"{clip}: 3-D error (mm) per frame", (pad, h - 20),
                 cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1, cv2.LINE_AA)  # fmt: skip
@@ -226,6 +269,8 @@ def track_cell(
     sigma: np.ndarray | None,
     fit_shape: bool,
     ring_points: int,
+    search: SearchConfig | None = None,
+    prior: MotionPrior | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Experiment cell: one (clip, method, seed) tracked from the silhouettes that
     :func:`silhouette_cell` wrote; returns :func:`track_clip`'s states and errors."""
@@ -233,7 +278,7 @@ def track_cell(
     seq = SequenceFolder(folder)
     return track_clip(
         seq, sils[kind], fusion, seed, apf, scale, sigma, sils[f"{kind}_first"][0], fit_shape,
-        ring_points,
+        ring_points, search, prior,
     )  # fmt: skip
 
 
@@ -252,8 +297,11 @@ def paper_experiment(
     ring_points: int = TRACKER_RING_POINTS,
     executor: Executor | None = None,
     progress: Callable[[str, int, int], None] | None = None,
+    methods: Sequence[int] = (1, 2, 3, 4),
 ) -> ExperimentResult:
-    """Run the three methods on the clips for every seed; write the outputs (module notes).
+    """Run the methods on the clips for every seed; write the outputs (module notes).
+
+    ``methods`` are the numbers of :data:`humantrack.config.METHODS` to run (default all four).
 
     ``sigma="default"`` uses :func:`~humantrack.tracking.body_model.default_sigma` (estimated
     from all three clips of the subject, the tracked one included); ``"subject"`` estimates
@@ -270,6 +318,10 @@ def paper_experiment(
     if sigma not in ("subject", "default"):
         raise InputError(f"expected 'subject' or 'default', got {sigma!r}", field="sigma")
     out_dir = Path(out_dir)
+    chosen = [m for m in ALL_METHODS if m.number in methods]
+    if len(chosen) != len(set(methods)):
+        numbers = [m.number for m in ALL_METHODS]
+        raise InputError(f"expected method numbers among {numbers}, found {list(methods)}")
     apf = APFConfig() if apf is None else apf
     executor = SerialExecutor() if executor is None else executor
     unknown = [c for c in clips if c not in CMU_CLIPS]
@@ -287,12 +339,14 @@ def paper_experiment(
     cells, where = [], {}
     for clip, folder in zip(clips, folders, strict=True):
         clip_sigma = subject_sigma(clip) if sigma == "subject" else None
-        for method in PAPER_METHODS:
+        prior = subject_prior(clip) if any(m.search.prior == "mocap" for m in chosen) else None
+        for method in chosen:
             for seed in seeds:
                 key = f"{clip}/{method.slug}/seed {seed}"
                 args = (
                     str(folder), out_dir / "silhouettes" / f"{clip}.npz", method.silhouettes,
                     method.fusion, seed, apf, scale, clip_sigma, fit_shape, ring_points,
+                    method.search, prior if method.search.prior == "mocap" else None,
                 )  # fmt: skip
                 cells.append(Cell(key, track_cell, args))
                 where[key] = (clip, method, seed)
@@ -311,7 +365,7 @@ def paper_experiment(
     sink = RerunSink(out_dir / "experiment.rrd", application_id="humantrack-experiment")
     for clip, folder in zip(clips, folders, strict=True):
         error_figure(errors, clip, out_dir / f"error_{clip}.png")
-        for method in PAPER_METHODS:
+        for method in chosen:
             states, clip_errors = finished[f"{clip}/{method.slug}/seed {seeds[0]}"]
             _record(sink, SequenceFolder(folder), clip, method, states, clip_errors)
     sink.close()

@@ -52,6 +52,7 @@ from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.io.sequence import read_shape_toml, write_shape_toml
 from humantrack.io.tables import joint_columns, read_joints_csv
 from humantrack.io.truth_frames import check_truth_frames, frame_rows
+from humantrack.jobs.motion_prior import sequence_motion_prior
 from humantrack.jobs.run_dir import (
     check_out_dir,
     clear_run_files,
@@ -431,7 +432,8 @@ def _start_tracker(
     elif shape is None:
         shape = read_shape_toml(out / START_SHAPE)
     rng = np.random.default_rng(config.run.seed)
-    tracker = BodyTracker(shape, seq.cameras, config.tracker, rng)
+    prior = sequence_motion_prior(seq) if config.tracker.search.prior == "mocap" else None
+    tracker = BodyTracker(shape, seq.cameras, config.tracker, rng, prior)
     if checkpoint is None:
         tracker.initialise(state)
         if config.tracker.fit_shape:
