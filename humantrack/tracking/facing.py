@@ -9,7 +9,8 @@ therefore decides the facing from one of two kinds of evidence:
   visual hull's centre (the pelvis-slice centroid of
   :func:`~humantrack.tracking.auto_start.visual_hull`) over the first frames and fits a straight
   line to it; when the centre moves at least ``min_walk_mm`` along that line, its direction is
-  the heading, and only the yaws facing within 90 degrees of it are searched.
+  the heading, and only the yaws facing along it are searched and refined (within
+  ``AutoStartConfig.walk_yaw_deg``, 30 degrees by default).
 * **The likelihood.** Without that motion (a person standing, balancing or turning on the
   spot), the best candidate facing either way is refined, and the one with the lower fused cost
   is kept; :class:`FacingChoice` keeps both costs, so the log can say how far apart they were.
