@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from humantrack.body.layout import dof_index
-from humantrack.io.sequence import Sequence
 from humantrack.config import METHOD4
+from humantrack.io.sequence import Sequence
 from humantrack.jobs.experiment import clip_silhouettes, subject_prior, track_clip
 from humantrack.jobs.studio import synthesize_default
 from humantrack.likelihood.fusion import fuse_equal
@@ -52,9 +52,9 @@ def test_method4_search_tracks_the_studio_jog_within_a_tighter_bound(jog):
         search=METHOD4.search, prior=subject_prior("jog"),
     )  # fmt: skip
     assert states.shape == (FRAMES, 32) and np.all(np.isfinite(states))
-    # Measured (this machine): MEASURED_M4 mm for seed 0, where the paper's filter gives 45.9; the
-    # bound fails when the search falls back to the paper's accuracy.
-    assert errors.mean() < BOUND_M4, errors.round(1)
+    # Measured (2026-12-16): 22.8 mm for seed 0 and 25.5 for seed 1, where the paper's filter
+    # gives 45-61; the bound fails when the search falls back to the paper's accuracy.
+    assert errors.mean() < 35.0, errors.round(1)
 
 
 def test_likelihood_is_lowest_at_the_true_pose_on_a_studio_frame(jog):
