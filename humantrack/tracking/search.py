@@ -1,5 +1,5 @@
-"""Method 4's search: partitioned annealing with a learned prior and a covariance that follows
-the particles, then a local refinement (beyond the paper).
+"""The search beyond the paper, for method 4: partitioned annealing, a covariance that follows
+the particles, a learned prior and a local refinement, each a switch.
 
 The paper's filter (:mod:`humantrack.tracking.apf`) anneals all 32 state entries at once with a
 fixed diagonal diffusion shrinking by ``alpha`` per layer. :class:`SearchFilter` keeps its
@@ -19,7 +19,9 @@ be measured alone:
   same cost after the last layer, as Gall et al. refine after interacting simulated annealing.
 
 With every switch off the tracker uses the paper's :class:`AnnealedParticleFilter` itself
-(:func:`make_filter`), so methods 1-3 are unchanged.
+(:func:`make_filter`), so methods 1-3 are unchanged. Method 4
+(:data:`humantrack.config.METHOD4_SEARCH`) uses the prior and the refinement, the combination
+the ablation of docs/results.md found best.
 
 References
 ----------
@@ -109,8 +111,8 @@ class SearchConfig:
         head, then the four limbs together) or ``"chains"`` (pelvis, torso and head, then each
         leg and each arm in turn).
     torso_layers : int
-        Annealing layers of the first partition (with ``partitions = "none"``, of the only one;
-        0 there means ``apf.layers``).
+        Annealing layers of the first partition (with ``partitions = "none"``, of the only
+        one). 0: ``apf.layers`` without partitions, 3 with them.
     limb_layers : int
         Annealing layers of each later partition.
     spread : float
