@@ -172,3 +172,25 @@ def test_search_setting_round_trips_through_the_config():
     assert config.tracker.search == replace(METHOD4.search, refine_iterations=3)
     with pytest.raises(Exception, match="tracker.search.partitions"):
         load_config(None, [parse_override("tracker.search.partitions=spine")])
+
+
+def test_pooled_moments_give_the_prior_of_the_states():
+    from humantrack.tracking.motion_prior import prior_from_moments, step_moments
+
+    rng = np.random.default_rng(2)
+    a = np.cumsum(rng.normal(0.0, 0.02, (50, N_DOF)), axis=0)
+    b = np.cumsum(rng.normal(0.0, 0.03, (80, N_DOF)), axis=0)
+    pooled = prior_from_moments([step_moments(a), step_moments(b)])
+    np.testing.assert_allclose(pooled.covariance, learn_motion_prior([a, b]).covariance, rtol=1e-12)
+
+
+@pytest.mark.slow
+def test_the_bundled_step_moments_match_the_motion_capture():
+    from humantrack.datasets import CMU_CLIPS, data_dir
+    from humantrack.jobs.motion_prior import MOMENTS_FILE, clip_step_moments
+
+    with np.load(data_dir() / MOMENTS_FILE) as data:
+        for clip in CMU_CLIPS:
+            moment, steps = clip_step_moments(clip)
+            np.testing.assert_allclose(data[clip], moment, rtol=1e-12, atol=1e-15)
+            assert int(data[f"{clip}_steps"]) == steps

@@ -27,7 +27,7 @@ import numpy as np
 from humantrack.body.layout import N_DOF
 from humantrack.errors import InputError
 
-__all__ = ["MotionPrior", "learn_motion_prior"]
+__all__ = ["MotionPrior", "learn_motion_prior", "step_moments", "prior_from_moments"]
 
 
 @dataclass(frozen=True)
@@ -112,18 +112,49 @@ def learn_motion_prior(
     seqs = [states] if isinstance(states, np.ndarray) else list(states)
     if not seqs:
         raise InputError("states: expected at least one sequence")
+    return prior_from_moments([step_moments(x) for x in seqs], gain, floor, shrink)
+
+
+def step_moments(states: np.ndarray) -> tuple[np.ndarray, int]:
+    """Second moment of the frame-to-frame change of one state sequence.
+
+    Parameters
+    ----------
+    states : (T, D) ndarray
+        Retargeted states at the tracker's frame rate, T >= 2.
+
+    Returns
+    -------
+    moment : (D, D) ndarray
+        ``mean(d d^T)`` over the T - 1 steps ``d``.
+    steps : int
+        T - 1, the weight of this sequence when sequences are pooled.
+    """
+    x = np.asarray(states, dtype=np.float64)
+    if x.ndim != 2 or x.shape[1] != N_DOF or len(x) < 2 or not np.all(np.isfinite(x)):
+        raise InputError(f"states: expected finite (T >= 2, {N_DOF}) arrays, got {x.shape}")
+    d = np.diff(x, axis=0)
+    return d.T @ d / len(d), len(d)
+
+
+def prior_from_moments(
+    moments: Sequence[tuple[np.ndarray, int]],
+    gain: float = 2.0,
+    floor: float = 0.01,
+    shrink: float = 0.2,
+) -> MotionPrior:
+    """The prior of :func:`learn_motion_prior` from per-sequence :func:`step_moments`, pooled
+    with the sequences' step counts as weights (the same result as from the states)."""
+    if not moments:
+        raise InputError("moments: expected at least one sequence")
     if not (gain > 0 and floor > 0 and 0.0 <= shrink <= 1.0):
         raise InputError(
             f"expected gain > 0, floor > 0, 0 <= shrink <= 1; found {gain}, {floor}, {shrink}"
         )
-    steps = []
-    for x in seqs:
-        x = np.asarray(x, dtype=np.float64)
-        if x.ndim != 2 or x.shape[1] != N_DOF or len(x) < 2 or not np.all(np.isfinite(x)):
-            raise InputError(f"states: expected finite (T >= 2, {N_DOF}) arrays, got {x.shape}")
-        steps.append(np.diff(x, axis=0))
-    d = np.concatenate(steps)
-    s = d.T @ d / len(d)
+    total = sum(int(n) for _, n in moments)
+    s = sum(np.asarray(m, dtype=np.float64) * int(n) for m, n in moments) / total
+    if s.shape != (N_DOF, N_DOF):
+        raise InputError(f"moments: expected ({N_DOF}, {N_DOF}) matrices, found {s.shape}")
     horizontal = 0.5 * (s[0, 0] + s[1, 1])
     s[0, :] = s[:, 0] = s[1, :] = s[:, 1] = 0.0
     s[0, 0] = s[1, 1] = 2.0 * horizontal  # |step|^2 per axis, as sigma_from_states
