@@ -107,8 +107,10 @@ class Method:
 
     @property
     def label(self) -> str:
-        """The label of tables, figures and logs: ``"3 improved + adaptive"``."""
-        return f"{self.number} {self.silhouettes} + {self.fusion}"
+        """The label of tables, figures and logs: ``"3 improved + adaptive"`` (``"4 improved +
+        adaptive + search"`` for method 4)."""
+        label = f"{self.number} {self.silhouettes} + {self.fusion}"
+        return f"{label} + search" if self.search.active else label
 
     @property
     def slug(self) -> str:

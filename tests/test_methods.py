@@ -42,7 +42,7 @@ def test_the_spellings_are_unchanged():
 def test_method4_is_the_default_and_beyond_the_papers_table():
     assert ALL_METHODS == (*PAPER_METHODS, METHOD4)
     assert METHOD4.name == "improved+adaptive+search" and METHOD4.slug == "method4"
-    assert METHOD4.label == "4 improved + adaptive" and METHOD4.search.active
+    assert METHOD4.label == "4 improved + adaptive + search" and METHOD4.search.active
     assert all(not m.search.active for m in PAPER_METHODS)
     assert list(ALL_METHOD_NAMES) == [*NAMES, METHOD4.name]
     assert find_method(TrackConfig().method) is METHOD4

@@ -222,13 +222,14 @@ def error_figure(errors: pd.DataFrame, clip: str, path: Path) -> None:
         y = int(h - pad - (h - 1.5 * pad) * v / top)
         cv2.putText(img, f"{v:.0f}", (5, y + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1)
     for k, (method, curve) in enumerate(sorted(curves.items())):
+        color = _COLORS[(int(method.split()[0]) - 1) % 4]  # labels start with the number
         xs = pad + (w - 1.5 * pad) * np.arange(len(curve)) / max(n - 1, 1)
         ys = h - pad - (h - 1.5 * pad) * curve.to_numpy() / top
         pts = np.stack([xs, ys], axis=1).astype(np.int32)
-        cv2.polylines(img, [pts], False, _COLORS[k % 4], 2, cv2.LINE_AA)
+        cv2.polylines(img, [pts], False, color, 2, cv2.LINE_AA)
         cv2.putText(
             img, f"{method}: {curve.mean():.1f} mm", (pad + 10, pad // 2 + 20 + 18 * k),
-            cv2.FONT_HERSHEY_SIMPLEX, 0.5, _COLORS[k % 4], 1, cv2.LINE_AA,
+            cv2.FONT_HERSHEY_SIMPLEX, 0.5, color, 1, cv2.LINE_AA,
         )  # fmt: skip
     cv2.putText(img, f"{clip}: 3-D error (mm) per frame", (pad, h - 20),
                 cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1, cv2.LINE_AA)  # fmt: skip
