@@ -6,7 +6,8 @@ import cv2
 import pandas as pd
 from test_runner_and_recording import rrd_entities
 
-from humantrack.jobs.experiment import METHODS, paper_experiment
+from humantrack.config import METHODS
+from humantrack.jobs.experiment import paper_experiment
 from humantrack.tracking.apf import APFConfig
 
 
@@ -25,10 +26,12 @@ def test_paper_experiment_writes_table_figure_and_recording(tmp_path):
     assert len(errors) == len(METHODS) * 2 * 3
     assert (errors["error_mm"] >= 0).all()
     summary = pd.read_csv(out / "summary.csv")
-    assert set(summary["method"]) == set(METHODS) and (summary["seeds"] == 2).all()
+    labels = {m.label for m in METHODS}  # the paper's three and method 4
+    assert set(summary["method"]) == labels and (summary["seeds"] == 2).all()
     assert len(result.summary) == len(METHODS)
     image = cv2.imread(str(out / "error_jog.png"))
     assert image is not None and image.shape[2] == 3
     ents = rrd_entities(out / "experiment.rrd")
     assert "LineStrips3D:strips" in ents["/world/estimate/jog/method3/bones"]
     assert "Scalars:scalars" in ents["/metrics/error_mm/jog/method1"]
+    assert "Scalars:scalars" in ents["/metrics/error_mm/jog/method4"]
