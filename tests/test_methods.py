@@ -75,12 +75,14 @@ def test_a_pair_outside_the_table_is_still_a_method_name_but_not_a_paper_method(
 
 
 def test_the_demo_table_is_headed_by_the_labels():
+    labels = [m.label for m in ALL_METHODS]
     rows = [
         {"clip": "jog", "method": label, "mean_mm": 50.0 + k, "std_mm": 1.0, "frames": 20}
-        for k, label in enumerate(LABELS)
+        for k, label in enumerate(labels)
     ]
     lines = summary_table(pd.DataFrame(rows)).splitlines()
     assert lines[0] == (
         "clip     frames      1 baseline + equal      2 improved + equal   3 improved + adaptive"
+        "  4 improved + adaptive + search"
     )
-    assert lines[1].split() == "jog 20 50.0 +- 1.0 51.0 +- 1.0 52.0 +- 1.0".split()
+    assert lines[1].split() == ("jog 20 50.0 +- 1.0 51.0 +- 1.0 52.0 +- 1.0 53.0 +- 1.0".split())

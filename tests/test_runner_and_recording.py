@@ -130,22 +130,26 @@ def test_model_render_stage_draws_every_view(retargeted):
         assert np.count_nonzero(labels) > 500
 
 
-def test_demo_command_films_tracks_three_methods_and_records(tmp_path, capsys):
+def test_demo_command_films_tracks_four_methods_and_records(tmp_path, capsys):
     out, cache = tmp_path / "demo", tmp_path / "cache"
     args = ["demo", "--quick", "--out", str(out), "--cache", str(cache), "--frames", "3"]
     assert main(args) == 0
     printed = capsys.readouterr().out
-    assert "rerun " in printed and "jog" in printed and "3 improved + adaptive" in printed
+    assert "rerun " in printed and "jog" in printed and "4 improved + adaptive + search" in printed
     assert (cache / "jog" / "sequence.toml").is_file()
     for name in ("errors.csv", "summary.csv", "error_jog.png", "jog.rrd"):
         assert (out / name).is_file(), name
-    for k in (1, 2, 3):
+    for k in (1, 2, 3, 4):
         assert (out / "jog" / f"method{k}" / "metrics.csv").is_file()
+    # the paper's methods run the paper's filter; method 4 adds the search
+    for k, rounds in ((1, 0), (2, 0), (3, 0), (4, 20)):
+        config = (out / "jog" / f"method{k}" / "config.toml").read_text(encoding="utf-8")
+        assert f"refine_iterations = {rounds}\n" in config, k
     rec = out / "jog.rrd"
     assert rrd_frames(rec, "/world/ground_truth/markers") == {0, 1, 2}
     ents = rrd_entities(rec)
     assert "EncodedImage:blob" in ents["/world/C1/image/truth"]
-    for k in (1, 2, 3):
+    for k in (1, 2, 3, 4):
         assert "Capsules3D:lengths" in ents[f"/world/method{k}/body"]
         assert "Scalars:scalars" in ents[f"/metrics/error_3d_mm/method{k}"]
 
@@ -163,4 +167,4 @@ def test_demo_quick_end_to_end(tmp_path, capsys):
     assert main(["demo", "--quick", "--out", str(out), "--cache", str(tmp_path / "cache")]) == 0
     printed = capsys.readouterr().out
     assert "20 frames" in printed and f"rerun {out / 'jog.rrd'}" in printed
-    assert len(pd.read_csv(out / "errors.csv")) == 3 * 20
+    assert len(pd.read_csv(out / "errors.csv")) == 4 * 20

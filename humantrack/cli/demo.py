@@ -1,4 +1,4 @@
-"""``humantrack demo``: the paper's three methods on the bundled clips
+"""``humantrack demo``: the paper's three methods and method 4 on the bundled clips
 (:mod:`humantrack.jobs.demo`)."""
 
 from __future__ import annotations
@@ -21,7 +21,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
             "Film the bundled CMU subject-02 clips in the synthetic studio (cached after the "
             "first run), extract baseline and improved silhouettes, track every clip with the "
             "three methods of the paper's experiment (baseline + equal fusion, improved + equal, "
-            "improved + view adaptive) from the first frame's true state, print the 3-D errors, "
+            "improved + view adaptive) and humantrack's method 4 (improved + adaptive + its "
+            "search) from the first frame's true state, print the 3-D errors, "
             "and write one .rrd per clip, error-curve PNGs, errors.csv, summary.csv and a run "
             "folder per clip and method. Default: walk and jog, every frame, 5 layers x 200 "
             "particles, one seed (a few minutes on 2 cores). --quick: 20 jog frames, 3 layers x "
@@ -74,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the demo with the parsed options; print the summary and where the outputs are."""
     from dataclasses import replace
 
+    from humantrack.config import METHODS
     from humantrack.jobs.demo import DEFAULT, QUICK, run_demo, summary_table
     from humantrack.progress import run_logging
 
@@ -87,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"demo: {', '.join(settings.clips)} ({frames}), {settings.layers} layers x "
         f"{settings.particles} particles, silhouettes at 1/{settings.scale}, "
-        f"{len(settings.seeds)} seed(s), 3 methods"
+        f"{len(settings.seeds)} seed(s), {len(METHODS)} methods"
     )
     with run_logging(None, "info"):
         result = run_demo(

@@ -1,13 +1,14 @@
-"""The main job on the bundled data: film, extract silhouettes, track with the paper's 3 methods.
+"""The main job on the bundled data: film, extract silhouettes, track with all four methods.
 
 1. Film the bundled CMU clips in the synthetic studio with the default HumanEva-II-like rig, or
    reuse them from the cache (:func:`humantrack.jobs.studio.synthesize_default`).
-2. For every clip and each of the three methods of the paper's experiment
-   (:data:`humantrack.config.PAPER_METHODS`: baseline silhouettes with equal fusion, improved
-   silhouettes with equal fusion, improved silhouettes with view adaptive fusion), run
-   :func:`humantrack.jobs.track.run_track` from the first frame's true state: a complete run
-   folder per method (joints, poses, TRC, metrics, config, log).
-3. Record every clip to one ``.rrd`` in which the three methods share the images, silhouettes
+2. For every clip and each method of :data:`humantrack.config.METHODS` (the paper's three:
+   baseline silhouettes with equal fusion, improved silhouettes with equal fusion, improved
+   silhouettes with view adaptive fusion, each with the paper's filter; then method 4, which
+   adds humantrack's search), run :func:`humantrack.jobs.track.run_track` from the first
+   frame's true state: a complete run folder per method (joints, poses, TRC, metrics, config,
+   log).
+3. Record every clip to one ``.rrd`` in which the methods share the images, silhouettes
    and ground truth, each with its own body, outlines, particles and error curves
    (``world/method1`` ...; ``metrics/error_3d_mm/method1`` ...).
 4. Write ``errors.csv`` (every frame of every run), ``summary.csv`` (mean and standard deviation
@@ -26,7 +27,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from humantrack.config import PAPER_METHODS, TrackConfig, resolve
+from humantrack.config import METHODS, Method, TrackConfig, resolve
 from humantrack.fileio import atomic_write_text
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.jobs.experiment import error_figure
@@ -85,18 +86,21 @@ class DemoResult:
 
 def summary_table(summary: pd.DataFrame) -> str:
     """Plain-text table: one row per clip, the mean 3-D error of each method."""
-    methods = [m.label for m in PAPER_METHODS]
-    head = f"{'clip':<8} {'frames':>6}  " + "  ".join(f"{m:>22}" for m in methods)
+    methods = [m.label for m in METHODS]
+    widths = [max(22, len(m)) for m in methods]
+    head = f"{'clip':<8} {'frames':>6}  " + "  ".join(
+        f"{m:>{w}}" for m, w in zip(methods, widths, strict=True)
+    )
     lines = [head]
     for clip, rows in summary.groupby("clip", sort=False):
         cells = []
-        for m in methods:
+        for m, w in zip(methods, widths, strict=True):
             row = rows[rows["method"] == m]
             if row.empty:
-                cells.append(f"{'-':>22}")
+                cells.append(f"{'-':>{w}}")
                 continue
             mean, std = float(row["mean_mm"].iloc[0]), float(row["std_mm"].iloc[0])
-            cells.append(f"{mean:>13.1f} +- {std:>5.1f}")
+            cells.append(f"{mean:>{w - 9}.1f} +- {std:>5.1f}")
         lines.append(f"{clip:<8} {int(rows['frames'].iloc[0]):>6}  " + "  ".join(cells))
     return "\n".join(lines)
 
@@ -141,10 +145,10 @@ def run_demo(
         sink = _open_sink(recording, base)
         kinds_recorded: set[str] = set()
         try:
-            for k, method in enumerate(PAPER_METHODS):
-                kind, fusion, slug = method.silhouettes, method.fusion, method.slug
+            for k, method in enumerate(METHODS):
+                kind, slug = method.silhouettes, method.slug
                 for seed in settings.seeds:
-                    config = _method_config(base, seed, kind, fusion)
+                    config = _method_config(base, seed, method)
                     first_seed = seed == settings.seeds[0]
                     _aim_sink(
                         sink,
@@ -213,14 +217,14 @@ def _open_sink(recording: Path, base: TrackConfig) -> RerunSink:
     return sink
 
 
-def _method_config(base: TrackConfig, seed: int, kind: str, fusion: str) -> TrackConfig:
-    """``base`` resolved for one run: the tracker's seed, the silhouettes (``kind``) and the
-    fusion of views of a method."""
+def _method_config(base: TrackConfig, seed: int, method: Method) -> TrackConfig:
+    """``base`` resolved for one run: the tracker's seed, and the silhouettes, the fusion of
+    views and the search of ``method`` (the paper's filter for methods 1-3)."""
     return resolve(
         replace(
             base,
-            run=replace(base.run, seed=seed, silhouettes=kind),
-            tracker=replace(base.tracker, fusion=fusion),
+            run=replace(base.run, seed=seed, silhouettes=method.silhouettes),
+            tracker=replace(base.tracker, fusion=method.fusion, search=method.search),
         )
     )
 
