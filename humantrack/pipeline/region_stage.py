@@ -27,6 +27,12 @@ class PersonRegionStage:
     limited mask, keeps the mask as it was in ``silhouettes[cam]["unlimited"]`` and adds
     ``person_region``: camera name to (H, W) bool.
 
+    The region follows only an estimate the tracker has confirmed: on the first frame (the
+    estimate is the starting state), after a restart and while the last frame was doubtful
+    (``tracker.doubtful_run > 0``), the silhouettes pass whole. A wrong start or a lost track
+    would otherwise hide the evidence that it is wrong, and the lost-track test
+    (``tracker.lost_cost``, ``lost_explained``) would see nothing amiss.
+
     Parameters
     ----------
     tracker : BodyTracker
@@ -54,7 +60,9 @@ class PersonRegionStage:
         self.ring_points = ring_points
 
     def process(self, packet: FramePacket) -> None:
-        if not self.config.enabled or self.tracker.last_estimate is None:
+        tracker = self.tracker
+        trusted = tracker.estimate_tracked and tracker.doubtful_run == 0
+        if not self.config.enabled or tracker.last_estimate is None or not trusted:
             return
         regions = person_regions(
             self.tracker.last_estimate,

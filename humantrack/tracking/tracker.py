@@ -255,6 +255,9 @@ class BodyTracker:
         self.log_weights: np.ndarray | None = None
         self.velocity: np.ndarray | None = None
         self.last_estimate: np.ndarray | None = None
+        #: True once ``last_estimate`` comes from a tracked frame, False while it is only a
+        #: starting state (:meth:`initialise`, a restart) that no frame has confirmed yet.
+        self.estimate_tracked = False
         self.doubtful_run = 0
 
     def initialise(self, state: np.ndarray) -> None:
@@ -279,6 +282,7 @@ class BodyTracker:
         self.theta = np.full(k, 1.0 / k)
         self.last_estimate = self.particles[0].copy()
         self.velocity = np.zeros_like(self.last_estimate)
+        self.estimate_tracked = False
         self.doubtful_run = 0
 
     def _model(self, shape: BodyShape, cameras: Sequence[Camera]) -> BodyTrackingModel:
@@ -359,6 +363,7 @@ class BodyTracker:
         if self.last_estimate is not None:
             self.velocity = result.estimate - self.last_estimate
         self.last_estimate = result.estimate.copy()
+        self.estimate_tracked = True
         costs = self.model.view_costs(result.estimate[None])[0]
         if adaptive:
             self.theta = view_weights(costs)
@@ -439,6 +444,7 @@ class BodyTracker:
         self.theta = theta
         self.velocity = arr("velocity")
         self.last_estimate = arr("last_estimate")
+        self.estimate_tracked = self.last_estimate is not None  # saved after a tracked frame
         radii = arr("radii") if "radii" in state else None
         if radii is None:
             self._fit_pending = self.config.fit_shape
