@@ -96,6 +96,10 @@ def main() -> int:
     print("\nagreement with Pose2Sim's keypoints (a peer's estimate, not ground truth):")
     comparison = compare_with_reference(args.out / "run", trial)
     print(comparison.summary)
+    frames_table = comparison.frames
+    for column in ("raw_mm", "offset_removed_mm"):
+        worst = frames_table.loc[frames_table[column].idxmax()]
+        print(f"worst frame ({column}): frame {int(worst['frame'])}, {worst[column]:.1f} mm")
     return 0
 
 
