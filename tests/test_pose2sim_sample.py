@@ -29,7 +29,7 @@ def test_the_sample_converts_at_its_working_size(sample):
     assert sample.n_frames >= 3
 
 
-@pytest.mark.slow  # measured 492 s on 2 shared cores at a load average of 40
+@pytest.mark.slow  # measured 29 s at a load average of 4 on 2 cores (492 s at 40)
 def test_the_sample_tracks_three_frames_at_a_smaller_working_size(sample, tmp_path):
     config = load_config(
         None,
