@@ -12,11 +12,15 @@ import pytest
 from humantrack.body.layout import dof_index
 from humantrack.config import METHOD4
 from humantrack.io.sequence import Sequence
-from humantrack.jobs.experiment import clip_silhouettes, subject_prior, track_clip
+from humantrack.jobs.experiment import (
+    clip_silhouettes,
+    paper_silhouette_config,
+    subject_prior,
+    track_clip,
+)
 from humantrack.jobs.studio import synthesize_default
 from humantrack.likelihood.fusion import fuse_equal
 from humantrack.likelihood.silhouette import view_costs
-from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.tracking.apf import APFConfig
 
 FRAMES = 20
@@ -26,7 +30,7 @@ FRAMES = 20
 def jog():
     folder = synthesize_default(None, clips=("jog",), max_frames=FRAMES, record=False)[0]
     seq = Sequence(folder)
-    return seq, clip_silhouettes(seq, SilhouetteConfig(), 4)
+    return seq, clip_silhouettes(seq, paper_silhouette_config(), 4)
 
 
 def test_paper_configuration_tracks_the_studio_jog_within_bound(jog):

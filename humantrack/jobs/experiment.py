@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import io
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -73,10 +73,20 @@ __all__ = [
     "clip_silhouettes",
     "error_figure",
     "track_clip",
+    "paper_silhouette_config",
     "silhouette_cell",
     "track_cell",
     "paper_experiment",
 ]
+
+
+def paper_silhouette_config() -> SilhouetteConfig:
+    """The silhouette settings of the experiment: the paper's chains as the paper defines them,
+    with its fixed parameters (no estimation from the sequence) and without the exposure step,
+    which the paper does not have. The studio has no exposure changes to correct."""
+    config = SilhouetteConfig().fixed()
+    return replace(config, background=replace(config.background, normalise_exposure=False))
+
 
 #: method label -> (silhouette kind, fusion), from :data:`humantrack.config.PAPER_METHODS`.
 METHODS: dict[str, tuple[str, str]] = {m.label: (m.silhouettes, m.fusion) for m in PAPER_METHODS}
@@ -244,10 +254,11 @@ def error_figure(errors: pd.DataFrame, clip: str, path: Path) -> None:
 
 
 def silhouette_cell(folder: str | Path, scale: int, path: str | Path) -> Path:
-    """Experiment cell: a clip's silhouettes (:func:`clip_silhouettes`, default settings)
+    """Experiment cell: a clip's silhouettes (:func:`clip_silhouettes`,
+    :func:`paper_silhouette_config`)
     written to ``path`` (``.npz``: ``baseline`` and ``improved`` (T, K, H, W) at 1/``scale``,
     ``baseline_first`` and ``improved_first`` (1, K, H, W) at full size); returns ``path``."""
-    sils = clip_silhouettes(SequenceFolder(folder), SilhouetteConfig(), scale)
+    sils = clip_silhouettes(SequenceFolder(folder), paper_silhouette_config(), scale)
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **{k: np.asarray(v, dtype=bool) for k, v in sils.items()})
     atomic_write_bytes(Path(path), buffer.getvalue())

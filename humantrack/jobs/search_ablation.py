@@ -30,6 +30,7 @@ from humantrack.fileio import atomic_write_text
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.jobs.experiment import (
     clip_silhouettes,
+    paper_silhouette_config,
     subject_prior,
     track_clip,
     true_silhouettes,
@@ -38,7 +39,6 @@ from humantrack.jobs.studio import synthesize_default
 from humantrack.likelihood.fusion import fuse_equal
 from humantrack.likelihood.silhouette import prepare_silhouettes, view_costs
 from humantrack.metrics import limb_swaps
-from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.tracking.apf import APFConfig
 from humantrack.tracking.search import SearchConfig
 
@@ -89,7 +89,7 @@ def _silhouettes(
     if masks == "true":
         sils, first = true_silhouettes(seq, scale, stop)
     else:
-        extracted = clip_silhouettes(seq, SilhouetteConfig(), scale, stop)
+        extracted = clip_silhouettes(seq, paper_silhouette_config(), scale, stop)
         sils, first = extracted["improved"], extracted["improved_first"][0]
     cache.mkdir(parents=True, exist_ok=True)
     partial = path.with_suffix(".partial.npz")
