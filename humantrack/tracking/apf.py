@@ -346,17 +346,7 @@ class AnnealedParticleFilter:
             particles, ok, clipped[k] = _diffuse(
                 parents, std, lower, upper, valid, rng, cfg.max_redraws
             )
-            loglik = np.asarray(model.log_likelihood(particles), dtype=float)
-            if loglik.shape != (n,):
-                raise InputError(
-                    f"model.log_likelihood returned shape {loglik.shape}, expected ({n},)",
-                    field="log_likelihood",
-                )
-            if np.any(np.isnan(loglik)) or np.any(loglik == np.inf):
-                raise InputError(
-                    f"model.log_likelihood returned NaN or +inf at layer {m}",
-                    field="log_likelihood",
-                )
+            loglik = _scored(model, particles, n, f"layer {m}")
             scored = np.where(ok, loglik, -np.inf)
             beta, survival[k] = find_beta(
                 scored, cfg.target_survival, cfg.beta_lo, cfg.beta_hi, cfg.beta_tol
@@ -370,6 +360,22 @@ class AnnealedParticleFilter:
                 callback(m, _readonly(particles), _readonly(log_weights), float(beta))
         estimate = np.exp(log_weights) @ particles
         return APFResult(estimate, particles, log_weights, loglik, betas, survival, clipped)
+
+
+def _scored(model: TrackingModel, particles: np.ndarray, n: int, where: str) -> np.ndarray:
+    """``model.log_likelihood(particles)`` as (n,) floats, checked: the wrong shape, NaN or +inf
+    (said to happen at ``where``) is an :class:`~humantrack.errors.InputError`."""
+    loglik = np.asarray(model.log_likelihood(particles), dtype=float)
+    if loglik.shape != (n,):
+        raise InputError(
+            f"model.log_likelihood returned shape {loglik.shape}, expected ({n},)",
+            field="log_likelihood",
+        )
+    if np.any(np.isnan(loglik)) or np.any(loglik == np.inf):
+        raise InputError(
+            f"model.log_likelihood returned NaN or +inf at {where}", field="log_likelihood"
+        )
+    return loglik
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:

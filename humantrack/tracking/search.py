@@ -51,6 +51,7 @@ from humantrack.tracking.apf import (
     _check_inputs,
     _logsumexp,
     _readonly,
+    _scored,
     find_beta,
     systematic_resample,
 )
@@ -234,7 +235,7 @@ class SearchFilter:
                 particles, ok, clipped[k] = _diffuse_block(
                     parents, index, chol, lower, upper, valid, rng, cfg.max_redraws
                 )
-                loglik = _scored(model, particles, n, k)
+                loglik = _scored(model, particles, n, f"layer {k + 1} of the search")
                 scored = np.where(ok, loglik, -np.inf)
                 betas[k], survival[k] = find_beta(
                     scored, cfg.target_survival, cfg.beta_lo, cfg.beta_hi, cfg.beta_tol
@@ -326,18 +327,3 @@ def _diffuse_block(
         np.clip(x, lower, upper, out=x)
         bad = rejected(rows)
     return x, ~bad, n_clipped
-
-
-def _scored(model: TrackingModel, particles: np.ndarray, n: int, k: int) -> np.ndarray:
-    loglik = np.asarray(model.log_likelihood(particles), dtype=float)
-    if loglik.shape != (n,):
-        raise InputError(
-            f"model.log_likelihood returned shape {loglik.shape}, expected ({n},)",
-            field="log_likelihood",
-        )
-    if np.any(np.isnan(loglik)) or np.any(loglik == np.inf):
-        raise InputError(
-            f"model.log_likelihood returned NaN or +inf at layer {k + 1} of the search",
-            field="log_likelihood",
-        )
-    return loglik
