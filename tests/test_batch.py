@@ -141,6 +141,7 @@ def cluster():
     executor.close()
 
 
+@pytest.mark.slow  # a local cluster's start and two runs on each side: about 40 s
 def test_a_cell_gives_the_same_bytes_serially_and_on_a_local_cluster(tmp_path, cluster):
     from humantrack.jobs.batch import batch
 
@@ -163,6 +164,7 @@ def test_a_cell_gives_the_same_bytes_serially_and_on_a_local_cluster(tmp_path, c
             assert a == b, f"{trial}/{table} differs between serial and Dask"
 
 
+@pytest.mark.slow  # about 30 s
 def test_the_experiment_gives_the_same_errors_serially_and_on_a_local_cluster(tmp_path, cluster):
     from humantrack.jobs.experiment import paper_experiment
     from humantrack.tracking.apf import APFConfig

@@ -61,6 +61,7 @@ def _damage(path):
         fh.write(bytes(40000))
 
 
+@pytest.mark.slow  # about 50 s: a track run in a subprocess on a damaged video
 def test_ffmpeg_decoder_lines_stay_off_the_terminal(seq, tmp_path):
     video = tmp_path / "damaged.avi"
     shutil.copy(seq / "video" / "C2.avi", video)
