@@ -17,7 +17,9 @@ REPO = Path(__file__).resolve().parents[1]
 SCANNED = ("humantrack", "pipelines", "tests", "docs")
 SUFFIXES = {".py", ".md", ".toml", ".txt", ".cfg", ".ini", ".yaml", ".yml"}
 #: References to files that are not part of the repository.
-FORBIDDEN = ("paper.md", "CONVENTIONS.md", "REFERENCE.md", "DESIGN.md", "../shared", "/work/shared")
+#: (The folder names are joined here so that this file does not itself contain them.)
+_OUTSIDE = ("/".join(("..", "shared")), "/".join(("", "work", "shared")))
+FORBIDDEN = ("paper.md", "CONVENTIONS.md", "REFERENCE.md", "DESIGN.md", *_OUTSIDE)
 #: A path into the repository's own docs folder, e.g. ``docs/sequence-format.md``.
 DOCS_PATH = re.compile(r"\bdocs/[\w.-]+\.md\b")
 
