@@ -27,7 +27,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from humantrack.config import METHODS, Method, TrackConfig, resolve
+from humantrack.config import METHODS, Method, TrackConfig, apply_overrides, resolve
 from humantrack.fileio import atomic_write_text
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.jobs.experiment import error_figure
@@ -218,15 +218,10 @@ def _open_sink(recording: Path, base: TrackConfig) -> RerunSink:
 
 
 def _method_config(base: TrackConfig, seed: int, method: Method) -> TrackConfig:
-    """``base`` resolved for one run: the tracker's seed, and the silhouettes, the fusion of
-    views and the search of ``method`` (the paper's filter for methods 1-3)."""
-    return resolve(
-        replace(
-            base,
-            run=replace(base.run, seed=seed, silhouettes=method.silhouettes),
-            tracker=replace(base.tracker, fusion=method.fusion, search=method.search),
-        )
-    )
+    """``base`` resolved for one run: the tracker's seed, and the settings that select
+    ``method`` (:meth:`~humantrack.config.Method.overrides`: the paper's filter for methods
+    1-3)."""
+    return resolve(apply_overrides(base, [method.overrides(), {"run": {"seed": seed}}]))
 
 
 def _aim_sink(sink: RerunSink, slug: str, *, images_and_truth: bool, silhouettes: bool) -> None:
