@@ -186,29 +186,64 @@ def test_a_track_is_lost_after_lost_frames_doubtful_frames():
     assert tracker.shape is shape and tracker.state_dict()["doubtful_run"] == 0
 
 
-def test_the_tracker_stage_restarts_a_lost_track_where_on_lost_says():
+def _stage_run(frames, on_lost, backoff=10):
     from humantrack.pipeline.runner import FramePacket
     from humantrack.pipeline.stages import TrackerStage
 
-    cams, shape, state, full = _own_model_frames()
-    config = TrackerConfig(apf=APFConfig(layers=2, particles=20), lost_frames=2)
+    cams, shape, state, _ = _own_model_frames()
+    config = TrackerConfig(
+        apf=APFConfig(layers=2, particles=20), lost_frames=2, restart_backoff=backoff
+    )
     tracker = BodyTracker(shape, cams, config, np.random.default_rng(0))
     tracker.initialise(state)
+    stage = TrackerStage(tracker, [c.name for c in cams], "improved", on_lost=on_lost)
+    marks = []
+    for t, masks in enumerate(frames):
+        packet = FramePacket(index=t, data={"silhouettes": {
+            c.name: {"improved": m} for c, m in zip(cams, masks, strict=True)}})  # fmt: skip
+        stage.process(packet)
+        est = packet.data["estimate"]
+        marks.append(
+            (est.lost, packet.data["restarted"], bool(packet.data.get("restart_rejected")))
+        )
+    return marks, tracker
+
+
+def test_the_tracker_stage_keeps_a_restart_that_explains_the_frame_better():
+    """The person jumps 600 mm between frames 0 and 1: the track is lost at frame 2, on_lost
+    gives the new place, the frame tracked again from there explains the frame better, so the
+    restart is kept (and the count starts again, so that frame is no longer lost)."""
+    cams, shape, state, full = _own_model_frames()
+    moved = state.copy()
+    moved[0] += 600.0
+    jumped = [render_masks(moved, shape, c, 1)[0] for c in cams]
     calls = []
 
     def on_lost(frame, masks):
         calls.append((frame, sum(int(m.sum()) for m in masks)))
+        return moved
+
+    marks, _ = _stage_run([full, jumped, jumped, jumped], on_lost)
+    assert calls == [(2, sum(int(m.sum()) for m in jumped))]
+    assert [m[:2] for m in marks] == [(False, False), (False, False), (False, True), (False, False)]
+
+
+def test_the_tracker_stage_rejects_a_restart_that_explains_nothing_and_holds_off():
+    """Blank silhouettes from frame 1: every pose costs the same there, so the restart at
+    frame 2 is not kept (the frame stays lost, the tracker is put back as it was) and the
+    next attempt waits restart_backoff = 2 more doubtful frames than lost_frames = 2: frames
+    3-5 are doubtful but not lost, frame 6 is lost and tries again."""
+    cams, shape, state, full = _own_model_frames()
+    blank = [np.zeros_like(m) for m in full]
+    calls = []
+
+    def on_lost(frame, masks):
+        calls.append(frame)
         return state
 
-    stage = TrackerStage(tracker, [c.name for c in cams], "improved", on_lost=on_lost)
-    blank = [np.zeros_like(m) for m in full]
-    marks = []
-    for t, masks in enumerate([full, blank, blank, full]):
-        packet = FramePacket(index=t, data={"silhouettes": {
-            c.name: {"improved": m} for c, m in zip(cams, masks, strict=True)}})  # fmt: skip
-        stage.process(packet)
-        marks.append((packet.data["estimate"].lost, packet.data["restarted"]))
-    # Lost at frame 2 (the second blank one), restarted there, tracked again from the state
-    # on_lost gave (the count starts again, so that frame is no longer lost).
-    assert calls == [(2, 0)]
-    assert marks == [(False, False), (False, False), (False, True), (False, False)]
+    marks, tracker = _stage_run([full] + [blank] * 6, on_lost, backoff=2)
+    assert calls == [2, 6]
+    assert [m[0] for m in marks] == [False, False, True, False, False, False, True]
+    assert [m[2] for m in marks] == [False, False, True, False, False, False, True]
+    assert not any(m[1] for m in marks)
+    assert tracker.doubtful_run == -2

@@ -391,6 +391,9 @@ def _track_frames(
                 "frame %d: track lost (cost %.3f, explained share %.3f)",
                 packet.index, est.cost, est.explained_share,
             )  # fmt: skip
+        if packet.data.get("restart_rejected"):
+            log.warning("frame %d: the restart explained the frame no better; kept the track",
+                        packet.index)  # fmt: skip
         if progress is not None:
             progress("tracked", packet.index + 1, n)
         if on_frame is not None:

@@ -19,6 +19,7 @@ from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.io.truth_frames import frame_rows
 from humantrack.metrics import pose_error_2d, pose_error_3d, segmentation_scores
 from humantrack.pipeline.runner import FramePacket
+from humantrack.pipeline.trial_backgrounds import open_other_trials, session_background
 from humantrack.render.rasterize import RING_POINTS, block_downsample, render_labels
 from humantrack.silhouette.chain import ViewBackground, baseline_silhouette, improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
@@ -190,6 +191,7 @@ def sequence_backgrounds(
     dict of camera name to ViewBackground
     """
     out = {}
+    others = None
     for cam in sequence.camera_names:
         source = sequence.background(cam) if plates else None
         if source is not None and source.n_frames > 0:
@@ -197,11 +199,16 @@ def sequence_backgrounds(
             if log is not None:
                 log(f"camera {cam}: background from {source.n_frames} background plates")
             continue
-        indices = sample_indices(sequence.n_frames, config.background)
-        frames = gather_frames((img for _, img in sequence.sources[cam].frames()), indices)
-        estimate = background_without_plates(
-            frames, config, progress=progress, label=f"background {cam}"
-        )
+        if config.background.other_trials and config.background.without_plates == "masked median":
+            if others is None:
+                others = open_other_trials(sequence, config.background.other_trials)
+            estimate = session_background(sequence, others, cam, config, progress=progress)
+        else:
+            indices = sample_indices(sequence.n_frames, config.background)
+            frames = gather_frames((img for _, img in sequence.sources[cam].frames()), indices)
+            estimate = background_without_plates(
+                frames, config, progress=progress, label=f"background {cam}"
+            )
         if log is not None:
             why = "no background plates" if plates else "plates ignored"
             log(f"camera {cam}: {why}; {estimate.summary()}")
@@ -318,7 +325,10 @@ class TrackerStage:
     When the estimate says the track is lost (``FrameEstimate.lost``) and ``on_lost`` is
     given, ``on_lost(frame, silhouettes)`` (the frame's full-size masks in camera order)
     may return a state to restart from: the tracker restarts there
-    (``BodyTracker.restart``) and tracks the frame again.
+    (``BodyTracker.restart``) and tracks the frame again. The restart is kept only when
+    its estimate's mean per-view cost is lower than the lost estimate's; otherwise the
+    tracker is put back as it was, holds off (``BodyTracker.hold_off``) and the packet gets
+    ``restart_rejected = True``.
 
     Parameters
     ----------
@@ -374,12 +384,20 @@ class TrackerStage:
             full = [packet.data["silhouettes"][c][self.kind] for c in self.cameras]
             state = self.on_lost(packet.index, full)
             if state is not None:
+                kept = self.tracker.state_dict()
+                lost_layers = list(layers)
                 self.tracker.restart(state)
                 if self.tracker.config.fit_shape:
                     self.tracker.fit_body(full)
                 layers.clear()
-                est = self.tracker.step(sils, callback, images)
-                restarted = True
+                again = self.tracker.step(sils, callback, images)
+                if float(np.mean(again.view_costs)) < float(np.mean(est.view_costs)):
+                    est, restarted = again, True
+                else:  # the restart explains the frame no better: go on as before
+                    self.tracker.load_state_dict(kept)
+                    self.tracker.hold_off()
+                    layers[:] = lost_layers
+                    packet.data["restart_rejected"] = True
         packet.data["restarted"] = restarted
         shape = self.tracker.model.shape
         packet.data["estimate"] = est

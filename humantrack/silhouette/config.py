@@ -86,6 +86,12 @@ class BackgroundConfig:
         Divide every frame by its per-channel gain against the background (median ratio on the
         pixels the background explains, :mod:`humantrack.silhouette.exposure`) before the
         foreground test of eq. 5.
+    other_trials : tuple of str
+        Sequence folders of other trials of the same session (same cameras, same room),
+        relative to the tracked sequence's folder or absolute. Without plates, each camera's
+        background then combines every trial's masked median, taking per pixel what most
+        trials show (:mod:`humantrack.silhouette.other_trials`): where the person stood still
+        in one trial, another shows the room. Empty: the tracked trial alone.
     """
 
     components: int = setting(1, low=1)
@@ -98,6 +104,7 @@ class BackgroundConfig:
     plate_free_rounds: int = setting(1, low=0)
     plate_free_margin: int = setting(2, low=0)
     normalise_exposure: bool = setting(True)
+    other_trials: tuple[str, ...] = setting(())
 
 
 @dataclass(frozen=True)

@@ -144,6 +144,12 @@ class PlateFreeBackground:
             return f"temporal median of {self.frames} frames"
         rounds = ", ".join(f"{100 * s:.2f}%" for s in self.left_out) or "none"
         lo, hi = self.gains.min(), self.gains.max()
+        if self.method != "masked median":  # several trials (humantrack.silhouette.other_trials)
+            return (
+                f"{self.method} ({self.frames} frames): {100 * self.relabelled.mean():.2f}% of "
+                f"the image taken from another trial, unknown {100 * self.unknown.mean():.3f}% "
+                f"of the image, exposure gains {lo:.3f}-{hi:.3f}"
+            )
         return (
             f"masked median of {self.frames} frames: relabelled "
             f"{100 * self.relabelled.mean():.2f}% of the image (tau {self.tau:.1f} levels), "

@@ -94,7 +94,14 @@ class TrackerConfig:
     restart_lost : bool
         When the track is lost, ``humantrack track`` restarts it from the automatic start
         (:mod:`humantrack.tracking.auto_start`) on that frame's silhouettes and tracks the
-        frame again from there; the tables and the log mark the frame.
+        frame again from there; the tables and the log mark the frame. The restart is kept
+        only when its estimate explains the frame better (a lower mean of the per-view costs)
+        than the lost track's; otherwise the track goes on as it was.
+    restart_backoff : int
+        After a restart that was not kept, this many more doubtful frames (on top of
+        ``lost_frames``) must pass before the next attempt (:meth:`BodyTracker.hold_off`):
+        where the silhouettes are poor everywhere, every pose is doubtful, and a restart
+        every few frames would only cost time.
     search : SearchConfig
         Method 4's search beyond the paper (:mod:`humantrack.tracking.search`): partitioned
         annealing, a covariance that follows the particles, a learned motion prior, a local
@@ -116,6 +123,7 @@ class TrackerConfig:
     lost_explained: float = 0.55
     lost_frames: int = 3
     restart_lost: bool = True
+    restart_backoff: int = 10
     search: SearchConfig = field(default_factory=SearchConfig)
 
     def __post_init__(self) -> None:
@@ -154,6 +162,12 @@ class TrackerConfig:
         if isinstance(frames, bool) or not (isinstance(frames, int) and frames >= 1):
             raise InputError(
                 f"expected an integer lost_frames >= 1, found {frames!r}", field="lost_frames"
+            )
+        wait = self.restart_backoff
+        if isinstance(wait, bool) or not (isinstance(wait, int) and wait >= 0):
+            raise InputError(
+                f"expected an integer restart_backoff >= 0, found {wait!r}",
+                field="restart_backoff",
             )
         if self.sigma is not None:
             sigma = np.asarray(self.sigma, dtype=np.float64)
@@ -275,6 +289,12 @@ class BodyTracker:
         self._start(state)
         self._fit_pending = False
 
+    def hold_off(self) -> None:
+        """After a restart that was not kept: the next frame starts a doubtful run that needs
+        ``restart_backoff + lost_frames`` doubtful frames to report the track lost again
+        (``doubtful_run`` counts up from ``-restart_backoff``; it is checkpointed)."""
+        self.doubtful_run = -int(self.config.restart_backoff)
+
     def _start(self, state: np.ndarray) -> None:
         self.particles = np.asarray(state, dtype=np.float64)[None].copy()
         self.log_weights = None
@@ -371,7 +391,7 @@ class BodyTracker:
         est = FrameEstimate(result.estimate, costs, theta, result.betas, explained)
         cfg = self.config
         doubtful = est.cost > cfg.lost_cost or est.explained_share < cfg.lost_explained
-        self.doubtful_run = self.doubtful_run + 1 if doubtful else 0
+        self.doubtful_run = self.doubtful_run + 1 if doubtful else max(self.doubtful_run, 0)
         if self.doubtful_run >= cfg.lost_frames:
             est = replace(est, lost=True)
         return est
