@@ -1,7 +1,8 @@
 """Speed and agreement on a real capture: the Pose2Sim demo trial, converted and tracked.
 
     python pipelines/benchmark_pose2sim.py POSE2SIM_SESSION [--trial balancing]
-        [--out out/benchmark-pose2sim] [--frames N] [--set KEY=VALUE ...]
+        [--other-trials static] [--out out/benchmark-pose2sim] [--frames N]
+        [--set KEY=VALUE ...]
 
 ``POSE2SIM_SESSION`` is the Pose2Sim demonstration session (Pagnon, Domalain and Reveret,
 "Pose2Sim: An open-source Python package for multiview markerless kinematics", JOSS 2022):
@@ -40,6 +41,12 @@ def _args() -> argparse.Namespace:
     p.add_argument("--out", type=Path, default=Path("out/benchmark-pose2sim"))
     p.add_argument("--frames", type=int, default=0, help="track only the first N (0: all)")
     p.add_argument(
+        "--other-trials",
+        default="",
+        help="comma-separated trial folders of the same session whose frames help the "
+        "background (silhouette.background.other_trials), e.g. static",
+    )
+    p.add_argument(
         "--set",
         action="append",
         default=[],
@@ -68,6 +75,10 @@ def main() -> int:
     overrides = [parse_override("output.record=false"), parse_override("run.start=auto")]
     if args.frames:
         overrides.append(parse_override(f"run.max_frames={args.frames}"))
+    others = [t for t in args.other_trials.split(",") if t]
+    if others:
+        listed = ", ".join(f'"../{t}"' for t in others)
+        overrides.append(parse_override(f"silhouette.background.other_trials=[{listed}]"))
     overrides += [parse_override(s) for s in args.set]
     config = load_config(None, overrides)
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at start")
@@ -75,6 +86,8 @@ def main() -> int:
     t0 = time.perf_counter()
     seq = convert(trial, args.out / "sequence", force=True)
     print(f"convert: {time.perf_counter() - t0:.1f} s ({seq.n_frames} frames x {len(seq.cameras)})")
+    for other in others:
+        convert(args.session / other, args.out / other, force=True)
 
     result = run_track(args.out / "sequence", args.out / "run", config, force=True, console=False)
     sizes = result.stage_seconds

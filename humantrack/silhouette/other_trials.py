@@ -14,11 +14,15 @@ trials agree is the room:
 2. **Support.** Candidate ``j`` is *seen* in trial ``k`` at a pixel when at least
    ``SUPPORT_SHARE`` of trial ``k``'s frames match it: every channel within ``3 sigma_j``
    (clipped to ``MATCH_LEVELS``) of the candidate, the frame brought to the same exposure.
-3. **Choice.** The candidate seen in the most trials wins; on a tie, the one matched by the
-   most frames in all (a still person is seen only in the trial they stood still in, the room
-   behind them in every trial that left it bare). The room itself may differ between trials
-   (a box moved): each trial then sees only its own candidate, and the longer trial, usually
-   the tracked one, wins.
+3. **Choice.** The candidate seen in the most trials wins: a still person is seen only in
+   the trial they stood still in, the room behind them in every trial that left it bare, the
+   tracked one included when the person walked in or stepped aside for a few frames. A tie
+   that the tracked trial's own candidate is part of keeps it, so the result is never a guess
+   against the tracked trial's own evidence: a person who stood still through the whole of
+   the tracked trial and of only one other is a tie, and stays as the tracked trial alone
+   gives it. The room itself may differ between trials (a box moved): each trial then sees
+   only its own candidate, and the tracked trial's wins. Other ties go to the candidate
+   matched by the most frames in all.
 4. **Unknown.** A pixel no candidate is seen at in any trial is unknown.
 
 The tracked trial's model is kept wherever its own candidate wins, so with no other trial the
@@ -191,10 +195,13 @@ def combine_trials(
         void = trials[j].background.unknown
         seen_in[j][void] = -1
         matched[j][void] = -1.0
-    # Lexicographic: trials first, then frames (matched < number of all frames + 1).
+    # Lexicographic: trials first, then frames (matched < number of all frames + 1); the
+    # tracked trial's own candidate wins every tie it is part of.
     total = sum(len(t.frames) for t in trials) + 1.0
     score = seen_in * total + matched
     best = np.argmax(score, axis=0)
+    own_ties = seen_in[0] >= np.take_along_axis(seen_in, best[None], axis=0)[0]
+    best[own_ties] = 0
     unknown = np.take_along_axis(seen_in, best[None], axis=0)[0] <= 0
     chosen_mean = np.take_along_axis(np.stack(means), best[None, ..., None], axis=0)[0]
     chosen_var = np.take_along_axis(np.stack(variances), best[None, ..., None], axis=0)[0]
