@@ -9,7 +9,7 @@ from humantrack.body.layout import DOFS, N_DOF, PART_NAMES
 from humantrack.camera import humaneva_like_rig
 from humantrack.render.rasterize import render_masks
 from humantrack.tracking.body_model import SIGMA_DEFAULTS, default_sigma, sigma_from_states
-from humantrack.tracking.shape_fit import RADIUS_GROUPS, fit_radii
+from humantrack.tracking.shape_fit import FACTOR_LIMITS, RADIUS_GROUPS, fit_radii
 
 
 def test_fit_recovers_radii_the_silhouettes_were_drawn_with(retargeted):
@@ -29,6 +29,21 @@ def test_fit_recovers_radii_the_silhouettes_were_drawn_with(retargeted):
         assert fit.factors[group] == pytest.approx(f, abs=0.12), (group, fit.factors)
     # The lengths are left alone.
     assert fit.shape.thigh_length == clip.shape.thigh_length
+
+
+def test_fit_stays_within_the_factor_limits_on_silhouettes_far_too_wide(retargeted):
+    """Silhouettes drawn 3x as wide as the body: unlimited, the torso's factor passes 2; with
+    the default limits every factor ends at 2.0 or less."""
+    clip = retargeted["walk"]
+    cams = humaneva_like_rig()
+    state = clip.states[10]
+    drawn = clip.shape.replace(radii=clip.shape.radii * 3.0)
+    masks = [render_masks(state, drawn, c, 1)[0] for c in cams]
+    loose = fit_radii(state, clip.shape, cams, [masks], scale=4, limits=(0.1, 10.0))
+    assert loose.factors["torso"] > 2.0
+    fit = fit_radii(state, clip.shape, cams, [masks], scale=4)
+    assert FACTOR_LIMITS == (0.5, 2.0)
+    assert max(fit.factors.values()) <= 2.0 + 1e-9 and min(fit.factors.values()) >= 0.5
 
 
 def test_fit_checks_its_inputs(retargeted):

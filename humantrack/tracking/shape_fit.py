@@ -40,6 +40,11 @@ from humantrack.render.rasterize import RING_POINTS
 
 __all__ = ["RADIUS_GROUPS", "ShapeFit", "fit_radii"]
 
+#: The range a fitted radius factor stays in, against the stature-ratio radii. On the default
+#: studio the fit ends at 0.92-1.40 (walk, frame 0), and the widest studio variation draws a body
+#: 1.2 times as wide; a factor past 2 has only been seen where the silhouettes were too wide
+#: (a real capture without plates, 2026-12-22: 2.1-3.0).
+FACTOR_LIMITS = (0.5, 2.0)
 #: Groups of parts sharing one radius factor (left and right together).
 RADIUS_GROUPS: dict[str, tuple[str, ...]] = {
     "pelvis": ("pelvis",),
@@ -99,6 +104,7 @@ def fit_radii(
     span: float = 0.5,
     steps: int = 11,
     ring_points: int = RING_POINTS,
+    limits: tuple[float, float] = FACTOR_LIMITS,
 ) -> ShapeFit:
     """Choose per-group radius factors that minimise the silhouette cost of known poses.
 
@@ -122,6 +128,10 @@ def fit_radii(
         Grid points per group and round (odd, so the current factor is among them).
     ring_points : int
         Samples on each end ring of the model's cones (the tracker's setting).
+    limits : (2,) tuple of float
+        Lowest and highest factor any part may end with (:data:`FACTOR_LIMITS`): silhouettes
+        with extra foreground around the person (a poor background, a shadow) otherwise fit
+        a body two or three times as wide as the person.
 
     Returns
     -------
@@ -165,6 +175,8 @@ def fit_radii(
             for g in grid:
                 trial = current.copy()
                 trial[parts] *= g
+                if trial[parts].min() < limits[0] or trial[parts].max() > limits[1]:
+                    continue
                 c = cost(trial)
                 if c < best - 1e-12:
                     best, factors = c, trial
