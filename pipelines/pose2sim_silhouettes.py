@@ -9,13 +9,17 @@ on the chosen frames. The figure has one row per camera and, per frame, the fram
 silhouette: white the silhouette, red the pixels whose background is unknown (never uncovered
 by the person in the frames used). Prints, per camera, what the background estimate did.
 
-    python pipelines/pose2sim_silhouettes.py /path/to/pose2sim-demo \\
+    python pipelines/pose2sim_silhouettes.py /path/to/pose2sim-demo --other-trials static \\
         --out docs/images/pose2sim-silhouettes.png
+
+With ``--other-trials``, each camera's background combines the plate-free backgrounds of the
+trial and of the other trials (:mod:`humantrack.silhouette.other_trials`).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
@@ -25,9 +29,11 @@ from PIL import Image
 
 from humantrack._jit import tune_openmp
 from humantrack.jobs.silhouettes import read_video
+from humantrack.pipeline.trial_backgrounds import fit_to_size
 from humantrack.progress import Progress
 from humantrack.silhouette.chain import improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
+from humantrack.silhouette.other_trials import TrialFrames, combine_trials
 from humantrack.silhouette.plate_free import background_without_plates, sample_indices
 
 #: Colour (RGB) of the unknown pixels in the mask panels.
@@ -75,20 +81,35 @@ def main() -> int:
         "--display-scale", type=float, default=0.75, help="figure reduction (default 0.75)"
     )
     parser.add_argument("--out", type=Path, default=Path("docs/images/pose2sim-silhouettes.png"))
+    parser.add_argument(
+        "--other-trials",
+        default="",
+        help="comma-separated trials of the same session whose frames help the background "
+        "(silhouette.background.other_trials), e.g. static",
+    )
     args = parser.parse_args()
+    others = [t for t in args.other_trials.split(",") if t]
     shown = [int(f) for f in args.frames.split(",") if f]
     config = SilhouetteConfig()
     progress = Progress()
     rows = []
-    for path in videos_of(args.folder, args.trial):
+    other_videos = [videos_of(args.folder, t) for t in others]
+    for cam, path in enumerate(videos_of(args.folder, args.trial)):
         t0 = time.perf_counter()
         frames = reduced(list(read_video(path)), args.scale)
         if max(shown) >= len(frames):
             raise SystemExit(f"{path}: {len(frames)} frames, cannot show frame {max(shown)}")
-        indices = sample_indices(len(frames), config.background)
-        estimate = background_without_plates(
-            frames[indices], config, progress=progress, label=f"background {path.stem}"
-        )
+        trials = []
+        for k, video in enumerate([path] + [v[cam] for v in other_videos]):
+            stack = frames if k == 0 else reduced(list(read_video(video)), args.scale)
+            stack, padded = fit_to_size(stack, (frames.shape[2], frames.shape[1]))
+            indices = sample_indices(len(stack), config.background)
+            own = background_without_plates(
+                stack[indices], config, progress=progress, label=f"background {video}"
+            )
+            own = dataclasses.replace(own, unknown=own.unknown | padded)
+            trials.append(TrialFrames(own, stack[indices], video.parent.parent.name))
+        estimate = combine_trials(trials)
         view = estimate.view()
         tiles = []
         for t in shown:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 from track_helpers import small_sequence
@@ -177,3 +178,25 @@ def test_the_experiment_gives_the_same_errors_serially_and_on_a_local_cluster(tm
         return (out / "errors.csv").read_bytes(), (out / "summary.csv").read_bytes()
 
     assert run(tmp_path / "serial", None) == run(tmp_path / "dask", cluster)
+
+
+def test_shared_backgrounds_pair_the_trials_of_one_rig(tmp_path):
+    """--share-backgrounds: each trial gets the others filmed by the same cameras as
+    silhouette.background.other_trials; a trial whose camera moved shares with no one."""
+    import dataclasses
+
+    from humantrack.camera.calibration_io import read_calibration_toml, write_calibration_toml
+    from humantrack.config import TrackConfig
+    from humantrack.jobs.batch import find_trials, shared_backgrounds
+
+    session = tmp_path / "session"
+    for name in ("a", "b", "moved"):
+        shutil.copytree(small_sequence(), session / name)
+    cams = read_calibration_toml(session / "moved" / "calibration.toml")
+    cams[0] = dataclasses.replace(cams[0], t=np.asarray(cams[0].t) + 100.0)
+    write_calibration_toml(session / "moved" / "calibration.toml", cams)
+    configs = shared_backgrounds(find_trials(session), tmp_path / "out", TrackConfig())
+    other = {k: c.silhouette.background.other_trials for k, c in configs.items()}
+    assert other["a"] == (str((session / "b").resolve()),)
+    assert other["b"] == (str((session / "a").resolve()),)
+    assert other["moved"] == ()

@@ -46,6 +46,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--force", action="store_true", help="track every trial again, replacing its run"
     )
     batch.add_argument(
+        "--share-backgrounds",
+        action="store_true",
+        help="without plates, let every trial's background use the session's other trials "
+        "filmed by the same cameras (silhouette.background.other_trials)",
+    )
+    batch.add_argument(
         "--workers",
         type=non_negative_int,
         default=0,
@@ -78,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
             force=args.force,
             progress=Progress(unit="trials"),
             report=print,
+            share_backgrounds=args.share_backgrounds,
         )
     finally:
         executor.close()

@@ -21,7 +21,7 @@ from __future__ import annotations
 import logging
 import socket
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -33,11 +33,14 @@ from humantrack.fileio import atomic_write_text
 from humantrack.io.convert import convert
 from humantrack.io.peers import peer_format
 from humantrack.pipeline.executor import Cell, CellOutcome, Executor, SerialExecutor
+from humantrack.pipeline.trial_backgrounds import same_rig
 
 __all__ = [
     "Trial",
     "find_trials",
     "track_trial",
+    "sequence_of",
+    "shared_backgrounds",
     "write_summary",
     "batch",
     "SUMMARY_COLUMNS",
@@ -153,6 +156,41 @@ def _frames_done(run: Path) -> int:
     return max(sum(1 for _ in joints.open(encoding="utf-8")) - 1, 0)
 
 
+def sequence_of(trial: Trial, out_root: str | Path) -> Path:
+    """The trial's sequence folder: the trial itself, or its converted copy under
+    ``out_root/_converted/<trial>`` (converted once, when missing)."""
+    if trial.layout == "humantrack":
+        return trial.path
+    sequence = Path(out_root) / CONVERTED / trial.name
+    if not (sequence / "sequence.toml").is_file():
+        sequence.parent.mkdir(parents=True, exist_ok=True)
+        convert(trial.path, sequence, trial.layout, force=True)
+    return sequence
+
+
+def shared_backgrounds(
+    trials: list[Trial], out_root: str | Path, config: TrackConfig
+) -> dict[str, TrackConfig]:
+    """Per trial, ``config`` with ``silhouette.background.other_trials`` set to the session's
+    other trials filmed by the same rig (:func:`~humantrack.pipeline.trial_backgrounds.same_rig`),
+    as absolute sequence folders; trials are converted first where needed."""
+    from humantrack.io.sequence import Sequence as SequenceFolder
+
+    folders = {t.name: sequence_of(t, out_root) for t in trials}
+    cameras = {name: SequenceFolder(path).full_cameras for name, path in folders.items()}
+    out = {}
+    for trial in trials:
+        mine = cameras[trial.name]
+        others = tuple(
+            str(folders[o.name].resolve())
+            for o in trials
+            if o.name != trial.name and same_rig(mine, cameras[o.name])
+        )
+        bg = replace(config.silhouette.background, other_trials=others)
+        out[trial.name] = replace(config, silhouette=replace(config.silhouette, background=bg))
+    return out
+
+
 def track_trial(
     trial: Trial,
     out_root: str | Path,
@@ -184,11 +222,7 @@ def track_trial(
     out_root = Path(out_root)
     run = out_root / trial.name
     sequence = trial.path
-    if trial.layout != "humantrack":
-        sequence = out_root / CONVERTED / trial.name
-        if not (sequence / "sequence.toml").is_file():
-            sequence.parent.mkdir(parents=True, exist_ok=True)
-            convert(trial.path, sequence, trial.layout, force=True)
+    sequence = sequence_of(trial, out_root)
     again = resume and (run / "checkpoint.npz").is_file()
     fresh = force or (resume and not again)
     result = run_track(sequence, run, config, resume=again, force=fresh, console=False)
@@ -249,6 +283,7 @@ def batch(
     force: bool = False,
     progress: Callable[[str, int, int], None] | None = None,
     report: Callable[[str], None] = log.info,
+    share_backgrounds: bool = False,
 ) -> pd.DataFrame:
     """Track every trial of ``session`` into ``out_dir`` (module notes); returns the summary.
 
@@ -267,6 +302,10 @@ def batch(
         ``progress("trials", done, total)`` after each trial.
     report : callable
         Gets one line per finished trial.
+    share_backgrounds : bool
+        Give every trial the session's other trials of the same rig as
+        ``silhouette.background.other_trials`` (:func:`shared_backgrounds`): where a trial has
+        no plates and the person stood still, another trial shows the room.
 
     Raises
     ------
@@ -286,7 +325,12 @@ def batch(
     executor = SerialExecutor() if executor is None else executor
     summary_path = out / "batch.csv"
     done: dict[str, CellOutcome] = {}
-    cells = [Cell(t.name, track_trial, (t, out, config, resume, force)) for t in trials]
+    configs = (
+        shared_backgrounds(trials, out, config)
+        if share_backgrounds
+        else {t.name: config for t in trials}
+    )
+    cells = [Cell(t.name, track_trial, (t, out, configs[t.name], resume, force)) for t in trials]
     report(f"{len(trials)} trials under {Path(session).resolve()}, on {executor.name}")
     if progress is not None:
         progress("trials", 0, len(cells))

@@ -26,7 +26,7 @@ from humantrack.silhouette.plate_free import (
     sample_indices,
 )
 
-__all__ = ["open_other_trials", "fit_to_size", "session_background"]
+__all__ = ["open_other_trials", "same_rig", "fit_to_size", "session_background"]
 
 #: Largest difference in the principal point or focal length, pixels, and in the pose (mm or
 #: rotation-matrix entries), for two trials' cameras to count as one.
@@ -71,15 +71,26 @@ def open_other_trials(sequence: SequenceFolder, folders: Sequence[str]) -> list[
     return out
 
 
-def _check_same_camera(cam: Camera, other: Camera, path: Path) -> None:
+def _same_camera(cam: Camera, other: Camera) -> bool:
     k, ko = np.asarray(cam.K), np.asarray(other.K)
-    same = (
+    return bool(
         np.abs(k - ko).max() <= _SAME_PIXELS
         and np.abs(np.asarray(cam.t) - np.asarray(other.t)).max() <= _SAME_POSE[0]
         and np.abs(np.asarray(cam.R) - np.asarray(other.R)).max() <= _SAME_POSE[1]
         and all(abs(a - b) < 16 for a, b in zip(cam.size, other.size, strict=True))
     )
-    if not same:
+
+
+def same_rig(cameras: Sequence[Camera], others: Sequence[Camera]) -> bool:
+    """True when every camera of ``cameras`` is in ``others`` by name and is the same camera
+    (intrinsics within 0.5 px, pose within 1 mm, size within one 16-pixel block): two trials
+    filmed by one rig, whose backgrounds can be shared."""
+    by_name = {c.name: c for c in others}
+    return all(c.name in by_name and _same_camera(c, by_name[c.name]) for c in cameras)
+
+
+def _check_same_camera(cam: Camera, other: Camera, path: Path) -> None:
+    if not _same_camera(cam, other):
         raise SequenceError(
             f"background.other_trials: camera {cam.name} of trial {path} is calibrated "
             "differently from the tracked trial's (intrinsics, pose or a size more than one "
