@@ -8,9 +8,12 @@ import numpy as np
 import pytest
 
 from humantrack.body import BodyShape
-from humantrack.body.kinematics import lowest_points, rest_height
+from humantrack.body.kinematics import lowest_points, markers, rest_height
+from humantrack.body.layout import MARKER_NAMES, N_DOF
+from humantrack.body.shape import WINTER_STATURE_RATIOS, shape_from_stature
 from humantrack.camera import humaneva_like_rig
 from humantrack.config import ConfigError, load_config, parse_override
+from humantrack.errors import InputError
 from humantrack.render.rasterize import render_labels
 from humantrack.tracking.apf import APFConfig
 from humantrack.tracking.auto_start import AutoStartConfig, auto_start, default_shape, pose_state
@@ -79,3 +82,41 @@ def test_a_hull_shorter_than_a_person_gives_way_to_the_given_height():
 def test_a_hull_a_person_can_have_gives_no_warning(person):
     found = auto_start(None, RIG, person, 4, np.random.default_rng(0), QUICK, height_mm=1650)
     assert found.warnings == ()
+
+
+def test_the_default_rest_height_constant_is_the_kinematics():
+    from humantrack.body.shape import _DEFAULT_REST_HEIGHT
+
+    assert rest_height(BodyShape()) == pytest.approx(_DEFAULT_REST_HEIGHT, abs=1e-3)
+
+
+@pytest.mark.parametrize("stature", [1250.0, 1613.0, 2050.0])
+def test_a_body_from_the_stature_has_winters_heights(stature):
+    shape = shape_from_stature(stature)
+    assert rest_height(shape) == pytest.approx(stature, rel=1e-9)
+    rest = np.zeros((1, N_DOF))
+    rest[0, 2] = -lowest_points(rest, shape)[0]  # standing on the floor
+    joints = dict(zip(MARKER_NAMES, markers(rest, shape)[0], strict=True))
+    w = WINTER_STATURE_RATIOS
+    for marker, ratio in (
+        ("ankle_l", "ankle_height"),
+        ("knee_r", "knee_height"),
+        ("hip_l", "hip_height"),
+        ("shoulder_r", "shoulder_height"),
+    ):
+        assert joints[marker][2] == pytest.approx(w[ratio] * stature, abs=1e-6), marker
+    span = joints["shoulder_l"][1] - joints["shoulder_r"][1]
+    assert span == pytest.approx(w["shoulder_width"] * stature)
+    arm = np.linalg.norm(joints["wrist_l"] - joints["shoulder_l"])
+    assert arm == pytest.approx((w["upper_arm"] + w["forearm"]) * stature)
+    assert joints["head"][2] == pytest.approx(stature)
+
+
+def test_the_automatic_starts_body_is_the_one_from_the_stature():
+    assert default_shape(1613.0).allclose(shape_from_stature(1613.0))
+
+
+def test_a_stature_that_is_no_length_is_refused():
+    for bad in (0.0, -1600.0, float("nan")):
+        with pytest.raises(InputError, match="stature"):
+            shape_from_stature(bad)

@@ -39,6 +39,8 @@ __all__ = [
     "DEFAULT_DEPTH_RATIOS",
     "STATURE_RANGE_MM",
     "SubjectMeasurements",
+    "WINTER_STATURE_RATIOS",
+    "shape_from_stature",
 ]
 
 #: Standing heights (mm, inclusive) the tracker takes for a person: a stature from a visual
@@ -272,6 +274,83 @@ def cached_cone_table(shape: BodyShape) -> ConeTable:
     table = shape.cone_table()
     object.__setattr__(shape, "_cone_table_cache", (key, table))
     return table
+
+
+#: Heights above the floor and segment lengths as fractions of the stature H, from the
+#: segment-length figure of D. A. Winter, "Biomechanics and Motor Control of Human Movement"
+#: (after Drillis and Contini): ankle, knee, hip joint and shoulder heights; upper arm, forearm
+#: and hand lengths; shoulder width (the shoulders' half of it on either side).
+WINTER_STATURE_RATIOS: dict[str, float] = {
+    "ankle_height": 0.039,
+    "knee_height": 0.285,
+    "hip_height": 0.530,
+    "shoulder_height": 0.818,
+    "upper_arm": 0.186,
+    "forearm": 0.146,
+    "hand": 0.108,
+    "shoulder_width": 0.259,
+}
+
+
+def shape_from_stature(stature: float) -> BodyShape:
+    """A body of human proportions standing ``stature`` mm tall at rest, from that alone.
+
+    The heights of the ankle, knee, hip and shoulder joints and the arm segments are Winter's
+    fractions of the stature (:data:`WINTER_STATURE_RATIOS`); the head's top is at the stature.
+    What the figure does not give is the default :class:`BodyShape`'s fraction of its own rest
+    height (:func:`humantrack.body.kinematics.rest_height`, 1845 mm): the pelvis centre above
+    the hip joints, the hips' half spacing, the pelvis cone below the centre, the neck joint
+    above the shoulders and the foot's length. The foot is tilted so that its toe end touches
+    the floor with the ankle at Winter's height; the radii are
+    :meth:`BodyShape.default_radii` of the stature.
+
+    Unlike the default body scaled as a whole (its legs are 0.46 of its height, Winter's
+    hip height is 0.53), the legs, trunk and arms get their own share of the height.
+
+    Parameters
+    ----------
+    stature : float
+        Standing height, mm (head top to floor).
+
+    Returns
+    -------
+    BodyShape
+    """
+    h = float(stature)
+    if not np.isfinite(h) or h <= 0:
+        raise InputError(f"stature: expected a positive height in mm, got {stature!r}")
+    w = WINTER_STATURE_RATIOS
+    base = BodyShape()
+    base_height = _DEFAULT_REST_HEIGHT
+    drop = -base.hip_offset[2] / base_height * h
+    neck_over_shoulder = -base.shoulder_offset[2] / base_height * h
+    root = w["hip_height"] * h + drop
+    neck = w["shoulder_height"] * h + neck_over_shoulder
+    radii = BodyShape.default_radii(h)
+    foot = base.foot_length / base_height * h
+    toe_radius = radii[PART_NAMES.index("foot_l"), 1]
+    tilt = np.arcsin(np.clip((w["ankle_height"] * h - toe_radius) / foot, 0.0, 1.0))
+    return BodyShape(
+        torso_length=neck - root,
+        head_length=h - neck,
+        pelvis_length=base.pelvis_length / base_height * h,
+        hip_offset=np.array([0.0, base.hip_offset[1] / base_height * h, -drop]),
+        shoulder_offset=np.array([0.0, 0.5 * w["shoulder_width"] * h, -neck_over_shoulder]),
+        upper_arm_length=w["upper_arm"] * h,
+        lower_arm_length=w["forearm"] * h,
+        hand_length=w["hand"] * h,
+        thigh_length=(w["hip_height"] - w["knee_height"]) * h,
+        shin_length=(w["knee_height"] - w["ankle_height"]) * h,
+        foot_length=foot,
+        foot_tilt=float(tilt),
+        radii=radii,
+    )
+
+
+#: Rest height (mm) of the default :class:`BodyShape`, head top over its lowest point (the toe
+#: end of its tilted foot, less that cone's radius); ``tests/test_start_height.py`` checks it
+#: against :func:`humantrack.body.kinematics.rest_height`.
+_DEFAULT_REST_HEIGHT = 1845.345
 
 
 @dataclass(frozen=True)

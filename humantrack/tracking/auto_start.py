@@ -26,8 +26,8 @@ the tracker's own likelihood (the bi-directional silhouette cost of
 Body shape
 ----------
 The likelihood needs a body. When the caller has none (no ``groundtruth/shape.toml``),
-:func:`default_shape` scales the default :class:`~humantrack.body.shape.BodyShape` (lengths,
-offsets and radii alike) to a stature: the subject's height when the caller knows it
+:func:`default_shape` builds a body of Winter's proportions standing at a stature
+(:func:`~humantrack.body.shape.shape_from_stature`): the subject's height when the caller knows it
 (``subject.height_mm``), else the hull's height, which over-estimates the stature by up to a
 voxel (and more where silhouettes bleed into shadows). A hull no person can have (outside
 :data:`~humantrack.body.shape.STATURE_RANGE_MM`: silhouettes that take in a shadow, a second
@@ -52,7 +52,7 @@ import numpy as np
 
 from humantrack.body.kinematics import lowest_points, rest_height
 from humantrack.body.layout import DOF_NAMES, N_DOF, dof_index
-from humantrack.body.shape import STATURE_RANGE_MM, BodyShape
+from humantrack.body.shape import STATURE_RANGE_MM, BodyShape, shape_from_stature
 from humantrack.camera import Camera
 from humantrack.errors import InputError
 from humantrack.likelihood.fusion import fuse_equal
@@ -216,18 +216,9 @@ class AutoStart:
 
 
 def default_shape(stature: float) -> BodyShape:
-    """The default :class:`BodyShape` scaled to ``stature`` mm (lengths, offsets and radii).
-
-    The default's own stature (head top to the lowest point at rest) is measured with the
-    kinematics, so the result stands ``stature`` tall at rest.
-    """
-    base = BodyShape()
-    factor = float(stature) / rest_height(base)
-    changes: dict[str, object] = {k: getattr(base, k) * factor for k in base.length_names()}
-    changes["hip_offset"] = base.hip_offset * factor
-    changes["shoulder_offset"] = base.shoulder_offset * factor
-    changes["radii"] = base.radii * factor
-    return base.replace(**changes)
+    """The body of a subject known only by ``stature`` mm: Winter's proportions
+    (:func:`~humantrack.body.shape.shape_from_stature`), standing ``stature`` tall at rest."""
+    return shape_from_stature(stature)
 
 
 def pose_state(name: str, yaw: float = 0.0) -> np.ndarray:
