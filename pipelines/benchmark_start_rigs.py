@@ -8,10 +8,11 @@ its view) films the first ``--frames`` frames of a studio clip (cached under ``-
 
 * ``truth``: from frame 0's ground-truth state, with the sequence's body;
 * ``auto``: from :func:`humantrack.tracking.auto_start.auto_start` as a lab without motion
-  capture runs it: the default body scaled to the subject's height (``--height``, default the
-  sequence body's standing height rounded to 10 mm, as a tape measure gives it), the facing
-  decided from the hull's motion over frames 0, 3, ..., 12;
-* ``auto_hull`` (with ``--hull``): the same without the height, the body scaled to the hull;
+  capture runs it: a body of Winter's proportions at the subject's height (``--height``,
+  default the sequence body's standing height rounded to 10 mm, as a tape measure gives it),
+  its segment lengths fitted to frame 0's silhouettes (``--no-lengths``: not fitted), the
+  facing decided from the hull's motion over frames 0, 3, ..., 12;
+* ``auto_hull`` (with ``--hull``): the same without the height, the body sized by the hull;
 * ``auto_shape`` (with ``--shape``): the automatic start with the sequence's body, as for a
   measured subject (what the start itself costs, apart from the default body's proportions).
 
@@ -40,7 +41,7 @@ from humantrack.fileio import atomic_write_text
 from humantrack.io.sequence import Sequence
 from humantrack.jobs.studio import synthesize_default
 from humantrack.tracking.apf import APFConfig
-from humantrack.tracking.auto_start import auto_start, default_shape, hull_heading
+from humantrack.tracking.auto_start import AutoStartConfig, auto_start, hull_heading
 
 try:  # run as a script: pipelines/ is on the path
     from start_common import errors_of, full_silhouettes, track_from, yaw_error_deg
@@ -90,9 +91,10 @@ def run_rig(rig: str, args: argparse.Namespace, apf: APFConfig) -> tuple[list[di
             shape if mode == "auto_shape" else None, seq.cameras, sils[0], scale=args.scale,
             rng=np.random.default_rng([args.seed, 1]),
             height_mm=height if mode == "auto" else None, walking=walking,
+            config=AutoStartConfig(fit_lengths=not args.no_lengths),
         )  # fmt: skip
         seconds = time.perf_counter() - t0
-        body = shape if mode == "auto_shape" else default_shape(found.stature)
+        body = found.shape
         states = track_from(seq, sils, body, found.state, args.seed, apf, args.scale)
         errors = errors_of(states, body, joints)
         add(
@@ -129,7 +131,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--height", type=float, default=0.0, help="subject height, mm")
     parser.add_argument("--hull", action="store_true", help="also start without the height")
     parser.add_argument("--shape", action="store_true", help="also start with the true body")
-    parser.add_argument("--no-auto", action="store_true", help="no default-body start")
+    parser.add_argument("--no-auto", action="store_true", help="no start from the height")
+    parser.add_argument(
+        "--no-lengths", action="store_true", help="keep the lengths the stature gives"
+    )
     args = parser.parse_args(argv)
     if args.calibrations is not None:
         args.calibrations.mkdir(parents=True, exist_ok=True)
