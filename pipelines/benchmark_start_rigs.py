@@ -2,16 +2,16 @@
 
 Every rig of :data:`humantrack.camera.rig.BENCHMARK_RIGS` (3 cameras; uneven heights; one
 strongly distorted lens; a camera aimed off the centre, so that the person is near the edge of
-its view) films the first ``--frames`` frames of a studio clip (cached under ``--studio``;
-``--calibrations DIR`` also writes each rig as a calibration TOML, which ``humantrack synth
---calibration`` films). On the improved silhouettes, equal fusion, the frames are tracked:
+its view; ``--rigs ring`` adds the default ring) films the first ``--frames`` frames of a
+studio clip (cached under ``--studio``; ``--calibrations DIR`` also writes each rig as a
+calibration TOML, which ``humantrack synth --calibration`` films). On the improved
+silhouettes, equal fusion, the frames are tracked:
 
 * ``truth``: from frame 0's ground-truth state, with the sequence's body;
 * ``auto``: from :func:`humantrack.tracking.auto_start.auto_start` as a lab without motion
   capture runs it: a body of Winter's proportions at the subject's height (``--height``,
   default the sequence body's standing height rounded to 10 mm, as a tape measure gives it),
-  its segment lengths fitted to frame 0's silhouettes (``--no-lengths``: not fitted), the
-  facing decided from the hull's motion over frames 0, 3, ..., 12;
+  the facing decided from the hull's motion over frames 0, 3, ..., 12;
 * ``auto_hull`` (with ``--hull``): the same without the height, the body sized by the hull;
 * ``auto_shape`` (with ``--shape``): the automatic start with the sequence's body, as for a
   measured subject (what the start itself costs, apart from the default body's proportions).
@@ -35,13 +35,14 @@ import pandas as pd
 
 from humantrack._jit import tune_openmp
 from humantrack.body.kinematics import rest_height
+from humantrack.camera import humaneva_like_rig
 from humantrack.camera.calibration_io import write_calibration_toml
 from humantrack.camera.rig import BENCHMARK_RIGS, benchmark_rig
 from humantrack.fileio import atomic_write_text
 from humantrack.io.sequence import Sequence
 from humantrack.jobs.studio import synthesize_default
 from humantrack.tracking.apf import APFConfig
-from humantrack.tracking.auto_start import AutoStartConfig, auto_start, hull_heading
+from humantrack.tracking.auto_start import auto_start, hull_heading
 
 try:  # run as a script: pipelines/ is on the path
     from start_common import errors_of, full_silhouettes, track_from, yaw_error_deg
@@ -54,7 +55,7 @@ HEADING_FRAMES = (0, 3, 6, 9, 12)
 
 def run_rig(rig: str, args: argparse.Namespace, apf: APFConfig) -> tuple[list[dict], list[dict]]:
     """Film, start and track one rig; returns per-frame error rows and one row per start."""
-    cameras = benchmark_rig(rig)
+    cameras = humaneva_like_rig() if rig == "ring" else benchmark_rig(rig)
     folder = synthesize_default(
         args.studio / rig, clips=[args.clip], cameras=cameras, max_frames=args.frames,
         record=False,
@@ -91,7 +92,6 @@ def run_rig(rig: str, args: argparse.Namespace, apf: APFConfig) -> tuple[list[di
             shape if mode == "auto_shape" else None, seq.cameras, sils[0], scale=args.scale,
             rng=np.random.default_rng([args.seed, 1]),
             height_mm=height if mode == "auto" else None, walking=walking,
-            config=AutoStartConfig(fit_lengths=not args.no_lengths),
         )  # fmt: skip
         seconds = time.perf_counter() - t0
         body = found.shape
@@ -121,7 +121,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("out/start_rigs"))
     parser.add_argument("--studio", type=Path, default=Path("out/start_rigs/studio"))
     parser.add_argument("--calibrations", type=Path, default=None)
-    parser.add_argument("--rigs", nargs="+", default=list(BENCHMARK_RIGS), choices=BENCHMARK_RIGS)
+    parser.add_argument(
+        "--rigs", nargs="+", default=list(BENCHMARK_RIGS), choices=[*BENCHMARK_RIGS, "ring"]
+    )
     parser.add_argument("--clip", default="walk")
     parser.add_argument("--frames", type=int, default=31, help="frames 0..N-1 (default 31)")
     parser.add_argument("--layers", type=int, default=5)
@@ -132,9 +134,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--hull", action="store_true", help="also start without the height")
     parser.add_argument("--shape", action="store_true", help="also start with the true body")
     parser.add_argument("--no-auto", action="store_true", help="no start from the height")
-    parser.add_argument(
-        "--no-lengths", action="store_true", help="keep the lengths the stature gives"
-    )
     args = parser.parse_args(argv)
     if args.calibrations is not None:
         args.calibrations.mkdir(parents=True, exist_ok=True)

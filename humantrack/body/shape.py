@@ -304,8 +304,9 @@ def shape_from_stature(stature: float) -> BodyShape:
     the floor with the ankle at Winter's height; the radii are
     :meth:`BodyShape.default_radii` of the stature.
 
-    Unlike the default body scaled as a whole (its legs are 0.46 of its height, Winter's
-    hip height is 0.53), the legs, trunk and arms get their own share of the height.
+    Scaled as a whole instead, the default body's upper arm and forearm would be 0.29 of the
+    stature (Winter's: 0.33), its ankles 0.060 of it above the floor (0.039) and its shoulder
+    joints 0.19 of it apart (0.26).
 
     Parameters
     ----------

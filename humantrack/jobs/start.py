@@ -256,8 +256,8 @@ def _body_words(source: str, stature: float) -> str:
     """How the automatic start's body was sized, for the log."""
     return {
         "shape": "of groundtruth/shape.toml",
-        "height": f"the default one scaled to subject.height_mm = {stature:.0f} mm",
-        "hull": f"the default one scaled to the hull's height ({stature:.0f} mm)",
+        "height": f"of Winter's proportions at subject.height_mm = {stature:.0f} mm",
+        "hull": f"of Winter's proportions at the hull's height ({stature:.0f} mm)",
         "default": f"the default one as it is ({stature:.0f} mm tall)",
     }[source]
 

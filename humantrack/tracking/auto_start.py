@@ -62,7 +62,6 @@ from humantrack.tracking.apf import AnnealedParticleFilter, APFConfig
 from humantrack.tracking.body_model import BodyTrackingModel
 from humantrack.tracking.facing import FacingChoice, WalkingHeading, facing_towards, walking_heading
 from humantrack.tracking.hull import HullEstimate, rays_meeting_point, visual_hull
-from humantrack.tracking.length_fit import fit_lengths
 from humantrack.tracking.shape_fit import fit_radii
 
 __all__ = [
@@ -143,10 +142,6 @@ class AutoStartConfig:
         and refine that candidate again with the fitted body: a body thinner than the person
         makes the likelihood prefer wrong poses. Measured on the studio jog's first frame:
         3-D error of the start 72 -> 59 mm.
-    fit_lengths : bool
-        For a body made from a stature (no body given), fit its segment lengths at the best
-        candidate's pose before the radii (:func:`~humantrack.tracking.length_fit.fit_lengths`,
-        the stature kept); :attr:`AutoStart.shape` is then that body.
     floor_z : float or None
         The floor's height (mm); the hull is cut below it (None: not cut).
     min_walk_mm : float
@@ -169,7 +164,6 @@ class AutoStartConfig:
     refine: APFConfig = field(default_factory=lambda: APFConfig(layers=4, particles=150))
     shrink: float = 0.6
     fit_radii: bool = True
-    fit_lengths: bool = True
     floor_z: float | None = 0.0
     min_walk_mm: float = 150.0
     walk_yaw_deg: float = 30.0
@@ -200,9 +194,8 @@ class AutoStart:
     search_best : str
         Name of the standard pose of the winning candidate before refinement.
     shape : BodyShape
-        The body found: the one given, or :func:`default_shape` at ``stature`` with the
-        lengths fitted (``config.fit_lengths``; radii as given, the radius fit of
-        ``config.fit_radii`` is internal to the search).
+        The body the search used: the one given, or :func:`default_shape` at ``stature``
+        (radii as given; the radius fit of ``config.fit_radii`` is internal to the search).
     warnings : tuple of str
         What a caller should tell: a hull outside what a person can be, and what was used.
     facing : FacingChoice
@@ -330,9 +323,6 @@ def auto_start(
     candidates = np.stack(refined)[order]
     candidate_costs = np.asarray(refined_costs)[order]
     winner = picked[int(order[0])]
-    if cfg.fit_lengths and source in ("height", "hull"):
-        lengths = fit_lengths(candidates[0], body, cameras, small, scale=scale)
-        body, candidates[0] = lengths.shape, lengths.state
     fitted = body
     if cfg.fit_radii:
         fitted = fit_radii(candidates[0], body, cameras, [small], scale=scale).shape
@@ -451,7 +441,7 @@ def _choose_body(
     elif height_mm is not None:
         stature, source = float(height_mm), "height"
         body = default_shape(stature)
-        used = f"the default body is scaled to the given height, {stature:.0f} mm"
+        used = f"the body is made for the given height, {stature:.0f} mm"
     elif lo <= hull_height <= hi:
         stature, source = hull_height, "hull"
         body = default_shape(stature)
