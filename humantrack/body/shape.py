@@ -316,6 +316,17 @@ def shape_from_stature(stature: float) -> BodyShape:
     Returns
     -------
     BodyShape
+
+    Raises
+    ------
+    InputError
+        When ``stature`` is not a positive finite number.
+
+    References
+    ----------
+    .. [1] D. A. Winter, "Biomechanics and Motor Control of Human Movement", 4th ed., Wiley,
+       2009, chapter 4 (segment lengths as fractions of body height, after R. Drillis and
+       R. Contini, "Body segment parameters", report 1166-03, New York University, 1966).
     """
     h = float(stature)
     if not np.isfinite(h) or h <= 0:
@@ -362,10 +373,10 @@ class SubjectMeasurements:
     ----------
     height_mm : float
         Standing height, mm: 0 (unknown) or 1200 to 2100 (:data:`STATURE_RANGE_MM`). Without a
-        body shape, the automatic start scales the default body to it instead of the visual
-        hull's height, and the start from ``init_joints.csv`` sizes the radii, hands and feet
-        with it instead of the markers' estimate (the segment lengths still come from the
-        markers).
+        body shape, the automatic start builds its body from it (:func:`shape_from_stature`)
+        instead of from the visual hull's height, and the start from ``init_joints.csv``
+        sizes the radii, hands and feet with it instead of the markers' estimate (the segment
+        lengths still come from the markers).
     """
 
     height_mm: float = 0.0
