@@ -39,6 +39,8 @@ __all__ = [
     "DEFAULT_DEPTH_RATIOS",
     "STATURE_RANGE_MM",
     "SubjectMeasurements",
+    "WINTER_STATURE_RATIOS",
+    "shape_from_stature",
 ]
 
 #: Standing heights (mm, inclusive) the tracker takes for a person: a stature from a visual
@@ -274,6 +276,95 @@ def cached_cone_table(shape: BodyShape) -> ConeTable:
     return table
 
 
+#: Heights above the floor and segment lengths as fractions of the stature H, from the
+#: segment-length figure of D. A. Winter, "Biomechanics and Motor Control of Human Movement"
+#: (after Drillis and Contini): ankle, knee, hip joint and shoulder heights; upper arm, forearm
+#: and hand lengths; shoulder width (the shoulders' half of it on either side).
+WINTER_STATURE_RATIOS: dict[str, float] = {
+    "ankle_height": 0.039,
+    "knee_height": 0.285,
+    "hip_height": 0.530,
+    "shoulder_height": 0.818,
+    "upper_arm": 0.186,
+    "forearm": 0.146,
+    "hand": 0.108,
+    "shoulder_width": 0.259,
+}
+
+
+def shape_from_stature(stature: float) -> BodyShape:
+    """A body of human proportions standing ``stature`` mm tall at rest, from that alone.
+
+    The heights of the ankle, knee, hip and shoulder joints and the arm segments are Winter's
+    fractions of the stature (:data:`WINTER_STATURE_RATIOS`); the head's top is at the stature.
+    What the figure does not give is the default :class:`BodyShape`'s fraction of its own rest
+    height (:func:`humantrack.body.kinematics.rest_height`, 1845 mm): the pelvis centre above
+    the hip joints, the hips' half spacing, the pelvis cone below the centre, the neck joint
+    above the shoulders and the foot's length. The foot is tilted so that its toe end touches
+    the floor with the ankle at Winter's height; the radii are
+    :meth:`BodyShape.default_radii` of the stature.
+
+    Scaled as a whole instead, the default body's upper arm and forearm would be 0.29 of the
+    stature (Winter's: 0.33), its ankles 0.060 of it above the floor (0.039) and its shoulder
+    joints 0.19 of it apart (0.26).
+
+    Parameters
+    ----------
+    stature : float
+        Standing height, mm (head top to floor).
+
+    Returns
+    -------
+    BodyShape
+
+    Raises
+    ------
+    InputError
+        When ``stature`` is not a positive finite number.
+
+    References
+    ----------
+    .. [1] D. A. Winter, "Biomechanics and Motor Control of Human Movement", 4th ed., Wiley,
+       2009, chapter 4 (segment lengths as fractions of body height, after R. Drillis and
+       R. Contini, "Body segment parameters", report 1166-03, New York University, 1966).
+    """
+    h = float(stature)
+    if not np.isfinite(h) or h <= 0:
+        raise InputError(f"stature: expected a positive height in mm, got {stature!r}")
+    w = WINTER_STATURE_RATIOS
+    base = BodyShape()
+    base_height = _DEFAULT_REST_HEIGHT
+    drop = -base.hip_offset[2] / base_height * h
+    neck_over_shoulder = -base.shoulder_offset[2] / base_height * h
+    root = w["hip_height"] * h + drop
+    neck = w["shoulder_height"] * h + neck_over_shoulder
+    radii = BodyShape.default_radii(h)
+    foot = base.foot_length / base_height * h
+    toe_radius = radii[PART_NAMES.index("foot_l"), 1]
+    tilt = np.arcsin(np.clip((w["ankle_height"] * h - toe_radius) / foot, 0.0, 1.0))
+    return BodyShape(
+        torso_length=neck - root,
+        head_length=h - neck,
+        pelvis_length=base.pelvis_length / base_height * h,
+        hip_offset=np.array([0.0, base.hip_offset[1] / base_height * h, -drop]),
+        shoulder_offset=np.array([0.0, 0.5 * w["shoulder_width"] * h, -neck_over_shoulder]),
+        upper_arm_length=w["upper_arm"] * h,
+        lower_arm_length=w["forearm"] * h,
+        hand_length=w["hand"] * h,
+        thigh_length=(w["hip_height"] - w["knee_height"]) * h,
+        shin_length=(w["knee_height"] - w["ankle_height"]) * h,
+        foot_length=foot,
+        foot_tilt=float(tilt),
+        radii=radii,
+    )
+
+
+#: Rest height (mm) of the default :class:`BodyShape`, head top over its lowest point (the toe
+#: end of its tilted foot, less that cone's radius); ``tests/test_start_height.py`` checks it
+#: against :func:`humantrack.body.kinematics.rest_height`.
+_DEFAULT_REST_HEIGHT = 1845.345
+
+
 @dataclass(frozen=True)
 class SubjectMeasurements:
     """What is known of the subject's size without a ``groundtruth/shape.toml``.
@@ -282,10 +373,10 @@ class SubjectMeasurements:
     ----------
     height_mm : float
         Standing height, mm: 0 (unknown) or 1200 to 2100 (:data:`STATURE_RANGE_MM`). Without a
-        body shape, the automatic start scales the default body to it instead of the visual
-        hull's height, and the start from ``init_joints.csv`` sizes the radii, hands and feet
-        with it instead of the markers' estimate (the segment lengths still come from the
-        markers).
+        body shape, the automatic start builds its body from it (:func:`shape_from_stature`)
+        instead of from the visual hull's height, and the start from ``init_joints.csv``
+        sizes the radii, hands and feet with it instead of the markers' estimate (the segment
+        lengths still come from the markers).
     """
 
     height_mm: float = 0.0
