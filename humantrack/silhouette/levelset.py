@@ -90,9 +90,15 @@ import numpy as np
 from humantrack.errors import InputError
 from humantrack.settings import check as check_settings
 from humantrack.silhouette import _levelset_kernels as _k
+from humantrack.silhouette import _levelset_sparse as _sparse
 from humantrack.silhouette.config import ENERGIES, LevelSetConfig
 
-__all__ = ["ENERGIES", "PATIENCE", "LevelSetResult", "reach", "refine"]
+__all__ = ["ENERGIES", "METHODS", "PATIENCE", "LevelSetResult", "reach", "refine"]
+
+#: Implementations of :func:`refine`, equal bit for bit: ``"lists"`` (pixel lists, window sums
+#: kept up to date; :mod:`~humantrack.silhouette._levelset_sparse`) and ``"spans"`` (row spans,
+#: integral images rebuilt every iteration; the reference).
+METHODS = ("lists", "spans")
 
 #: Consecutive iterations without a pixel changing side after which :func:`refine` stops. A front
 #: pixel is within one pixel of the zero crossing and moves at most 0.45 px per iteration, so a
@@ -260,21 +266,47 @@ def _kernel_arguments(
     return (phi, inside, lo, hi, feat, *scratch, *settings)
 
 
+def _sparse_arguments(
+    feat: np.ndarray, inside: np.ndarray, config: LevelSetConfig, active: np.ndarray, far: float
+) -> tuple:
+    """The arguments of ``_sparse._sparse_iterate`` before its iteration count (see
+    :func:`_kernel_arguments`): phi, stepped, inside, the feature, the state's arrays
+    (:class:`~humantrack.silhouette._levelset_sparse.SparseState`) and the settings."""
+    phi = np.empty(feat.shape)
+    redistance = _k.Redistance(feat.shape, far)
+    redistance(np.where(inside, -0.5, 0.5), phi)
+    state = _sparse.SparseState(
+        phi, inside, feat, redistance, config.radius, config.band, active, far
+    )
+    settings = (
+        int(config.radius),
+        float(config.band),
+        float(config.alpha),
+        config.energy == "chan_vese",
+        active,
+        float(far),
+        redistance.window,
+        state.incremental,
+    )
+    return (phi, state.stepped, inside, feat, *state.arrays(), *settings)
+
+
 def _iterate_reporting(
+    step: Callable[..., tuple[int, int]],
     args: tuple,
+    inside: np.ndarray,
     initial: np.ndarray,
     row0: int,
     col0: int,
     iterations: int,
     callback: Callable[[int, np.ndarray], None],
 ) -> int:
-    """Run the kernel one iteration per call, calling ``callback(i, mask)`` after each with the
-    full (H, W) mask (``initial`` with the ROI's mask at (row0, col0)); stops after
-    :data:`PATIENCE` iterations without change. Returns the iterations run."""
-    inside = args[1]
+    """Run the kernel ``step`` one iteration per call, calling ``callback(i, mask)`` after each
+    with the full (H, W) mask (``initial`` with the ROI's mask ``inside`` at (row0, col0));
+    stops after :data:`PATIENCE` iterations without change. Returns the iterations run."""
     done = still = 0
     for it in range(1, iterations + 1):
-        _, still = _k._iterate(*args, 1, PATIENCE, still)
+        _, still = step(*args, 1, PATIENCE, still)
         done = it
         callback(it, _paste(initial, inside, row0, col0))
         if still >= PATIENCE:
@@ -294,6 +326,7 @@ def refine(
     initial: np.ndarray,
     config: LevelSetConfig | None = None,
     callback: Callable[[int, np.ndarray], None] | None = None,
+    method: str = "lists",
 ) -> LevelSetResult:
     """Refine a silhouette with the localized region-based active contour.
 
@@ -318,6 +351,9 @@ def refine(
     callback : callable, optional
         Called after every iteration as ``callback(i, mask)`` with ``i`` = 1, 2, ... and the
         current (H, W) bool mask (a fresh array the callee may keep).
+    method : {"lists", "spans"}
+        Implementation (:data:`METHODS`); both give the same result bit for bit. ``"spans"``,
+        the earlier row-span kernels, is kept as the reference.
 
     Returns
     -------
@@ -348,6 +384,8 @@ def refine(
     """
     config = LevelSetConfig() if config is None else config
     check_settings(config, prefix="levelset")
+    if method not in METHODS:
+        raise InputError(f"expected one of {METHODS}, got {method!r}", field="method")
     feature, initial = _check_inputs(feature, initial)
     far = reach(config.band)
     h, w = initial.shape
@@ -365,12 +403,15 @@ def refine(
             field="feature",
         )
     inside = np.array(initial[r0:r1, c0:c1], dtype=np.bool_, order="C")
-    args = _kernel_arguments(feat, inside, config, active, far)
+    if method == "lists":
+        step, args = _sparse._sparse_iterate, _sparse_arguments(feat, inside, config, active, far)
+    else:
+        step, args = _k._iterate, _kernel_arguments(feat, inside, config, active, far)
     phi = args[0]
     if callback is None:
-        done, _ = _k._iterate(*args, config.iterations, PATIENCE, 0)
+        done, _ = step(*args, config.iterations, PATIENCE, 0)
     else:
-        done = _iterate_reporting(args, initial, r0, c0, config.iterations, callback)
+        done = _iterate_reporting(step, args, inside, initial, r0, c0, config.iterations, callback)
 
     mask = _paste(initial, inside, r0, c0)
     phi_full = np.full((h, w), far, dtype=np.float32)

@@ -1,0 +1,529 @@
+"""Pixel-list kernels of the localized level set: the same iteration as
+:func:`humantrack.silhouette._levelset_kernels._iterate`, bit for bit, at the cost of the front.
+
+The row-span kernels visit every pixel between a row's first and last near pixel (the inside of
+a person's torso included) and rebuild both integral images of the region of interest every
+iteration. These kernels keep explicit lists instead, in the arrays of a :class:`SparseState`:
+
+* the *front* (pixels with a 4-neighbour on the other side), its closest points and normals;
+* the *near* pixels (front, and every pixel the spreading gave a distance below ``far``): every
+  other pixel of the ROI holds exactly ``+-far``;
+* the *band* (near pixels of the active box with ``|phi| <= band``).
+
+One iteration: the step on the band (the force and curvature of
+:func:`~humantrack.silhouette._levelset_kernels._band_update`, same expressions), the list C of
+band pixels that changed side, then the re-initialisation of
+:func:`~humantrack.silhouette._levelset_kernels._interface` and ``_spread``, visiting only what can
+change. A pixel is on the new front only if it was on the old one or it or a 4-neighbour is in
+C (two 4-neighbours that both kept their side were on the front already when their sides
+differ), so the front test runs on those candidates alone; the old near pixels are reset to
+``+-far`` and the spreading runs from the new front, as the row-span kernel does. The sides
+only change on C (the re-initialisation keeps every pixel's side), so ``inside`` is flipped
+there.
+
+Window sums. With ``incremental`` the window sums of ``H(-phi)`` and ``I H(-phi)`` at every ROI
+pixel are kept in two tables and updated for each pixel of C (its ``(2 rad + 1)^2`` window),
+instead of rebuilding the integral images: 10-30 pixels change side per iteration on the
+studio clips, against 31,000 pixels per integral image. Sums of integers below 2^53 are exact
+in any order, so for an integer-valued feature (the grey levels of an 8-bit frame) both give the
+same numbers, bit for bit; :func:`integer_valued` decides. Otherwise the integral images are
+rebuilt every iteration as before (``incremental`` False).
+
+Sums and maxima are order-independent (maxima exactly; the window sums as above), so visiting
+list order instead of row order changes no value: the masks and phi equal the row-span
+kernels' bit for bit (tested, also through their ``py_func``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from humantrack._jit import kernel
+from humantrack.silhouette._levelset_kernels import (
+    EPS,
+    _box,
+    _curvature,
+    _integrals,
+)
+
+#: Index of each count in ``SparseState.counts``.
+N_FRONT, N_NEAR, N_BAND, STAMP = 0, 1, 2, 3
+#: Codes of ``SparseState.side``: a front pixel, and the other pixels inside and outside.
+FRONT, INSIDE, OUTSIDE = np.uint8(0), np.uint8(1), np.uint8(2)
+#: Largest magnitude below which float64 holds every integer (window sums stay exact).
+EXACT_INTEGER = 2.0**53
+
+
+def integer_valued(feature: np.ndarray, radius: int) -> bool:
+    """Whether the window sums of ``feature`` (h, w) float64 are exact in float64 in any order.
+
+    True when every value is an integer and a whole ROI's sum of magnitudes stays below 2^53
+    (then every partial sum is an exactly represented integer).
+    """
+    if feature.size == 0:
+        return True
+    if not np.array_equal(feature, np.round(feature)):
+        return False
+    return float(np.abs(feature).sum()) < EXACT_INTEGER
+
+
+@kernel
+def _window_tables(
+    count_in: np.ndarray, sum_in: np.ndarray, rad: int, win_count: np.ndarray, win_sum: np.ndarray
+) -> None:
+    """Window sums at every pixel from integral images (h + 1, w + 1) into (h, w) tables.
+
+    The window of (r, c) is rows ``r - rad .. r + rad`` and columns ``c - rad .. c + rad``
+    clipped to the ROI, summed with :func:`_box` as the band update does.
+    """
+    h, w = win_count.shape
+    for r in range(h):
+        top = max(r - rad, 0)
+        bottom = min(r + rad + 1, h)
+        for c in range(w):
+            left = max(c - rad, 0)
+            right = min(c + rad + 1, w)
+            win_count[r, c] = _box(count_in, top, bottom, left, right)
+            win_sum[r, c] = _box(sum_in, top, bottom, left, right)
+
+
+@kernel
+def _collect(
+    phi: np.ndarray,
+    is_front: np.ndarray,
+    front_cols: np.ndarray,
+    front_count: np.ndarray,
+    foot_rows: np.ndarray,
+    far: float,
+    band: float,
+    active: np.ndarray,
+    front: np.ndarray,
+    foot: np.ndarray,
+    near: np.ndarray,
+    band_px: np.ndarray,
+    counts: np.ndarray,
+) -> None:
+    """Lists of a re-initialised phi (h, w) as the row-span kernels leave it.
+
+    is_front (h, w) uint8, front_cols (h, w) int32, front_count (h,) int32 and foot_rows
+    (h, w, 4) from :func:`~humantrack.silhouette._levelset_kernels._interface` over the whole
+    ROI. Writes the front's (row, column) into front (n, 2) int32 and its closest points and
+    normals into foot (n, 4); the near pixels (front, or ``|phi| != far``) into near (n, 2); the
+    near pixels of the active box (4,) with ``|phi| <= band`` into band_px (n, 2); and the three
+    counts into counts[N_FRONT], counts[N_NEAR], counts[N_BAND].
+    """
+    h, w = phi.shape
+    n = 0
+    for r in range(h):
+        for k in range(front_count[r]):
+            front[n, 0] = r
+            front[n, 1] = front_cols[r, k]
+            for j in range(4):
+                foot[n, j] = foot_rows[r, k, j]
+            n += 1
+    counts[N_FRONT] = n
+    m = 0
+    for r in range(h):
+        for c in range(w):
+            if is_front[r, c] != 0 or abs(phi[r, c]) != far:
+                near[m, 0] = r
+                near[m, 1] = c
+                m += 1
+    counts[N_NEAR] = m
+    counts[N_BAND] = _band_list(phi, near, m, band, active, band_px)
+
+
+@kernel(inline="always")
+def _band_list(
+    phi: np.ndarray, near: np.ndarray, n_near: int, band: float, active: np.ndarray, out
+) -> int:
+    """Near pixels inside the active box with ``|phi| <= band`` into out; returns their count."""
+    r0, r1, c0, c1 = active[0], active[1], active[2], active[3]
+    n = 0
+    for k in range(n_near):
+        r = near[k, 0]
+        c = near[k, 1]
+        if r >= r0 and r < r1 and c >= c0 and c < c1 and abs(phi[r, c]) <= band:
+            out[n, 0] = r
+            out[n, 1] = c
+            n += 1
+    return n
+
+
+@kernel(inline="always")
+def _front_point(stepped: np.ndarray, r: int, c: int, far: float, foot: np.ndarray, k: int):
+    """The front test and sub-pixel distance of :func:`_interface` at (r, c), same arithmetic.
+
+    Returns (is front, value): for a front pixel its signed distance, with its closest point and
+    normal written to foot[k]; else ``+-far``.
+    """
+    h, w = stepped.shape
+    rm = max(r - 1, 0)
+    rp = min(r + 1, h - 1)
+    p = stepped[r, c]
+    inside = p <= 0.0
+    cm = max(c - 1, 0)
+    cp = min(c + 1, w - 1)
+    gx = 0.0
+    gy = 0.0
+    cross_x = False
+    cross_y = False
+    if (stepped[r, cm] <= 0.0) != inside:
+        gx = p - stepped[r, cm]
+        cross_x = True
+    if (stepped[r, cp] <= 0.0) != inside:
+        g = stepped[r, cp] - p
+        if not cross_x or abs(g) > abs(gx):
+            gx = g
+        cross_x = True
+    if (stepped[rm, c] <= 0.0) != inside:
+        gy = p - stepped[rm, c]
+        cross_y = True
+    if (stepped[rp, c] <= 0.0) != inside:
+        g = stepped[rp, c] - p
+        if not cross_y or abs(g) > abs(gy):
+            gy = g
+        cross_y = True
+    if not (cross_x or cross_y):
+        return False, (-far if inside else far)
+    if not cross_x and cp > cm:
+        gx = (stepped[r, cp] - stepped[r, cm]) / (cp - cm)
+    if not cross_y and rp > rm:
+        gy = (stepped[rp, c] - stepped[rm, c]) / (rp - rm)
+    g = math.sqrt(gx * gx + gy * gy)
+    foot[k, 0] = r - p * gy / (g * g)
+    foot[k, 1] = c - p * gx / (g * g)
+    foot[k, 2] = gy / g
+    foot[k, 3] = gx / g
+    return True, (-abs(p) / g if inside else p / g)
+
+
+@kernel(inline="always")
+def _spread_square(phi, side, dist2, foot, k, rq, cq, r_lo, r_hi, c_lo, c_hi) -> None:
+    """Lower ``dist2`` (h, w) over rows ``r_lo:r_hi`` and columns ``c_lo:c_hi`` to the squared
+    distance of :func:`_spread` from front pixel k at (rq, cq) (closest point and normal in
+    ``foot[k]``), on the pixels of its side (side (h, w) uint8, :data:`FRONT` excluded)."""
+    q_side = INSIDE if phi[rq, cq] <= 0.0 else OUTSIDE
+    fr = foot[k, 0]
+    fc = foot[k, 1]
+    nr = foot[k, 2]
+    nc = foot[k, 3]
+    for r in range(r_lo, r_hi):
+        dr = r - fr
+        for c in range(c_lo, c_hi):
+            dc = c - fc
+            normal = dr * nr + dc * nc
+            tangent = max(abs(dr * nc - dc * nr) - 1.0, 0.0)
+            d2 = normal * normal + tangent * tangent
+            # Branch-free: a min with inf on the pixels of the other side and the front.
+            dist2[r, c] = min(dist2[r, c], d2 if side[r, c] == q_side else math.inf)
+
+
+@kernel(inline="always")
+def _take_roots(phi, dist2, far, near, n, r_lo, r_hi, c_lo, c_hi) -> int:
+    """Over rows ``r_lo:r_hi`` and columns ``c_lo:c_hi``: where ``dist2`` is finite, reset it
+    to inf and, when its root d is below far, set phi to ``+-d`` (phi's sign kept) and append
+    the pixel to near (m, 2) after its first n rows. Returns the new count."""
+    for r in range(r_lo, r_hi):
+        for c in range(c_lo, c_hi):
+            d2 = dist2[r, c]
+            if d2 < math.inf:
+                dist2[r, c] = math.inf
+                d = math.sqrt(d2)
+                if d < far:
+                    phi[r, c] = -d if phi[r, c] <= 0.0 else d
+                    near[n, 0] = r
+                    near[n, 1] = c
+                    n += 1
+    return n
+
+
+@kernel
+def _sparse_iterate(
+    phi: np.ndarray,
+    stepped: np.ndarray,
+    inside: np.ndarray,
+    feature: np.ndarray,
+    sum_all: np.ndarray,
+    sum_in: np.ndarray,
+    count_in: np.ndarray,
+    win_count: np.ndarray,
+    win_sum: np.ndarray,
+    side: np.ndarray,
+    mark: np.ndarray,
+    dist2: np.ndarray,
+    front: np.ndarray,
+    foot: np.ndarray,
+    near: np.ndarray,
+    band_px: np.ndarray,
+    lists: np.ndarray,
+    new_foot: np.ndarray,
+    values: np.ndarray,
+    counts: np.ndarray,
+    rad: int,
+    band: float,
+    alpha: float,
+    chan_vese: bool,
+    active: np.ndarray,
+    far: float,
+    window: int,
+    incremental: bool,
+    iterations: int,
+    patience: int,
+    still: int,
+) -> tuple[int, int]:
+    """Up to ``iterations`` iterations of the row-span ``_iterate``, on pixel lists.
+
+    phi, stepped (h, w) float64, equal on entry and exit; inside (h, w) bool; feature (h, w);
+    sum_all (h + 1, w + 1) integral image of the feature; sum_in, count_in (h + 1, w + 1)
+    scratch for the integral images (``incremental`` False); win_count, win_sum (h, w) the
+    window sums of ``H(-phi)`` and ``I H(-phi)`` (``incremental`` True; updated in place); side
+    (h, w) uint8 :data:`FRONT`, :data:`INSIDE` or :data:`OUTSIDE`; mark (h, w) int32 visit
+    stamps (compared with counts[STAMP]); dist2 (h, w) float64 scratch, inf on entry and exit;
+    front, near, band_px (n, 2) int32 and foot (n, 4) the lists of the current phi, their
+    lengths in counts (4,) int64 (:data:`N_FRONT`, :data:`N_NEAR`, :data:`N_BAND`); lists
+    (3, n, 2) int32, new_foot (n, 4) and values (2, n) scratch; n = h w. The settings as
+    ``_iterate``'s. Returns (iterations run, still).
+    """
+    h, w = phi.shape
+    done = 0
+    for _ in range(iterations):
+        n_front = counts[N_FRONT]
+        n_near = counts[N_NEAR]
+        n_band = counts[N_BAND]
+        if not incremental:
+            _integrals(inside, feature, count_in, sum_in)
+        # Step on the band (as _band_update).
+        f_max = 0.0
+        for k in range(n_band):
+            r = band_px[k, 0]
+            c = band_px[k, 1]
+            top = max(r - rad, 0)
+            bottom = min(r + rad + 1, h)
+            left = max(c - rad, 0)
+            right = min(c + rad + 1, w)
+            area = float((bottom - top) * (right - left))
+            if incremental:
+                a_in = win_count[r, c]
+                s_in = win_sum[r, c]
+            else:
+                a_in = _box(count_in, top, bottom, left, right)
+                s_in = _box(sum_in, top, bottom, left, right)
+            s_out = _box(sum_all, top, bottom, left, right) - s_in
+            a_out = area - a_in
+            a_in += EPS
+            a_out += EPS
+            u = s_in / a_in
+            v = s_out / a_out
+            i = feature[r, c]
+            if chan_vese:
+                f = -(u - v) * (2.0 * i - u - v)
+            else:
+                f = -(u - v) * ((i - u) / a_in + (i - v) / a_out)
+            values[0, k] = f
+            values[1, k] = _curvature(phi, r, c)
+            f_max = max(f_max, abs(f))
+        f_scale = 1.0 / f_max if f_max > 0.0 else 0.0
+        d_max = 0.0
+        for k in range(n_band):
+            d_max = max(d_max, abs(values[0, k] * f_scale + alpha * values[1, k]))
+        changed = lists[0]
+        n_changed = 0
+        if d_max > 0.0:
+            dt = 0.45 / (d_max + EPS)
+            for k in range(n_band):
+                r = band_px[k, 0]
+                c = band_px[k, 1]
+                p = phi[r, c]
+                q = p + dt * (values[0, k] * f_scale + alpha * values[1, k])
+                stepped[r, c] = q
+                if (q <= 0.0) != (p <= 0.0):
+                    changed[n_changed, 0] = r
+                    changed[n_changed, 1] = c
+                    n_changed += 1
+        # Front candidates: the old front, C and C's 4-neighbours (each once).
+        counts[STAMP] += 1
+        stamp = counts[STAMP]
+        cand = lists[1]
+        n_cand = 0
+        for k in range(n_front):
+            r = front[k, 0]
+            c = front[k, 1]
+            mark[r, c] = stamp
+            cand[n_cand, 0] = r
+            cand[n_cand, 1] = c
+            n_cand += 1
+            side[r, c] = INSIDE if stepped[r, c] <= 0.0 else OUTSIDE
+        for k in range(n_changed):
+            r = changed[k, 0]
+            c = changed[k, 1]
+            side[r, c] = INSIDE if stepped[r, c] <= 0.0 else OUTSIDE
+            for j in range(5):
+                rr = r + (j == 1) - (j == 2)
+                cc = c + (j == 3) - (j == 4)
+                if rr >= 0 and rr < h and cc >= 0 and cc < w and mark[rr, cc] != stamp:
+                    mark[rr, cc] = stamp
+                    cand[n_cand, 0] = rr
+                    cand[n_cand, 1] = cc
+                    n_cand += 1
+        # Reset the old near pixels, then the new front's distances (as _interface).
+        for k in range(n_near):
+            r = near[k, 0]
+            c = near[k, 1]
+            phi[r, c] = -far if stepped[r, c] <= 0.0 else far
+        new_near = lists[2]
+        m = 0
+        for k in range(n_cand):
+            r = cand[k, 0]
+            c = cand[k, 1]
+            on, value = _front_point(stepped, r, c, far, new_foot, m)
+            phi[r, c] = value
+            if on:
+                side[r, c] = FRONT
+                front[m, 0] = r
+                front[m, 1] = c
+                m += 1
+        n_front = m
+        for k in range(n_front):
+            new_near[k, 0] = front[k, 0]
+            new_near[k, 1] = front[k, 1]
+            for j in range(4):
+                foot[k, j] = new_foot[k, j]
+        # Spread from the new front (as _spread): the least squared distance first, its root
+        # last (the root of the least square is the least root, sqrt being monotone and
+        # correctly rounded, so the values equal _spread's).
+        for k in range(n_front):
+            rq = front[k, 0]
+            cq = front[k, 1]
+            if window == 2 and rq >= 2 and rq + 2 < h and cq >= 2 and cq + 2 < w:
+                # The usual case (default band), with a trip count the compiler sees.
+                _spread_square(phi, side, dist2, foot, k, rq, cq, rq - 2, rq + 3, cq - 2, cq + 3)
+            else:
+                _spread_square(
+                    phi, side, dist2, foot, k, rq, cq, max(rq - window, 0),
+                    min(rq + window + 1, h), max(cq - window, 0), min(cq + window + 1, w),
+                )  # fmt: skip
+        n_new = n_front
+        for k in range(n_front):
+            rq = front[k, 0]
+            cq = front[k, 1]
+            if window == 2 and rq >= 2 and rq + 2 < h and cq >= 2 and cq + 2 < w:
+                n_new = _take_roots(
+                    phi, dist2, far, new_near, n_new, rq - 2, rq + 3, cq - 2, cq + 3
+                )
+            else:
+                n_new = _take_roots(
+                    phi, dist2, far, new_near, n_new, max(rq - window, 0),
+                    min(rq + window + 1, h), max(cq - window, 0), min(cq + window + 1, w),
+                )  # fmt: skip
+        # Sides flip on C only; window sums follow.
+        for k in range(n_changed):
+            r = changed[k, 0]
+            c = changed[k, 1]
+            now = stepped[r, c] <= 0.0
+            inside[r, c] = now
+            if incremental:
+                sgn = 1.0 if now else -1.0
+                x = sgn * feature[r, c]
+                for rr in range(max(r - rad, 0), min(r + rad + 1, h)):
+                    for cc in range(max(c - rad, 0), min(c + rad + 1, w)):
+                        win_count[rr, cc] += sgn
+                        win_sum[rr, cc] += x
+        # stepped = phi again (it differs on the old and new near pixels only).
+        for k in range(n_near):
+            r = near[k, 0]
+            c = near[k, 1]
+            stepped[r, c] = phi[r, c]
+        for k in range(n_new):
+            r = new_near[k, 0]
+            c = new_near[k, 1]
+            stepped[r, c] = phi[r, c]
+            near[k, 0] = r
+            near[k, 1] = c
+        counts[N_FRONT] = n_front
+        counts[N_NEAR] = n_new
+        counts[N_BAND] = _band_list(phi, near, n_new, band, active, band_px)
+        done += 1
+        still = 0 if n_changed > 0 else still + 1
+        if still >= patience:
+            break
+    return done, still
+
+
+class SparseState:
+    """The arrays of :func:`_sparse_iterate` for one ROI, built from a re-initialised phi.
+
+    Parameters
+    ----------
+    phi : (h, w) float64 ndarray
+        Re-initialised signed distance (updated in place by the iterations).
+    inside : (h, w) bool ndarray
+        ``phi <= 0`` (updated in place).
+    feature : (h, w) float64 ndarray
+    redistance : Redistance
+        The re-initialisation that produced phi, over the whole ROI (its front arrays are read).
+    radius, band, active, far
+        As :func:`~humantrack.silhouette._levelset_kernels._iterate`.
+    incremental : bool, optional
+        Keep window-sum tables (exact for an integer-valued feature, see the module notes);
+        default: :func:`integer_valued`.
+    """
+
+    def __init__(
+        self,
+        phi: np.ndarray,
+        inside: np.ndarray,
+        feature: np.ndarray,
+        redistance,
+        radius: int,
+        band: float,
+        active: np.ndarray,
+        far: float,
+        incremental: bool | None = None,
+    ) -> None:
+        h, w = phi.shape
+        n = h * w
+        self.incremental = (
+            integer_valued(feature, radius) if incremental is None else bool(incremental)
+        )
+        self.stepped = phi.copy()
+        self.sum_all = cv2.integral(feature, sdepth=cv2.CV_64F)
+        self.sum_in = np.empty((h + 1, w + 1))
+        self.count_in = np.empty((h + 1, w + 1))
+        if self.incremental:
+            _integrals(inside, feature, self.count_in, self.sum_in)
+            self.win_count = np.empty((h, w))
+            self.win_sum = np.empty((h, w))
+            _window_tables(self.count_in, self.sum_in, int(radius), self.win_count, self.win_sum)
+        else:
+            self.win_count = np.empty((1, 1))
+            self.win_sum = np.empty((1, 1))
+        self.side = np.where(
+            redistance.is_front != 0, FRONT, np.where(inside, INSIDE, OUTSIDE)
+        ).astype(np.uint8)
+        self.mark = np.zeros((h, w), dtype=np.int32)
+        self.dist2 = np.full((h, w), np.inf)
+        self.front = np.empty((n, 2), dtype=np.int32)
+        self.foot = np.empty((n, 4))
+        self.near = np.empty((n, 2), dtype=np.int32)
+        self.band_px = np.empty((n, 2), dtype=np.int32)
+        self.lists = np.empty((3, n, 2), dtype=np.int32)
+        self.new_foot = np.empty((n, 4))
+        self.values = np.empty((2, n))
+        self.counts = np.zeros(4, dtype=np.int64)
+        _collect(
+            phi, redistance.is_front, redistance.front_cols, redistance.front_count,
+            redistance.foot, float(far), float(band), active, self.front, self.foot,
+            self.near, self.band_px, self.counts,
+        )  # fmt: skip
+
+    def arrays(self) -> tuple:
+        """The arrays of :func:`_sparse_iterate` after phi, stepped, inside and feature."""
+        return (
+            self.sum_all, self.sum_in, self.count_in, self.win_count, self.win_sum,
+            self.side, self.mark, self.dist2, self.front, self.foot, self.near, self.band_px,
+            self.lists, self.new_foot, self.values, self.counts,
+        )  # fmt: skip
