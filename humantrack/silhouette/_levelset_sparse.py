@@ -57,27 +57,37 @@ FRONT, INSIDE, OUTSIDE = np.uint8(0), np.uint8(1), np.uint8(2)
 EXACT_INTEGER = 2.0**53
 
 
-def integer_valued(feature: np.ndarray, radius: int) -> bool:
+@kernel
+def integer_valued(feature: np.ndarray) -> bool:
     """Whether the window sums of ``feature`` (h, w) float64 are exact in float64 in any order.
 
-    True when every value is an integer and a whole ROI's sum of magnitudes stays below 2^53
-    (then every partial sum is an exactly represented integer).
+    True when every value is an integer and the sum of all magnitudes stays below 2^53 (then
+    every partial sum of any window is an exactly represented integer).
     """
-    if feature.size == 0:
-        return True
-    if not np.array_equal(feature, np.round(feature)):
-        return False
-    return float(np.abs(feature).sum()) < EXACT_INTEGER
+    total = 0.0
+    for x in feature.ravel():
+        if x != math.floor(x):
+            return False
+        total += abs(x)
+    return total < EXACT_INTEGER
 
 
 @kernel
 def _window_tables(
-    count_in: np.ndarray, sum_in: np.ndarray, rad: int, win_count: np.ndarray, win_sum: np.ndarray
+    count_in: np.ndarray,
+    sum_in: np.ndarray,
+    sum_all: np.ndarray,
+    rad: int,
+    win_count: np.ndarray,
+    win_sum: np.ndarray,
+    win_all: np.ndarray,
+    win_area: np.ndarray,
 ) -> None:
     """Window sums at every pixel from integral images (h + 1, w + 1) into (h, w) tables.
 
     The window of (r, c) is rows ``r - rad .. r + rad`` and columns ``c - rad .. c + rad``
-    clipped to the ROI, summed with :func:`_box` as the band update does.
+    clipped to the ROI; win_count, win_sum and win_all receive its :func:`_box` sums of
+    count_in, sum_in and sum_all, win_area its pixel count, as the band update computes them.
     """
     h, w = win_count.shape
     for r in range(h):
@@ -88,52 +98,8 @@ def _window_tables(
             right = min(c + rad + 1, w)
             win_count[r, c] = _box(count_in, top, bottom, left, right)
             win_sum[r, c] = _box(sum_in, top, bottom, left, right)
-
-
-@kernel
-def _collect(
-    phi: np.ndarray,
-    is_front: np.ndarray,
-    front_cols: np.ndarray,
-    front_count: np.ndarray,
-    foot_rows: np.ndarray,
-    far: float,
-    band: float,
-    active: np.ndarray,
-    front: np.ndarray,
-    foot: np.ndarray,
-    near: np.ndarray,
-    band_px: np.ndarray,
-    counts: np.ndarray,
-) -> None:
-    """Lists of a re-initialised phi (h, w) as the row-span kernels leave it.
-
-    is_front (h, w) uint8, front_cols (h, w) int32, front_count (h,) int32 and foot_rows
-    (h, w, 4) from :func:`~humantrack.silhouette._levelset_kernels._interface` over the whole
-    ROI. Writes the front's (row, column) into front (n, 2) int32 and its closest points and
-    normals into foot (n, 4); the near pixels (front, or ``|phi| != far``) into near (n, 2); the
-    near pixels of the active box (4,) with ``|phi| <= band`` into band_px (n, 2); and the three
-    counts into counts[N_FRONT], counts[N_NEAR], counts[N_BAND].
-    """
-    h, w = phi.shape
-    n = 0
-    for r in range(h):
-        for k in range(front_count[r]):
-            front[n, 0] = r
-            front[n, 1] = front_cols[r, k]
-            for j in range(4):
-                foot[n, j] = foot_rows[r, k, j]
-            n += 1
-    counts[N_FRONT] = n
-    m = 0
-    for r in range(h):
-        for c in range(w):
-            if is_front[r, c] != 0 or abs(phi[r, c]) != far:
-                near[m, 0] = r
-                near[m, 1] = c
-                m += 1
-    counts[N_NEAR] = m
-    counts[N_BAND] = _band_list(phi, near, m, band, active, band_px)
+            win_all[r, c] = _box(sum_all, top, bottom, left, right)
+            win_area[r, c] = float((bottom - top) * (right - left))
 
 
 @kernel(inline="always")
@@ -241,6 +207,160 @@ def _take_roots(phi, dist2, far, near, n, r_lo, r_hi, c_lo, c_hi) -> int:
     return n
 
 
+@kernel(inline="always")
+def _redistance(
+    stepped,
+    phi,
+    side,
+    dist2,
+    cand,
+    n_cand,
+    near,
+    n_near,
+    front,
+    foot,
+    new_foot,
+    new_near,
+    far,
+    window,
+) -> tuple[int, int]:
+    """The re-initialisation of ``Redistance`` (``_interface`` then ``_spread``) into phi.
+
+    The old near pixels ``near[:n_near]`` are reset to ``+-far`` (stepped's sign); the
+    candidates ``cand[:n_cand]`` (every pixel that can be on the front of stepped) get the
+    front test and distance of ``_interface``; the front's pixels, closest points and normals
+    go to ``front`` and ``foot`` (side := FRONT; the other candidates' side must already be
+    stepped's); the spreading of ``_spread`` gives the other pixels their distance. Writes the
+    front then the pixels the spreading reached into new_near. Returns (front count, new near
+    count).
+    """
+    h, w = phi.shape
+    for k in range(n_near):
+        r = near[k, 0]
+        c = near[k, 1]
+        phi[r, c] = -far if stepped[r, c] <= 0.0 else far
+    m = 0
+    for k in range(n_cand):
+        r = cand[k, 0]
+        c = cand[k, 1]
+        on, value = _front_point(stepped, r, c, far, new_foot, m)
+        phi[r, c] = value
+        if on:
+            side[r, c] = FRONT
+            front[m, 0] = r
+            front[m, 1] = c
+            m += 1
+    n_front = m
+    for k in range(n_front):
+        new_near[k, 0] = front[k, 0]
+        new_near[k, 1] = front[k, 1]
+        for j in range(4):
+            foot[k, j] = new_foot[k, j]
+    # Spread from the new front (as _spread): the least squared distance first, its root
+    # last (the root of the least square is the least root, sqrt being monotone and
+    # correctly rounded, so the values equal _spread's).
+    for k in range(n_front):
+        rq = front[k, 0]
+        cq = front[k, 1]
+        if window == 2 and rq >= 2 and rq + 2 < h and cq >= 2 and cq + 2 < w:
+            # The usual case (default band), with a trip count the compiler sees.
+            _spread_square(phi, side, dist2, foot, k, rq, cq, rq - 2, rq + 3, cq - 2, cq + 3)
+        else:
+            _spread_square(
+                phi, side, dist2, foot, k, rq, cq, max(rq - window, 0),
+                min(rq + window + 1, h), max(cq - window, 0), min(cq + window + 1, w),
+            )  # fmt: skip
+    n_new = n_front
+    for k in range(n_front):
+        rq = front[k, 0]
+        cq = front[k, 1]
+        if window == 2 and rq >= 2 and rq + 2 < h and cq >= 2 and cq + 2 < w:
+            n_new = _take_roots(phi, dist2, far, new_near, n_new, rq - 2, rq + 3, cq - 2, cq + 3)
+        else:
+            n_new = _take_roots(
+                phi, dist2, far, new_near, n_new, max(rq - window, 0),
+                min(rq + window + 1, h), max(cq - window, 0), min(cq + window + 1, w),
+            )  # fmt: skip
+    return n_front, n_new
+
+
+@kernel
+def _start(
+    inside: np.ndarray,
+    feature: np.ndarray,
+    phi: np.ndarray,
+    stepped: np.ndarray,
+    sum_all: np.ndarray,
+    count_in: np.ndarray,
+    sum_in: np.ndarray,
+    win_count: np.ndarray,
+    win_sum: np.ndarray,
+    win_all: np.ndarray,
+    win_area: np.ndarray,
+    side: np.ndarray,
+    dist2: np.ndarray,
+    front: np.ndarray,
+    foot: np.ndarray,
+    near: np.ndarray,
+    band_px: np.ndarray,
+    lists: np.ndarray,
+    new_foot: np.ndarray,
+    counts: np.ndarray,
+    rad: int,
+    band: float,
+    active: np.ndarray,
+    far: float,
+    window: int,
+    incremental: bool,
+) -> None:
+    """The state of :func:`_sparse_iterate` for the mask ``inside`` (h, w) bool.
+
+    phi receives the re-initialisation of ``+-1/2`` (``Redistance(shape, far)(np.where(inside,
+    -0.5, 0.5), phi)``, the same values: the candidates are the mask's boundary pixels and
+    every other pixel starts at ``+-far``) and stepped a copy; side, the lists and counts follow
+    (arrays as :func:`_sparse_iterate`; mark is not read). With ``incremental`` the window-sum
+    tables are filled from the integral images (``_integrals`` then ``_box``).
+    """
+    h, w = inside.shape
+    for r in range(h):
+        for c in range(w):
+            stepped[r, c] = -0.5 if inside[r, c] else 0.5
+            phi[r, c] = -far if inside[r, c] else far
+            side[r, c] = INSIDE if inside[r, c] else OUTSIDE
+            dist2[r, c] = math.inf
+    cand = lists[1]
+    n_cand = 0
+    for r in range(h):
+        for c in range(w):
+            here = inside[r, c]
+            if (
+                (c > 0 and inside[r, c - 1] != here)
+                or (c + 1 < w and inside[r, c + 1] != here)
+                or (r > 0 and inside[r - 1, c] != here)
+                or (r + 1 < h and inside[r + 1, c] != here)
+            ):
+                cand[n_cand, 0] = r
+                cand[n_cand, 1] = c
+                n_cand += 1
+    n_front, n_near = _redistance(
+        stepped, phi, side, dist2, cand, n_cand, near, 0, front, foot, new_foot, lists[2], far,
+        window,
+    )  # fmt: skip
+    for k in range(n_near):
+        near[k, 0] = lists[2][k, 0]
+        near[k, 1] = lists[2][k, 1]
+    for r in range(h):
+        for c in range(w):
+            stepped[r, c] = phi[r, c]
+    counts[N_FRONT] = n_front
+    counts[N_NEAR] = n_near
+    counts[N_BAND] = _band_list(phi, near, n_near, band, active, band_px)
+    counts[STAMP] = 0
+    if incremental:
+        _integrals(inside, feature, count_in, sum_in)
+        _window_tables(count_in, sum_in, sum_all, rad, win_count, win_sum, win_all, win_area)
+
+
 @kernel
 def _sparse_iterate(
     phi: np.ndarray,
@@ -252,6 +372,8 @@ def _sparse_iterate(
     count_in: np.ndarray,
     win_count: np.ndarray,
     win_sum: np.ndarray,
+    win_all: np.ndarray,
+    win_area: np.ndarray,
     side: np.ndarray,
     mark: np.ndarray,
     dist2: np.ndarray,
@@ -279,8 +401,9 @@ def _sparse_iterate(
 
     phi, stepped (h, w) float64, equal on entry and exit; inside (h, w) bool; feature (h, w);
     sum_all (h + 1, w + 1) integral image of the feature; sum_in, count_in (h + 1, w + 1)
-    scratch for the integral images (``incremental`` False); win_count, win_sum (h, w) the
-    window sums of ``H(-phi)`` and ``I H(-phi)`` (``incremental`` True; updated in place); side
+    scratch for the integral images (``incremental`` False); win_count, win_sum, win_all,
+    win_area (h, w) the window sums of ``H(-phi)``, ``I H(-phi)`` (both updated in place) and
+    ``I`` and the window areas (``incremental`` True, else unread; :func:`_window_tables`); side
     (h, w) uint8 :data:`FRONT`, :data:`INSIDE` or :data:`OUTSIDE`; mark (h, w) int32 visit
     stamps (compared with counts[STAMP]); dist2 (h, w) float64 scratch, inf on entry and exit;
     front, near, band_px (n, 2) int32 and foot (n, 4) the lists of the current phi, their
@@ -289,6 +412,7 @@ def _sparse_iterate(
     ``_iterate``'s. Returns (iterations run, still).
     """
     h, w = phi.shape
+    r0, r1, c0, c1 = active[0], active[1], active[2], active[3]
     done = 0
     for _ in range(iterations):
         n_front = counts[N_FRONT]
@@ -301,19 +425,20 @@ def _sparse_iterate(
         for k in range(n_band):
             r = band_px[k, 0]
             c = band_px[k, 1]
-            top = max(r - rad, 0)
-            bottom = min(r + rad + 1, h)
-            left = max(c - rad, 0)
-            right = min(c + rad + 1, w)
-            area = float((bottom - top) * (right - left))
             if incremental:
                 a_in = win_count[r, c]
                 s_in = win_sum[r, c]
+                s_out = win_all[r, c] - s_in
+                a_out = win_area[r, c] - a_in
             else:
+                top = max(r - rad, 0)
+                bottom = min(r + rad + 1, h)
+                left = max(c - rad, 0)
+                right = min(c + rad + 1, w)
                 a_in = _box(count_in, top, bottom, left, right)
                 s_in = _box(sum_in, top, bottom, left, right)
-            s_out = _box(sum_all, top, bottom, left, right) - s_in
-            a_out = area - a_in
+                s_out = _box(sum_all, top, bottom, left, right) - s_in
+                a_out = float((bottom - top) * (right - left)) - a_in
             a_in += EPS
             a_out += EPS
             u = s_in / a_in
@@ -369,56 +494,11 @@ def _sparse_iterate(
                     cand[n_cand, 0] = rr
                     cand[n_cand, 1] = cc
                     n_cand += 1
-        # Reset the old near pixels, then the new front's distances (as _interface).
-        for k in range(n_near):
-            r = near[k, 0]
-            c = near[k, 1]
-            phi[r, c] = -far if stepped[r, c] <= 0.0 else far
         new_near = lists[2]
-        m = 0
-        for k in range(n_cand):
-            r = cand[k, 0]
-            c = cand[k, 1]
-            on, value = _front_point(stepped, r, c, far, new_foot, m)
-            phi[r, c] = value
-            if on:
-                side[r, c] = FRONT
-                front[m, 0] = r
-                front[m, 1] = c
-                m += 1
-        n_front = m
-        for k in range(n_front):
-            new_near[k, 0] = front[k, 0]
-            new_near[k, 1] = front[k, 1]
-            for j in range(4):
-                foot[k, j] = new_foot[k, j]
-        # Spread from the new front (as _spread): the least squared distance first, its root
-        # last (the root of the least square is the least root, sqrt being monotone and
-        # correctly rounded, so the values equal _spread's).
-        for k in range(n_front):
-            rq = front[k, 0]
-            cq = front[k, 1]
-            if window == 2 and rq >= 2 and rq + 2 < h and cq >= 2 and cq + 2 < w:
-                # The usual case (default band), with a trip count the compiler sees.
-                _spread_square(phi, side, dist2, foot, k, rq, cq, rq - 2, rq + 3, cq - 2, cq + 3)
-            else:
-                _spread_square(
-                    phi, side, dist2, foot, k, rq, cq, max(rq - window, 0),
-                    min(rq + window + 1, h), max(cq - window, 0), min(cq + window + 1, w),
-                )  # fmt: skip
-        n_new = n_front
-        for k in range(n_front):
-            rq = front[k, 0]
-            cq = front[k, 1]
-            if window == 2 and rq >= 2 and rq + 2 < h and cq >= 2 and cq + 2 < w:
-                n_new = _take_roots(
-                    phi, dist2, far, new_near, n_new, rq - 2, rq + 3, cq - 2, cq + 3
-                )
-            else:
-                n_new = _take_roots(
-                    phi, dist2, far, new_near, n_new, max(rq - window, 0),
-                    min(rq + window + 1, h), max(cq - window, 0), min(cq + window + 1, w),
-                )  # fmt: skip
+        n_front, n_new = _redistance(
+            stepped, phi, side, dist2, cand, n_cand, near, n_near, front, foot, new_foot,
+            new_near, far, window,
+        )  # fmt: skip
         # Sides flip on C only; window sums follow.
         for k in range(n_changed):
             r = changed[k, 0]
@@ -437,15 +517,22 @@ def _sparse_iterate(
             r = near[k, 0]
             c = near[k, 1]
             stepped[r, c] = phi[r, c]
+        n_band = 0
         for k in range(n_new):
             r = new_near[k, 0]
             c = new_near[k, 1]
-            stepped[r, c] = phi[r, c]
+            p = phi[r, c]
+            stepped[r, c] = p
             near[k, 0] = r
             near[k, 1] = c
+            # The new band (as _band_list).
+            if r >= r0 and r < r1 and c >= c0 and c < c1 and abs(p) <= band:
+                band_px[n_band, 0] = r
+                band_px[n_band, 1] = c
+                n_band += 1
         counts[N_FRONT] = n_front
         counts[N_NEAR] = n_new
-        counts[N_BAND] = _band_list(phi, near, n_new, band, active, band_px)
+        counts[N_BAND] = n_band
         done += 1
         still = 0 if n_changed > 0 else still + 1
         if still >= patience:
@@ -454,58 +541,53 @@ def _sparse_iterate(
 
 
 class SparseState:
-    """The arrays of :func:`_sparse_iterate` for one ROI, built from a re-initialised phi.
+    """The arrays of :func:`_sparse_iterate` for the ROI mask ``inside`` (updated in place).
 
     Parameters
     ----------
-    phi : (h, w) float64 ndarray
-        Re-initialised signed distance (updated in place by the iterations).
     inside : (h, w) bool ndarray
-        ``phi <= 0`` (updated in place).
+        Initial mask; the iterations update it in place.
     feature : (h, w) float64 ndarray
-    redistance : Redistance
-        The re-initialisation that produced phi, over the whole ROI (its front arrays are read).
     radius, band, active, far
         As :func:`~humantrack.silhouette._levelset_kernels._iterate`.
     incremental : bool, optional
         Keep window-sum tables (exact for an integer-valued feature, see the module notes);
         default: :func:`integer_valued`.
+
+    Attributes
+    ----------
+    phi : (h, w) float64 ndarray
+        The re-initialised signed distance of the initial mask (see :func:`_start`), then of
+        the current contour.
     """
 
     def __init__(
         self,
-        phi: np.ndarray,
         inside: np.ndarray,
         feature: np.ndarray,
-        redistance,
         radius: int,
         band: float,
         active: np.ndarray,
         far: float,
         incremental: bool | None = None,
     ) -> None:
-        h, w = phi.shape
+        h, w = inside.shape
         n = h * w
-        self.incremental = (
-            integer_valued(feature, radius) if incremental is None else bool(incremental)
-        )
-        self.stepped = phi.copy()
+        self.window = max(int(far) - 1, 1)
+        self.incremental = integer_valued(feature) if incremental is None else bool(incremental)
+        self.phi = np.empty((h, w))
+        self.stepped = np.empty((h, w))
         self.sum_all = cv2.integral(feature, sdepth=cv2.CV_64F)
         self.sum_in = np.empty((h + 1, w + 1))
         self.count_in = np.empty((h + 1, w + 1))
-        if self.incremental:
-            _integrals(inside, feature, self.count_in, self.sum_in)
-            self.win_count = np.empty((h, w))
-            self.win_sum = np.empty((h, w))
-            _window_tables(self.count_in, self.sum_in, int(radius), self.win_count, self.win_sum)
-        else:
-            self.win_count = np.empty((1, 1))
-            self.win_sum = np.empty((1, 1))
-        self.side = np.where(
-            redistance.is_front != 0, FRONT, np.where(inside, INSIDE, OUTSIDE)
-        ).astype(np.uint8)
+        table = (h, w) if self.incremental else (1, 1)
+        self.win_count = np.empty(table)
+        self.win_sum = np.empty(table)
+        self.win_all = np.empty(table)
+        self.win_area = np.empty(table)
+        self.side = np.empty((h, w), dtype=np.uint8)
         self.mark = np.zeros((h, w), dtype=np.int32)
-        self.dist2 = np.full((h, w), np.inf)
+        self.dist2 = np.empty((h, w))
         self.front = np.empty((n, 2), dtype=np.int32)
         self.foot = np.empty((n, 4))
         self.near = np.empty((n, 2), dtype=np.int32)
@@ -514,16 +596,18 @@ class SparseState:
         self.new_foot = np.empty((n, 4))
         self.values = np.empty((2, n))
         self.counts = np.zeros(4, dtype=np.int64)
-        _collect(
-            phi, redistance.is_front, redistance.front_cols, redistance.front_count,
-            redistance.foot, float(far), float(band), active, self.front, self.foot,
-            self.near, self.band_px, self.counts,
+        _start(
+            inside, feature, self.phi, self.stepped, self.sum_all, self.count_in, self.sum_in,
+            self.win_count, self.win_sum, self.win_all, self.win_area, self.side, self.dist2,
+            self.front, self.foot, self.near, self.band_px, self.lists, self.new_foot,
+            self.counts, int(radius), float(band), active, float(far), self.window,
+            self.incremental,
         )  # fmt: skip
 
     def arrays(self) -> tuple:
         """The arrays of :func:`_sparse_iterate` after phi, stepped, inside and feature."""
         return (
             self.sum_all, self.sum_in, self.count_in, self.win_count, self.win_sum,
-            self.side, self.mark, self.dist2, self.front, self.foot, self.near, self.band_px,
-            self.lists, self.new_foot, self.values, self.counts,
+            self.win_all, self.win_area, self.side, self.mark, self.dist2, self.front,
+            self.foot, self.near, self.band_px, self.lists, self.new_foot, self.values, self.counts,
         )  # fmt: skip

@@ -272,12 +272,7 @@ def _sparse_arguments(
     """The arguments of ``_sparse._sparse_iterate`` before its iteration count (see
     :func:`_kernel_arguments`): phi, stepped, inside, the feature, the state's arrays
     (:class:`~humantrack.silhouette._levelset_sparse.SparseState`) and the settings."""
-    phi = np.empty(feat.shape)
-    redistance = _k.Redistance(feat.shape, far)
-    redistance(np.where(inside, -0.5, 0.5), phi)
-    state = _sparse.SparseState(
-        phi, inside, feat, redistance, config.radius, config.band, active, far
-    )
+    state = _sparse.SparseState(inside, feat, config.radius, config.band, active, far)
     settings = (
         int(config.radius),
         float(config.band),
@@ -285,10 +280,10 @@ def _sparse_arguments(
         config.energy == "chan_vese",
         active,
         float(far),
-        redistance.window,
+        state.window,
         state.incremental,
     )
-    return (phi, state.stepped, inside, feat, *state.arrays(), *settings)
+    return (state.phi, state.stepped, inside, feat, *state.arrays(), *settings)
 
 
 def _iterate_reporting(
