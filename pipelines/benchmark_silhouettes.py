@@ -1,46 +1,106 @@
-"""Benchmark the silhouette chain per stage at 656 x 490 on this machine.
+"""Benchmark the silhouette chain per stage at 656 x 490 on this machine, against peers.
 
 Times each stage of the improved chain (eq. 5, eq. 6, component cleanup, level-set feature,
 level set) and the baseline on frames of a studio clip (rendered or taken from the cache), after
 a warm-up, prints median milliseconds per view-frame and view-frames per second and, with
 ``--out``, writes the same medians as a CSV (stage, median_ms, view_frames_per_s, samples).
 
-    python pipelines/benchmark_silhouettes.py --clip walk --frames 40 \
+In the same run, on the same frames:
+
+* OpenCV's MOG2 (``cv2.createBackgroundSubtractorMOG2(detectShadows=True)``, one per camera,
+  fed the clip's frames in order) per view-frame, and the improved chain's rate over MOG2's;
+* the level set with its earlier row-span kernels (``refine(..., method="spans")``) against the
+  pixel-list kernels the chain uses, and their ratio;
+* the level set per iteration against scikit-image's ``morphological_chan_vese`` (smoothing 1)
+  per iteration, on the person's region (the region of interest ``refine`` works in: the
+  largest component group's box grown by margin and radius) with the same start mask.
+
+    python pipelines/benchmark_silhouettes.py --clip walk --frames 31 \
         --out out/benchmark/silhouettes.csv
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
+import functools
 import os
 import statistics
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
+import cv2
 import numba
+import numpy as np
+from skimage.segmentation import morphological_chan_vese
 
 from humantrack._jit import tune_openmp
 from humantrack.io.sequence import Sequence
 from humantrack.jobs.studio import synthesize_default
 from humantrack.pipeline.stages import sequence_backgrounds
+from humantrack.silhouette import chain, levelset
 from humantrack.silhouette.background import foreground
 from humantrack.silhouette.chain import baseline_silhouette, level_set_feature, refine_by_region
 from humantrack.silhouette.cleanup import cleanup
-from humantrack.silhouette.config import SilhouetteConfig
+from humantrack.silhouette.config import LevelSetConfig, SilhouetteConfig
 from humantrack.silhouette.shadow import hsv_of, shadow_mask_hsv
 
 STAGES = ("eq5", "eq6", "cleanup", "feature", "levelset", "final cleanup")
+#: Every how many view-frames the per-iteration comparison with scikit-image runs (it takes
+#: tens of milliseconds per iteration).
+PER_ITERATION_EVERY = 4
 
 
-def measure(clip: str, n_frames: int) -> tuple[dict[str, float], int]:
-    """Median seconds per view-frame of every stage (and ``"baseline"``) over the clip's first
-    ``n_frames`` frames, the first frame untimed (warm-up); and the number of samples."""
+@contextlib.contextmanager
+def level_set_method(method: str) -> Iterator[None]:
+    """Let ``refine_by_region`` run ``refine`` with ``method`` while the block runs."""
+    original = chain.refine
+    chain.refine = functools.partial(levelset.refine, method=method)
+    try:
+        yield
+    finally:
+        chain.refine = original
+
+
+def per_iteration(feature: np.ndarray, start: np.ndarray, lc: LevelSetConfig) -> dict[str, float]:
+    """Seconds per iteration of refine (both methods) and of ``morphological_chan_vese`` on the
+    person's region of one view-frame, and that region's pixel count."""
+    h, w = start.shape
+    grow = lc.margin + lc.radius
+    members, _, (r0, r1, c0, c1) = chain._groups(start, grow)[0]
+    y0, x0 = max(r0 - grow, 0), max(c0 - grow, 0)
+    region = (slice(y0, min(r1 + grow, h)), slice(x0, min(c1 + grow, w)))
+    crop = np.ascontiguousarray(feature[region], dtype=np.float64)
+    initial = np.zeros(crop.shape, dtype=bool)
+    initial[r0 - y0 : r1 - y0, c0 - x0 : c1 - x0] = members
+    out = {"pixels": float(crop.size)}
+    for method in levelset.METHODS:
+        t = time.perf_counter()
+        res = levelset.refine(crop, initial, lc, method=method)
+        out[method] = (time.perf_counter() - t) / max(res.iterations, 1)
+    n = lc.iterations
+    t = time.perf_counter()
+    morphological_chan_vese(crop, n, init_level_set=initial, smoothing=1)
+    out["morphological_chan_vese"] = (time.perf_counter() - t) / n
+    return out
+
+
+def measure(clip: str, n_frames: int) -> tuple[dict[str, float], int, dict[str, float]]:
+    """Median seconds per view-frame of every stage (and of ``"baseline"``, ``"mog2"`` and
+    ``"levelset spans"``) over the clip's first ``n_frames`` frames, the first frame untimed
+    (warm-up); the number of samples; and the median per-iteration seconds (and region size)
+    of :func:`per_iteration`."""
     (folder,) = synthesize_default(clips=[clip], record=False)
     seq = Sequence(folder)
     config = SilhouetteConfig()
     backgrounds = sequence_backgrounds(seq, config)
-    times: dict[str, list[float]] = {k: [] for k in (*STAGES, "baseline")}
+    mog2 = {cam: cv2.createBackgroundSubtractorMOG2(detectShadows=True) for cam in seq.camera_names}
+    keys = (*STAGES, "baseline", "mog2", "levelset spans")
+    times: dict[str, list[float]] = {k: [] for k in keys}
+    iteration_samples: list[dict[str, float]] = []
+    count = 0
     for rep, frame in enumerate(seq.frames(0, n_frames)):
         for cam in seq.camera_names:
             image, bg = frame.images[cam], backgrounds[cam]
@@ -59,13 +119,24 @@ def measure(clip: str, n_frames: int) -> tuple[dict[str, float], int]:
             t.append(time.perf_counter())
             baseline_silhouette(image, bg, config, 0, log10_delta=600.0)
             t.append(time.perf_counter())
+            mog2[cam].apply(image)
+            t.append(time.perf_counter())
+            with level_set_method("spans"):
+                old = refine_by_region(feature, start, config)
+            t.append(time.perf_counter())
+            if not np.array_equal(old.mask, ls.mask):
+                raise AssertionError("the two level-set methods disagree")  # they must not
             if rep == 0:
                 continue  # warm-up frame
             for k, key in enumerate(times):
                 times[key].append(t[k + 1] - t[k])
+            if count % PER_ITERATION_EVERY == 0 and start.any():
+                iteration_samples.append(per_iteration(feature, start, config.levelset))
+            count += 1
     med = {k: statistics.median(v) for k, v in times.items()}
     med["improved chain"] = sum(med[k] for k in STAGES)
-    return med, len(times["eq5"])
+    per_it = {k: statistics.median(s[k] for s in iteration_samples) for k in iteration_samples[0]}
+    return med, len(times["eq5"]), per_it
 
 
 def main() -> int:
@@ -74,17 +145,39 @@ def main() -> int:
     parser.add_argument("--frames", type=int, default=40, help="frames timed (default: 40)")
     parser.add_argument("--out", type=Path, help="CSV of the per-stage medians")
     args = parser.parse_args()
-    med, samples = measure(args.clip, args.frames)
+    med, samples, per_it = measure(args.clip, args.frames)
     print(
-        f"{os.cpu_count()} cores, numba threads {numba.get_num_threads()}; clip {args.clip}, "
+        f"{os.cpu_count()} cores, numba threads {numba.get_num_threads()}, OpenCV threads "
+        f"{cv2.getNumThreads()}; load average {os.getloadavg()[0]:.2f}; clip {args.clip}, "
         f"{samples} view-frames, 656 x 490, medians:"
     )
     for k in STAGES:
         print(f"  {k:<14} {1e3 * med[k]:6.2f} ms")
-    chain = med["improved chain"]
-    print(f"  improved chain {1e3 * chain:6.2f} ms per view-frame = {1 / chain:5.1f} view-frames/s")
+    chain_s = med["improved chain"]
+    print(
+        f"  improved chain {1e3 * chain_s:6.2f} ms per view-frame = "
+        f"{1 / chain_s:5.1f} view-frames/s"
+    )
     base = med["baseline"]
     print(f"  baseline       {1e3 * base:6.2f} ms = {1 / base:5.1f} view-frames/s")
+    mog2 = med["mog2"]
+    print(
+        f"  MOG2 (shadows) {1e3 * mog2:6.2f} ms = {1 / mog2:5.1f} view-frames/s; improved chain "
+        f"at {mog2 / chain_s:.2f}x MOG2's rate"
+    )
+    old = med["levelset spans"]
+    print(
+        f"  level set: row spans {1e3 * old:.2f} ms, pixel lists {1e3 * med['levelset']:.2f} ms "
+        f"per view-frame ({old / med['levelset']:.2f}x)"
+    )
+    sk = per_it["morphological_chan_vese"]
+    print(
+        f"  per iteration on the person's region ({per_it['pixels']:.0f} px, median of "
+        f"{1 + (samples - 1) // PER_ITERATION_EVERY} view-frames): pixel lists "
+        f"{1e6 * per_it['lists']:.0f} us, row spans {1e6 * per_it['spans']:.0f} us, "
+        f"morphological_chan_vese {1e6 * sk:.0f} us; lists {sk / per_it['lists']:.1f}x and "
+        f"spans {sk / per_it['spans']:.1f}x faster than morphological_chan_vese"
+    )
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         with args.out.open("w", newline="", encoding="utf-8") as f:
@@ -92,6 +185,8 @@ def main() -> int:
             out.writerow(["stage", "median_ms", "view_frames_per_s", "samples"])
             for key, value in med.items():
                 out.writerow([key, f"{1e3 * value:.3f}", f"{1 / value:.1f}", samples])
+            for key in (*levelset.METHODS, "morphological_chan_vese"):
+                out.writerow([f"per iteration {key}", f"{1e3 * per_it[key]:.4f}", "", ""])
         print(f"wrote {args.out}")
     return 0
 

@@ -82,10 +82,13 @@ def test_window_tables_equal_brute_force_window_sums(fn):
     sum_in = np.empty((h + 1, w + 1))
     _k._integrals(inside, feature, count_in, sum_in)
     sum_all = cv2.integral(feature, sdepth=cv2.CV_64F)
-    tables = [np.empty((h, w)) for _ in range(4)]
-    fn(count_in, sum_in, sum_all, rad, *tables)
-    for r in range(h):
-        for c in range(w):
+    active = np.array([2, h - 1, 3, w], dtype=np.int64)
+    tables = [np.full((h, w), -1.0) for _ in range(4)]
+    fn(count_in, sum_in, sum_all, rad, active, *tables)
+    for t in tables:  # only the active box is written
+        assert (t[:2] == -1).all() and (t[h - 1 :] == -1).all() and (t[:, :3] == -1).all()
+    for r in range(2, h - 1):
+        for c in range(3, w):
             win = (slice(max(r - rad, 0), r + rad + 1), slice(max(c - rad, 0), c + rad + 1))
             assert tables[0][r, c] == inside[win].sum()
             assert tables[1][r, c] == (feature * inside)[win].sum()

@@ -78,22 +78,24 @@ def _window_tables(
     sum_in: np.ndarray,
     sum_all: np.ndarray,
     rad: int,
+    active: np.ndarray,
     win_count: np.ndarray,
     win_sum: np.ndarray,
     win_all: np.ndarray,
     win_area: np.ndarray,
 ) -> None:
-    """Window sums at every pixel from integral images (h + 1, w + 1) into (h, w) tables.
+    """Window sums at the pixels of the active box (4,) ``r0, r1, c0, c1`` from integral
+    images (h + 1, w + 1) into (h, w) tables (the other pixels are not written).
 
     The window of (r, c) is rows ``r - rad .. r + rad`` and columns ``c - rad .. c + rad``
     clipped to the ROI; win_count, win_sum and win_all receive its :func:`_box` sums of
     count_in, sum_in and sum_all, win_area its pixel count, as the band update computes them.
     """
     h, w = win_count.shape
-    for r in range(h):
+    for r in range(active[0], active[1]):
         top = max(r - rad, 0)
         bottom = min(r + rad + 1, h)
-        for c in range(w):
+        for c in range(active[2], active[3]):
             left = max(c - rad, 0)
             right = min(c + rad + 1, w)
             win_count[r, c] = _box(count_in, top, bottom, left, right)
@@ -358,7 +360,9 @@ def _start(
     counts[STAMP] = 0
     if incremental:
         _integrals(inside, feature, count_in, sum_in)
-        _window_tables(count_in, sum_in, sum_all, rad, win_count, win_sum, win_all, win_area)
+        _window_tables(
+            count_in, sum_in, sum_all, rad, active, win_count, win_sum, win_all, win_area
+        )
 
 
 @kernel
@@ -403,7 +407,8 @@ def _sparse_iterate(
     sum_all (h + 1, w + 1) integral image of the feature; sum_in, count_in (h + 1, w + 1)
     scratch for the integral images (``incremental`` False); win_count, win_sum, win_all,
     win_area (h, w) the window sums of ``H(-phi)``, ``I H(-phi)`` (both updated in place) and
-    ``I`` and the window areas (``incremental`` True, else unread; :func:`_window_tables`); side
+    ``I`` and the window areas, valid on the active box (``incremental`` True, else unread;
+    :func:`_window_tables`); side
     (h, w) uint8 :data:`FRONT`, :data:`INSIDE` or :data:`OUTSIDE`; mark (h, w) int32 visit
     stamps (compared with counts[STAMP]); dist2 (h, w) float64 scratch, inf on entry and exit;
     front, near, band_px (n, 2) int32 and foot (n, 4) the lists of the current phi, their
@@ -508,8 +513,8 @@ def _sparse_iterate(
             if incremental:
                 sgn = 1.0 if now else -1.0
                 x = sgn * feature[r, c]
-                for rr in range(max(r - rad, 0), min(r + rad + 1, h)):
-                    for cc in range(max(c - rad, 0), min(c + rad + 1, w)):
+                for rr in range(max(r - rad, r0), min(r + rad + 1, r1)):
+                    for cc in range(max(c - rad, c0), min(c + rad + 1, c1)):
                         win_count[rr, cc] += sgn
                         win_sum[rr, cc] += x
         # stepped = phi again (it differs on the old and new near pixels only).

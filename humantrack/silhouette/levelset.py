@@ -202,23 +202,32 @@ def _contours(phi: np.ndarray, inside: np.ndarray, row0: int, col0: int) -> list
     """
     h, w = phi.shape
     traced, _ = cv2.findContours(inside.view(np.uint8), cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
+    if not traced:
+        return []
+    # All traced points in one pass, split per line afterwards.
+    points = np.concatenate(traced)[:, 0, :]
+    x = points[:, 0].astype(np.intp)
+    y = points[:, 1].astype(np.intp)
+    xm, xp = np.maximum(x - 1, 0), np.minimum(x + 1, w - 1)
+    ym, yp = np.maximum(y - 1, 0), np.minimum(y + 1, h - 1)
+    gx = (phi[y, xp] - phi[y, xm]) / np.maximum(xp - xm, 1)
+    gy = (phi[yp, x] - phi[ym, x]) / np.maximum(yp - ym, 1)
+    g2 = gx * gx + gy * gy
+    step = np.where(g2 > 1e-12, -phi[y, x] / np.maximum(g2, 1e-12), 0.0)
+    dx, dy = step * gx, step * gy
+    norm = np.maximum(np.hypot(dx, dy), 1.0)
+    moved = np.empty((x.size, 2))
+    moved[:, 0] = x + dx / norm + col0
+    moved[:, 1] = y + dy / norm + row0
     out = []
+    start = 0
     for line in traced:
-        x = line[:, 0, 0].astype(np.intp)
-        y = line[:, 0, 1].astype(np.intp)
-        xm, xp = np.maximum(x - 1, 0), np.minimum(x + 1, w - 1)
-        ym, yp = np.maximum(y - 1, 0), np.minimum(y + 1, h - 1)
-        gx = (phi[y, xp] - phi[y, xm]) / np.maximum(xp - xm, 1)
-        gy = (phi[yp, x] - phi[ym, x]) / np.maximum(yp - ym, 1)
-        g2 = gx * gx + gy * gy
-        step = np.where(g2 > 1e-12, -phi[y, x] / np.maximum(g2, 1e-12), 0.0)
-        dx, dy = step * gx, step * gy
-        norm = np.maximum(np.hypot(dx, dy), 1.0)
-        xy = np.empty((x.size + 1, 2))
-        xy[:-1, 0] = x + dx / norm + col0
-        xy[:-1, 1] = y + dy / norm + row0
+        n = len(line)
+        xy = np.empty((n + 1, 2))
+        xy[:-1] = moved[start : start + n]
         xy[-1] = xy[0]
         out.append(xy)
+        start += n
     return out
 
 
