@@ -80,6 +80,8 @@ References
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -133,6 +135,22 @@ class LevelSetResult:
     phi: np.ndarray
     iterations: int
     contours: list[np.ndarray] = field(default_factory=list)
+
+
+@functools.lru_cache(maxsize=32)
+def _checked(config: LevelSetConfig, types: tuple[type, ...]) -> None:
+    """check_settings, remembered per (config, field types): the chain refines several regions
+    per view-frame with one config, and each check costs about 60 us."""
+    check_settings(config, prefix="levelset")
+
+
+def _check_config(config: LevelSetConfig) -> None:
+    """Check the settings (raises ConfigError), once per distinct config and field types."""
+    try:
+        types = tuple(type(getattr(config, f.name)) for f in dataclasses.fields(config))
+        _checked(config, types)
+    except TypeError:  # not a dataclass or not hashable: check without remembering
+        check_settings(config, prefix="levelset")
 
 
 def reach(band: float) -> int:
@@ -387,7 +405,7 @@ def refine(
     a 4 px error needs about 30.
     """
     config = LevelSetConfig() if config is None else config
-    check_settings(config, prefix="levelset")
+    _check_config(config)
     if method not in METHODS:
         raise InputError(f"expected one of {METHODS}, got {method!r}", field="method")
     feature, initial = _check_inputs(feature, initial)
