@@ -13,7 +13,9 @@ In the same run, on the same frames:
   pixel-list kernels the chain uses, and their ratio;
 * the level set per iteration against scikit-image's ``morphological_chan_vese`` (smoothing 1)
   per iteration, on the person's region (the region of interest ``refine`` works in: the
-  largest component group's box grown by margin and radius) with the same start mask.
+  largest component group's box grown by margin and radius) with the same start mask;
+* where a refine's time goes on that region: setup, iterations and contours for both methods,
+  and each row-span kernel of one iteration timed alone.
 
     python pipelines/benchmark_silhouettes.py --clip walk --frames 31 \
         --out out/benchmark/silhouettes.csv
@@ -28,7 +30,7 @@ import functools
 import os
 import statistics
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import cv2
@@ -40,6 +42,8 @@ from humantrack._jit import tune_openmp
 from humantrack.io.sequence import Sequence
 from humantrack.jobs.studio import synthesize_default
 from humantrack.pipeline.stages import sequence_backgrounds
+from humantrack.silhouette import _levelset_kernels as _k
+from humantrack.silhouette import _levelset_sparse as _sparse
 from humantrack.silhouette import chain, levelset
 from humantrack.silhouette.background import foreground
 from humantrack.silhouette.chain import baseline_silhouette, level_set_feature, refine_by_region
@@ -51,6 +55,8 @@ STAGES = ("eq5", "eq6", "cleanup", "feature", "levelset", "final cleanup")
 #: Every how many view-frames the per-iteration comparison with scikit-image runs (it takes
 #: tens of milliseconds per iteration).
 PER_ITERATION_EVERY = 4
+#: The parts of a whole refine that :func:`breakdown` times.
+PARTS = ("setup", "iterations", "contours")
 
 
 @contextlib.contextmanager
@@ -64,9 +70,11 @@ def level_set_method(method: str) -> Iterator[None]:
         chain.refine = original
 
 
-def per_iteration(feature: np.ndarray, start: np.ndarray, lc: LevelSetConfig) -> dict[str, float]:
-    """Seconds per iteration of refine (both methods) and of ``morphological_chan_vese`` on the
-    person's region of one view-frame, and that region's pixel count."""
+def person_crop(
+    feature: np.ndarray, start: np.ndarray, lc: LevelSetConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """The feature (float64) and start mask on the region refine works in for the largest
+    component group of ``start``: the group's box grown by margin + radius."""
     h, w = start.shape
     grow = lc.margin + lc.radius
     members, _, (r0, r1, c0, c1) = chain._groups(start, grow)[0]
@@ -75,6 +83,13 @@ def per_iteration(feature: np.ndarray, start: np.ndarray, lc: LevelSetConfig) ->
     crop = np.ascontiguousarray(feature[region], dtype=np.float64)
     initial = np.zeros(crop.shape, dtype=bool)
     initial[r0 - y0 : r1 - y0, c0 - x0 : c1 - x0] = members
+    return crop, initial
+
+
+def per_iteration(feature: np.ndarray, start: np.ndarray, lc: LevelSetConfig) -> dict[str, float]:
+    """Seconds per iteration of refine (both methods) and of ``morphological_chan_vese`` on the
+    person's region of one view-frame (:func:`person_crop`), and that region's pixel count."""
+    crop, initial = person_crop(feature, start, lc)
     out = {"pixels": float(crop.size)}
     for method in levelset.METHODS:
         t = time.perf_counter()
@@ -87,19 +102,75 @@ def per_iteration(feature: np.ndarray, start: np.ndarray, lc: LevelSetConfig) ->
     return out
 
 
+def _timed(fn: Callable[..., object], *args: object) -> float:
+    t = time.perf_counter()
+    fn(*args)
+    return time.perf_counter() - t
+
+
+def breakdown(feature: np.ndarray, start: np.ndarray, lc: LevelSetConfig) -> dict[str, float]:
+    """Seconds of each part of refine on the person's region of one view-frame.
+
+    ``spans ...``: each row-span kernel of one iteration, called alone on the state after 10
+    iterations (their sum is one iteration); ``<method> setup / iterations / contours``: the
+    kernel arguments, all iterations and the contours of a whole refine with that method.
+    """
+    crop, initial = person_crop(feature, start, lc)
+    (r0, r1, c0, c1), active = levelset._window(initial, lc.margin, lc.radius)
+    feat = np.ascontiguousarray(crop[r0:r1, c0:c1])
+    far = levelset.reach(lc.band)
+    out: dict[str, float] = {}
+    for method, build, step in (
+        ("spans", levelset._kernel_arguments, _k._iterate),
+        ("lists", levelset._sparse_arguments, _sparse._sparse_iterate),
+    ):
+        inside = np.array(initial[r0:r1, c0:c1], order="C")
+        t = time.perf_counter()
+        args = build(feat, inside, lc, active, far)
+        out[f"{method} setup"] = time.perf_counter() - t
+        out[f"{method} iterations"] = _timed(step, *args, lc.iterations, levelset.PATIENCE, 0)
+        out[f"{method} contours"] = _timed(levelset._contours, args[0], inside, 0, 0)
+    inside = np.array(initial[r0:r1, c0:c1], order="C")
+    args = levelset._kernel_arguments(feat, inside, lc, active, far)
+    _k._iterate(*args, 10, 10**6, 0)
+    (phi, inside, lo, hi, feat, sum_all, sum_in, count_in, force, curv, cols, stepped) = args[:12]
+    foot, is_front, front_cols, front_count = args[12:16]
+    rad, band, alpha, chan_vese, active, far, window = args[16:]
+    lo1, hi1, lo2, hi2 = (np.empty_like(lo) for _ in range(4))
+    w = phi.shape[1]
+    out["spans grow"] = _timed(_k._grow, lo, hi, 1, w, lo1, hi1) + _timed(
+        _k._grow, lo, hi, 2, w, lo2, hi2
+    )
+    out["spans integrals"] = _timed(_k._integrals, inside, feat, count_in, sum_in)
+    out["spans band update"] = _timed(
+        _k._band_update, phi, feat, sum_in, count_in, sum_all, rad, band, alpha, chan_vese,
+        active, lo2, hi2, force, curv, cols, stepped,
+    )  # fmt: skip
+    new_phi = phi.copy()
+    fr = (foot, is_front, front_cols, front_count)
+    out["spans interface"] = _timed(_k._interface, stepped, far, new_phi, *fr, lo1, hi1)
+    out["spans spread"] = _timed(_k._spread, new_phi, *fr, window)
+    out["spans update inside"] = _timed(_k._update_inside, new_phi, inside.copy(), lo1, hi1)
+    out["spans near columns"] = _timed(_k._near_columns, front_cols, front_count, window, lo, hi)
+    out["front pixels"] = float(front_count.sum())
+    return out
+
+
 def measure(clip: str, n_frames: int) -> tuple[dict[str, float], int, dict[str, float]]:
-    """Median seconds per view-frame of every stage (and of ``"baseline"``, ``"mog2"`` and
-    ``"levelset spans"``) over the clip's first ``n_frames`` frames, the first frame untimed
+    """Median seconds per view-frame of every stage (and of ``"baseline"``, ``"mog2"``,
+    ``"levelset lists"`` and ``"levelset spans"``: the stage again with each method) over the
+    clip's first ``n_frames`` frames, the first frame untimed
     (warm-up); the number of samples; and the median per-iteration seconds (and region size)
-    of :func:`per_iteration`."""
+    of :func:`per_iteration`, with the parts of :func:`breakdown`."""
     (folder,) = synthesize_default(clips=[clip], record=False)
     seq = Sequence(folder)
     config = SilhouetteConfig()
     backgrounds = sequence_backgrounds(seq, config)
     mog2 = {cam: cv2.createBackgroundSubtractorMOG2(detectShadows=True) for cam in seq.camera_names}
-    keys = (*STAGES, "baseline", "mog2", "levelset spans")
+    keys = (*STAGES, "baseline", "mog2", "levelset lists", "levelset spans")
     times: dict[str, list[float]] = {k: [] for k in keys}
     iteration_samples: list[dict[str, float]] = []
+    pair: dict[str, float] = {}
     count = 0
     for rep, frame in enumerate(seq.frames(0, n_frames)):
         for cam in seq.camera_names:
@@ -121,17 +192,27 @@ def measure(clip: str, n_frames: int) -> tuple[dict[str, float], int, dict[str, 
             t.append(time.perf_counter())
             mog2[cam].apply(image)
             t.append(time.perf_counter())
-            with level_set_method("spans"):
-                old = refine_by_region(feature, start, config)
-            t.append(time.perf_counter())
-            if not np.array_equal(old.mask, ls.mask):
-                raise AssertionError("the two level-set methods disagree")  # they must not
+            # Both level-set methods again, one after the other in alternating order (the one
+            # run second finds the inputs in the cache).
+            for method in levelset.METHODS[:: 1 if count % 2 else -1]:
+                with level_set_method(method):
+                    t0 = time.perf_counter()
+                    again = refine_by_region(feature, start, config)
+                    pair[method] = time.perf_counter() - t0
+                if not np.array_equal(again.mask, ls.mask):
+                    raise AssertionError("the two level-set methods disagree")  # they must not
             if rep == 0:
+                if start.any():
+                    breakdown(feature, start, config.levelset)  # loads every kernel
                 continue  # warm-up frame
-            for k, key in enumerate(times):
+            for k, key in enumerate(keys[:-2]):
                 times[key].append(t[k + 1] - t[k])
+            for method in levelset.METHODS:
+                times[f"levelset {method}"].append(pair[method])
             if count % PER_ITERATION_EVERY == 0 and start.any():
-                iteration_samples.append(per_iteration(feature, start, config.levelset))
+                sample = per_iteration(feature, start, config.levelset)
+                sample.update(breakdown(feature, start, config.levelset))
+                iteration_samples.append(sample)
             count += 1
     med = {k: statistics.median(v) for k, v in times.items()}
     med["improved chain"] = sum(med[k] for k in STAGES)
@@ -165,10 +246,10 @@ def main() -> int:
         f"  MOG2 (shadows) {1e3 * mog2:6.2f} ms = {1 / mog2:5.1f} view-frames/s; improved chain "
         f"at {mog2 / chain_s:.2f}x MOG2's rate"
     )
-    old = med["levelset spans"]
+    old, new = med["levelset spans"], med["levelset lists"]
     print(
-        f"  level set: row spans {1e3 * old:.2f} ms, pixel lists {1e3 * med['levelset']:.2f} ms "
-        f"per view-frame ({old / med['levelset']:.2f}x)"
+        f"  level set again, methods in alternating order: row spans {1e3 * old:.2f} ms, "
+        f"pixel lists {1e3 * new:.2f} ms per view-frame ({old / new:.2f}x)"
     )
     sk = per_it["morphological_chan_vese"]
     print(
@@ -177,6 +258,22 @@ def main() -> int:
         f"{1e6 * per_it['lists']:.0f} us, row spans {1e6 * per_it['spans']:.0f} us, "
         f"morphological_chan_vese {1e6 * sk:.0f} us; lists {sk / per_it['lists']:.1f}x and "
         f"spans {sk / per_it['spans']:.1f}x faster than morphological_chan_vese"
+    )
+    print(
+        f"  parts of refine on that region, ms (front {per_it['front pixels']:.0f} px after 10 "
+        "iterations):"
+    )
+    for method in levelset.METHODS:
+        parts = ", ".join(
+            f"{part} {1e3 * per_it[f'{method} {part}']:.2f}"
+            for part in ("setup", "iterations", "contours")
+        )
+        print(f"    {method}: {parts}")
+    kernels = [k for k in per_it if k.startswith("spans ") and k.split(" ", 1)[1] not in PARTS]
+    print(
+        "    one row-span iteration, us: "
+        + ", ".join(f"{k[6:]} {1e6 * per_it[k]:.0f}" for k in kernels)
+        + f"; sum {1e6 * sum(per_it[k] for k in kernels):.0f}"
     )
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -187,6 +284,9 @@ def main() -> int:
                 out.writerow([key, f"{1e3 * value:.3f}", f"{1 / value:.1f}", samples])
             for key in (*levelset.METHODS, "morphological_chan_vese"):
                 out.writerow([f"per iteration {key}", f"{1e3 * per_it[key]:.4f}", "", ""])
+            for key, value in per_it.items():
+                if key.startswith(levelset.METHODS):
+                    out.writerow([f"person region {key}", f"{1e3 * value:.4f}", "", ""])
         print(f"wrote {args.out}")
     return 0
 
