@@ -23,6 +23,7 @@ from humantrack.pipeline.stages import sequence_backgrounds
 from humantrack.render.studio import synthesize_clip
 from humantrack.silhouette import _levelset_kernels as _k
 from humantrack.silhouette import _levelset_sparse as _s
+from humantrack.silhouette import _levelset_sparse_state as _st
 from humantrack.silhouette.background import foreground
 from humantrack.silhouette.chain import level_set_feature
 from humantrack.silhouette.cleanup import cleanup
@@ -60,7 +61,7 @@ def roi_case(feature, initial, config):
 # --- small kernels ------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("fn", [_s.integer_valued, _s.integer_valued.py_func])
+@pytest.mark.parametrize("fn", [_st.integer_valued, _st.integer_valued.py_func])
 def test_integer_valued_matches_numpy(fn):
     rng = np.random.default_rng(3)
     grey = rng.integers(0, 256, (30, 40)).astype(np.float64)
@@ -72,7 +73,7 @@ def test_integer_valued_matches_numpy(fn):
     assert fn(np.zeros((0, 3)))
 
 
-@pytest.mark.parametrize("fn", [_s._window_tables, _s._window_tables.py_func])
+@pytest.mark.parametrize("fn", [_st._window_tables, _st._window_tables.py_func])
 def test_window_tables_equal_brute_force_window_sums(fn):
     rng = np.random.default_rng(5)
     h, w, rad = 17, 23, 4
@@ -108,13 +109,13 @@ def test_start_equals_the_redistance_of_the_mask_and_lists_its_pixels(use_py_fun
     rd = _k.Redistance(feat.shape, int(FAR))
     rd(np.where(inside, -0.5, 0.5), want)
     if use_py_func:
-        original = _s._start
-        _s._start = original.py_func
+        original = _st._start
+        _st._start = original.py_func
     try:
-        state = _s.SparseState(inside.copy(), feat, LONG.radius, LONG.band, active, FAR)
+        state = _st.SparseState(inside.copy(), feat, LONG.radius, LONG.band, active, FAR)
     finally:
         if use_py_func:
-            _s._start = original
+            _st._start = original
     np.testing.assert_array_equal(state.phi, want)
     np.testing.assert_array_equal(state.stepped, want)
     assert state.incremental
@@ -247,5 +248,5 @@ def test_lists_equal_spans_on_studio_frames(studio_frames):
         assert start.sum() > 500  # the person is there
         result = assert_same_refine(feature, start, config.levelset)
         assert result.iterations > 0
-        kinds.add((kind, _s.integer_valued(np.asarray(feature, dtype=np.float64))))
+        kinds.add((kind, _st.integer_valued(np.asarray(feature, dtype=np.float64))))
     assert kinds == {("grey", True), ("difference", False)}

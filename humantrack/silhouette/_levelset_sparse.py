@@ -3,7 +3,8 @@
 
 The row-span kernels visit every pixel between a row's first and last near pixel (the inside of
 a person's torso included) and rebuild both integral images of the region of interest every
-iteration. These kernels keep explicit lists instead, in the arrays of a :class:`SparseState`:
+iteration. These kernels keep explicit lists instead, in the arrays of a ``SparseState``
+(:mod:`~humantrack.silhouette._levelset_sparse_state`):
 
 * the *front* (pixels with a 4-neighbour on the other side), its closest points and normals;
 * the *near* pixels (front, and every pixel the spreading gave a distance below ``far``): every
@@ -26,8 +27,8 @@ pixel are kept in two tables and updated for each pixel of C (its ``(2 rad + 1)^
 instead of rebuilding the integral images: 10-30 pixels change side per iteration on the
 studio clips, against 31,000 pixels per integral image. Sums of integers below 2^53 are exact
 in any order, so for an integer-valued feature (the grey levels of an 8-bit frame) both give the
-same numbers, bit for bit; :func:`integer_valued` decides. Otherwise the integral images are
-rebuilt every iteration as before (``incremental`` False).
+same numbers, bit for bit; ``_levelset_sparse_state.integer_valued`` decides. Otherwise the
+integral images are rebuilt every iteration as before (``incremental`` False).
 
 Sums and maxima are order-independent (maxima exactly; the window sums as above), so visiting
 list order instead of row order changes no value: the masks and phi equal the row-span
@@ -38,7 +39,6 @@ from __future__ import annotations
 
 import math
 
-import cv2
 import numpy as np
 
 from humantrack._jit import kernel
@@ -53,55 +53,6 @@ from humantrack.silhouette._levelset_kernels import (
 N_FRONT, N_NEAR, N_BAND, STAMP = 0, 1, 2, 3
 #: Codes of ``SparseState.side``: a front pixel, and the other pixels inside and outside.
 FRONT, INSIDE, OUTSIDE = np.uint8(0), np.uint8(1), np.uint8(2)
-#: Largest magnitude below which float64 holds every integer (window sums stay exact).
-EXACT_INTEGER = 2.0**53
-
-
-@kernel
-def integer_valued(feature: np.ndarray) -> bool:
-    """Whether the window sums of ``feature`` (h, w) float64 are exact in float64 in any order.
-
-    True when every value is an integer and the sum of all magnitudes stays below 2^53 (then
-    every partial sum of any window is an exactly represented integer).
-    """
-    total = 0.0
-    for x in feature.ravel():
-        if x != math.floor(x):
-            return False
-        total += abs(x)
-    return total < EXACT_INTEGER
-
-
-@kernel
-def _window_tables(
-    count_in: np.ndarray,
-    sum_in: np.ndarray,
-    sum_all: np.ndarray,
-    rad: int,
-    active: np.ndarray,
-    win_count: np.ndarray,
-    win_sum: np.ndarray,
-    win_all: np.ndarray,
-    win_area: np.ndarray,
-) -> None:
-    """Window sums at the pixels of the active box (4,) ``r0, r1, c0, c1`` from integral
-    images (h + 1, w + 1) into (h, w) tables (the other pixels are not written).
-
-    The window of (r, c) is rows ``r - rad .. r + rad`` and columns ``c - rad .. c + rad``
-    clipped to the ROI; win_count, win_sum and win_all receive its :func:`_box` sums of
-    count_in, sum_in and sum_all, win_area its pixel count, as the band update computes them.
-    """
-    h, w = win_count.shape
-    for r in range(active[0], active[1]):
-        top = max(r - rad, 0)
-        bottom = min(r + rad + 1, h)
-        for c in range(active[2], active[3]):
-            left = max(c - rad, 0)
-            right = min(c + rad + 1, w)
-            win_count[r, c] = _box(count_in, top, bottom, left, right)
-            win_sum[r, c] = _box(sum_in, top, bottom, left, right)
-            win_all[r, c] = _box(sum_all, top, bottom, left, right)
-            win_area[r, c] = float((bottom - top) * (right - left))
 
 
 @kernel(inline="always")
@@ -131,36 +82,31 @@ def _front_point(stepped: np.ndarray, r: int, c: int, far: float, foot: np.ndarr
     h, w = stepped.shape
     rm = max(r - 1, 0)
     rp = min(r + 1, h - 1)
-    p = stepped[r, c]
-    inside = p <= 0.0
     cm = max(c - 1, 0)
     cp = min(c + 1, w - 1)
-    gx = 0.0
-    gy = 0.0
-    cross_x = False
-    cross_y = False
-    if (stepped[r, cm] <= 0.0) != inside:
-        gx = p - stepped[r, cm]
-        cross_x = True
-    if (stepped[r, cp] <= 0.0) != inside:
-        g = stepped[r, cp] - p
-        if not cross_x or abs(g) > abs(gx):
-            gx = g
-        cross_x = True
-    if (stepped[rm, c] <= 0.0) != inside:
-        gy = p - stepped[rm, c]
-        cross_y = True
-    if (stepped[rp, c] <= 0.0) != inside:
-        g = stepped[rp, c] - p
-        if not cross_y or abs(g) > abs(gy):
-            gy = g
-        cross_y = True
-    if not (cross_x or cross_y):
+    p = stepped[r, c]
+    inside = p <= 0.0
+    left = stepped[r, cm]
+    right = stepped[r, cp]
+    up = stepped[rm, c]
+    down = stepped[rp, c]
+    # The crossings and slopes of _interface, written as selects (no data-dependent jumps).
+    cross_l = (left <= 0.0) != inside
+    cross_r = (right <= 0.0) != inside
+    cross_u = (up <= 0.0) != inside
+    cross_d = (down <= 0.0) != inside
+    if not (cross_l | cross_r | cross_u | cross_d):
         return False, (-far if inside else far)
-    if not cross_x and cp > cm:
-        gx = (stepped[r, cp] - stepped[r, cm]) / (cp - cm)
-    if not cross_y and rp > rm:
-        gy = (stepped[rp, c] - stepped[rm, c]) / (rp - rm)
+    g_l = p - left
+    g_r = right - p
+    g_u = p - up
+    g_d = down - p
+    central_x = (right - left) / (cp - cm) if cp > cm else 0.0
+    central_y = (down - up) / (rp - rm) if rp > rm else 0.0
+    steeper_x = g_r if abs(g_r) > abs(g_l) else g_l
+    steeper_y = g_d if abs(g_d) > abs(g_u) else g_u
+    gx = (steeper_x if cross_r else g_l) if cross_l else (g_r if cross_r else central_x)
+    gy = (steeper_y if cross_d else g_u) if cross_u else (g_d if cross_d else central_y)
     g = math.sqrt(gx * gx + gy * gy)
     foot[k, 0] = r - p * gy / (g * g)
     foot[k, 1] = c - p * gx / (g * g)
@@ -287,85 +233,6 @@ def _redistance(
 
 
 @kernel
-def _start(
-    inside: np.ndarray,
-    feature: np.ndarray,
-    phi: np.ndarray,
-    stepped: np.ndarray,
-    sum_all: np.ndarray,
-    count_in: np.ndarray,
-    sum_in: np.ndarray,
-    win_count: np.ndarray,
-    win_sum: np.ndarray,
-    win_all: np.ndarray,
-    win_area: np.ndarray,
-    side: np.ndarray,
-    dist2: np.ndarray,
-    front: np.ndarray,
-    foot: np.ndarray,
-    near: np.ndarray,
-    band_px: np.ndarray,
-    lists: np.ndarray,
-    new_foot: np.ndarray,
-    counts: np.ndarray,
-    rad: int,
-    band: float,
-    active: np.ndarray,
-    far: float,
-    window: int,
-    incremental: bool,
-) -> None:
-    """The state of :func:`_sparse_iterate` for the mask ``inside`` (h, w) bool.
-
-    phi receives the re-initialisation of ``+-1/2`` (``Redistance(shape, far)(np.where(inside,
-    -0.5, 0.5), phi)``, the same values: the candidates are the mask's boundary pixels and
-    every other pixel starts at ``+-far``) and stepped a copy; side, the lists and counts follow
-    (arrays as :func:`_sparse_iterate`; mark is not read). With ``incremental`` the window-sum
-    tables are filled from the integral images (``_integrals`` then ``_box``).
-    """
-    h, w = inside.shape
-    for r in range(h):
-        for c in range(w):
-            stepped[r, c] = -0.5 if inside[r, c] else 0.5
-            phi[r, c] = -far if inside[r, c] else far
-            side[r, c] = INSIDE if inside[r, c] else OUTSIDE
-            dist2[r, c] = math.inf
-    cand = lists[1]
-    n_cand = 0
-    for r in range(h):
-        for c in range(w):
-            here = inside[r, c]
-            if (
-                (c > 0 and inside[r, c - 1] != here)
-                or (c + 1 < w and inside[r, c + 1] != here)
-                or (r > 0 and inside[r - 1, c] != here)
-                or (r + 1 < h and inside[r + 1, c] != here)
-            ):
-                cand[n_cand, 0] = r
-                cand[n_cand, 1] = c
-                n_cand += 1
-    n_front, n_near = _redistance(
-        stepped, phi, side, dist2, cand, n_cand, near, 0, front, foot, new_foot, lists[2], far,
-        window,
-    )  # fmt: skip
-    for k in range(n_near):
-        near[k, 0] = lists[2][k, 0]
-        near[k, 1] = lists[2][k, 1]
-    for r in range(h):
-        for c in range(w):
-            stepped[r, c] = phi[r, c]
-    counts[N_FRONT] = n_front
-    counts[N_NEAR] = n_near
-    counts[N_BAND] = _band_list(phi, near, n_near, band, active, band_px)
-    counts[STAMP] = 0
-    if incremental:
-        _integrals(inside, feature, count_in, sum_in)
-        _window_tables(
-            count_in, sum_in, sum_all, rad, active, win_count, win_sum, win_all, win_area
-        )
-
-
-@kernel
 def _sparse_iterate(
     phi: np.ndarray,
     stepped: np.ndarray,
@@ -408,13 +275,12 @@ def _sparse_iterate(
     scratch for the integral images (``incremental`` False); win_count, win_sum, win_all,
     win_area (h, w) the window sums of ``H(-phi)``, ``I H(-phi)`` (both updated in place) and
     ``I`` and the window areas, valid on the active box (``incremental`` True, else unread;
-    :func:`_window_tables`); side
-    (h, w) uint8 :data:`FRONT`, :data:`INSIDE` or :data:`OUTSIDE`; mark (h, w) int32 visit
-    stamps (compared with counts[STAMP]); dist2 (h, w) float64 scratch, inf on entry and exit;
-    front, near, band_px (n, 2) int32 and foot (n, 4) the lists of the current phi, their
-    lengths in counts (4,) int64 (:data:`N_FRONT`, :data:`N_NEAR`, :data:`N_BAND`); lists
-    (3, n, 2) int32, new_foot (n, 4) and values (2, n) scratch; n = h w. The settings as
-    ``_iterate``'s. Returns (iterations run, still).
+    ``_window_tables``); side (h, w) uint8 :data:`FRONT`, :data:`INSIDE` or :data:`OUTSIDE`;
+    mark (h, w) int32 visit stamps (compared with counts[STAMP]); dist2 (h, w) float64
+    scratch, inf on entry and exit; front, near, band_px (n, 2) int32 and foot (n, 4) the
+    lists of the current phi, their lengths in counts (4,) int64 (:data:`N_FRONT`,
+    :data:`N_NEAR`, :data:`N_BAND`); lists (4, n, 2) int32, new_foot (n, 4) and values (2, n)
+    scratch; n = h w. The settings as ``_iterate``'s. Returns (iterations run, still).
     """
     h, w = phi.shape
     r0, r1, c0, c1 = active[0], active[1], active[2], active[3]
@@ -543,76 +409,3 @@ def _sparse_iterate(
         if still >= patience:
             break
     return done, still
-
-
-class SparseState:
-    """The arrays of :func:`_sparse_iterate` for the ROI mask ``inside`` (updated in place).
-
-    Parameters
-    ----------
-    inside : (h, w) bool ndarray
-        Initial mask; the iterations update it in place.
-    feature : (h, w) float64 ndarray
-    radius, band, active, far
-        As :func:`~humantrack.silhouette._levelset_kernels._iterate`.
-    incremental : bool, optional
-        Keep window-sum tables (exact for an integer-valued feature, see the module notes);
-        default: :func:`integer_valued`.
-
-    Attributes
-    ----------
-    phi : (h, w) float64 ndarray
-        The re-initialised signed distance of the initial mask (see :func:`_start`), then of
-        the current contour.
-    """
-
-    def __init__(
-        self,
-        inside: np.ndarray,
-        feature: np.ndarray,
-        radius: int,
-        band: float,
-        active: np.ndarray,
-        far: float,
-        incremental: bool | None = None,
-    ) -> None:
-        h, w = inside.shape
-        n = h * w
-        self.window = max(int(far) - 1, 1)
-        self.incremental = integer_valued(feature) if incremental is None else bool(incremental)
-        self.phi = np.empty((h, w))
-        self.stepped = np.empty((h, w))
-        self.sum_all = cv2.integral(feature, sdepth=cv2.CV_64F)
-        self.sum_in = np.empty((h + 1, w + 1))
-        self.count_in = np.empty((h + 1, w + 1))
-        table = (h, w) if self.incremental else (1, 1)
-        self.win_count = np.empty(table)
-        self.win_sum = np.empty(table)
-        self.win_all = np.empty(table)
-        self.win_area = np.empty(table)
-        self.side = np.empty((h, w), dtype=np.uint8)
-        self.mark = np.zeros((h, w), dtype=np.int32)
-        self.dist2 = np.empty((h, w))
-        self.front = np.empty((n, 2), dtype=np.int32)
-        self.foot = np.empty((n, 4))
-        self.near = np.empty((n, 2), dtype=np.int32)
-        self.band_px = np.empty((n, 2), dtype=np.int32)
-        self.lists = np.empty((3, n, 2), dtype=np.int32)
-        self.new_foot = np.empty((n, 4))
-        self.values = np.empty((2, n))
-        self.counts = np.zeros(4, dtype=np.int64)
-        _start(
-            inside, feature, self.phi, self.stepped, self.sum_all, self.count_in, self.sum_in,
-            self.win_count, self.win_sum, self.win_all, self.win_area, self.side, self.dist2,
-            self.front, self.foot, self.near, self.band_px, self.lists, self.new_foot,
-            self.counts, int(radius), float(band), active, float(far), self.window,
-            self.incremental,
-        )  # fmt: skip
-
-    def arrays(self) -> tuple:
-        """The arrays of :func:`_sparse_iterate` after phi, stepped, inside and feature."""
-        return (
-            self.sum_all, self.sum_in, self.count_in, self.win_count, self.win_sum,
-            self.win_all, self.win_area, self.side, self.mark, self.dist2, self.front,
-            self.foot, self.near, self.band_px, self.lists, self.new_foot, self.values, self.counts,
-        )  # fmt: skip

@@ -51,12 +51,24 @@ Differences from ``localized_seg.m``
 * Only the region of interest (the initial mask's bounding box grown by ``margin``) may change,
   and the level set stops after :data:`PATIENCE` iterations without any pixel changing side.
 
-Local sums come from integral images of ``I H(-phi)``, ``H(-phi)`` and ``I`` (the first two
-rebuilt every iteration by a kernel in ``cv2.integral``'s summation order). All iterations run
-in one call of the Numba kernel ``_iterate`` (one per iteration when a callback listens), which
-visits only the narrow band: the pixels within a few rows and columns of the front, where phi
-is not truncated (see :mod:`~humantrack.silhouette._levelset_kernels` for why that gives the
-same result as visiting the whole region of interest, bit for bit; tested).
+Two implementations give the same masks, phi and iteration counts, bit for bit (tested), chosen
+by ``refine(..., method=)``:
+
+* ``"lists"`` (the default; :mod:`~humantrack.silhouette._levelset_sparse`) keeps the front,
+  the near pixels and the band as pixel lists and works on them alone: the step on the band, the
+  front test on the pixels that can be on the new front (the old front and the pixels that
+  changed side, with their 4-neighbours), the spreading from the new front. For an integer
+  feature (the grey levels of an 8-bit frame) the window sums of ``H(-phi)`` and ``I H(-phi)``
+  are kept up to date for the 10-30 pixels that change side per iteration, exact in any order;
+  otherwise the integral images are rebuilt every iteration.
+* ``"spans"`` (the earlier kernels, the reference) builds integral images of ``I H(-phi)``,
+  ``H(-phi)`` and ``I`` (the first two rebuilt every iteration by a kernel in
+  ``cv2.integral``'s summation order) and visits, per row, every column between the first and
+  last pixel within a few pixels of the front (see :mod:`~humantrack.silhouette._levelset_kernels`
+  for why that gives the same result as visiting the whole region of interest, bit for bit).
+
+Either runs all iterations in one call of its Numba kernel (one per iteration when a callback
+listens).
 
 Why the region of interest is exact, not an approximation: only band pixels move, only inside
 the initial mask's box grown by ``margin`` (the ``active`` box), and the front moves at most
@@ -93,6 +105,7 @@ from humantrack.errors import InputError
 from humantrack.settings import check as check_settings
 from humantrack.silhouette import _levelset_kernels as _k
 from humantrack.silhouette import _levelset_sparse as _sparse
+from humantrack.silhouette import _levelset_sparse_state as _sparse_state
 from humantrack.silhouette.config import ENERGIES, LevelSetConfig
 
 __all__ = ["ENERGIES", "METHODS", "PATIENCE", "LevelSetResult", "reach", "refine"]
@@ -298,8 +311,8 @@ def _sparse_arguments(
 ) -> tuple:
     """The arguments of ``_sparse._sparse_iterate`` before its iteration count (see
     :func:`_kernel_arguments`): phi, stepped, inside, the feature, the state's arrays
-    (:class:`~humantrack.silhouette._levelset_sparse.SparseState`) and the settings."""
-    state = _sparse.SparseState(inside, feat, config.radius, config.band, active, far)
+    (:class:`~humantrack.silhouette._levelset_sparse_state.SparseState`) and the settings."""
+    state = _sparse_state.SparseState(inside, feat, config.radius, config.band, active, far)
     settings = (
         int(config.radius),
         float(config.band),
