@@ -279,7 +279,7 @@ def _sparse_iterate(
     mark (h, w) int32 visit stamps (compared with counts[STAMP]); dist2 (h, w) float64
     scratch, inf on entry and exit; front, near, band_px (n, 2) int32 and foot (n, 4) the
     lists of the current phi, their lengths in counts (4,) int64 (:data:`N_FRONT`,
-    :data:`N_NEAR`, :data:`N_BAND`); lists (4, n, 2) int32, new_foot (n, 4) and values (2, n)
+    :data:`N_NEAR`, :data:`N_BAND`); lists (3, n, 2) int32, new_foot (n, 4) and values (2, n)
     scratch; n = h w. The settings as ``_iterate``'s. Returns (iterations run, still).
     """
     h, w = phi.shape
