@@ -137,10 +137,10 @@ def _spread_square(phi, side, dist2, foot, k, rq, cq, r_lo, r_hi, c_lo, c_hi) ->
 
 
 @kernel(inline="always")
-def _take_roots(phi, dist2, far, near, n, r_lo, r_hi, c_lo, c_hi) -> int:
+def _take_roots(phi, stepped, dist2, far, near, n, r_lo, r_hi, c_lo, c_hi) -> int:
     """Over rows ``r_lo:r_hi`` and columns ``c_lo:c_hi``: where ``dist2`` is finite, reset it
-    to inf and, when its root d is below far, set phi to ``+-d`` (phi's sign kept) and append
-    the pixel to near (m, 2) after its first n rows. Returns the new count."""
+    to inf and, when its root d is below far, set phi and stepped to ``+-d`` (phi's sign kept)
+    and append the pixel to near (m, 2) after its first n rows. Returns the new count."""
     for r in range(r_lo, r_hi):
         for c in range(c_lo, c_hi):
             d2 = dist2[r, c]
@@ -148,7 +148,9 @@ def _take_roots(phi, dist2, far, near, n, r_lo, r_hi, c_lo, c_hi) -> int:
                 dist2[r, c] = math.inf
                 d = math.sqrt(d2)
                 if d < far:
-                    phi[r, c] = -d if phi[r, c] <= 0.0 else d
+                    v = -d if phi[r, c] <= 0.0 else d
+                    phi[r, c] = v
+                    stepped[r, c] = v
                     near[n, 0] = r
                     near[n, 1] = c
                     n += 1
@@ -169,39 +171,49 @@ def _redistance(
     foot,
     new_foot,
     new_near,
+    front_value,
     far,
     window,
 ) -> tuple[int, int]:
-    """The re-initialisation of ``Redistance`` (``_interface`` then ``_spread``) into phi.
+    """The re-initialisation of ``Redistance`` (``_interface`` then ``_spread``) of stepped,
+    into phi and stepped both.
 
-    The old near pixels ``near[:n_near]`` are reset to ``+-far`` (stepped's sign); the
-    candidates ``cand[:n_cand]`` (every pixel that can be on the front of stepped) get the
+    The candidates ``cand[:n_cand]`` (every pixel that can be on the front of stepped) get the
     front test and distance of ``_interface``; the front's pixels, closest points and normals
     go to ``front`` and ``foot`` (side := FRONT; the other candidates' side must already be
-    stepped's); the spreading of ``_spread`` gives the other pixels their distance. Writes the
-    front then the pixels the spreading reached into new_near. Returns (front count, new near
-    count).
+    stepped's; front_value (n,) is scratch); the old near pixels ``near[:n_near]`` are reset
+    to ``+-far`` (stepped's sign); the spreading of ``_spread`` gives the other pixels their
+    distance. Pixels outside the old near ones, the front and the spreading's reach are not
+    written (they must hold ``+-far`` in both). Writes the front then the pixels the spreading
+    reached into new_near. Returns (front count, new near count).
     """
     h, w = phi.shape
-    for k in range(n_near):
-        r = near[k, 0]
-        c = near[k, 1]
-        phi[r, c] = -far if stepped[r, c] <= 0.0 else far
     m = 0
     for k in range(n_cand):
         r = cand[k, 0]
         c = cand[k, 1]
         on, value = _front_point(stepped, r, c, far, new_foot, m)
-        phi[r, c] = value
         if on:
             side[r, c] = FRONT
             front[m, 0] = r
             front[m, 1] = c
+            front_value[m] = value
             m += 1
     n_front = m
+    # Only now (the front tests read stepped): the old near pixels to +-far, then the front.
+    for k in range(n_near):
+        r = near[k, 0]
+        c = near[k, 1]
+        v = -far if stepped[r, c] <= 0.0 else far
+        phi[r, c] = v
+        stepped[r, c] = v
     for k in range(n_front):
-        new_near[k, 0] = front[k, 0]
-        new_near[k, 1] = front[k, 1]
+        r = front[k, 0]
+        c = front[k, 1]
+        phi[r, c] = front_value[k]
+        stepped[r, c] = front_value[k]
+        new_near[k, 0] = r
+        new_near[k, 1] = c
         for j in range(4):
             foot[k, j] = new_foot[k, j]
     # Spread from the new front (as _spread): the least squared distance first, its root
@@ -223,10 +235,12 @@ def _redistance(
         rq = front[k, 0]
         cq = front[k, 1]
         if window == 2 and rq >= 2 and rq + 2 < h and cq >= 2 and cq + 2 < w:
-            n_new = _take_roots(phi, dist2, far, new_near, n_new, rq - 2, rq + 3, cq - 2, cq + 3)
+            n_new = _take_roots(
+                phi, stepped, dist2, far, new_near, n_new, rq - 2, rq + 3, cq - 2, cq + 3
+            )
         else:
             n_new = _take_roots(
-                phi, dist2, far, new_near, n_new, max(rq - window, 0),
+                phi, stepped, dist2, far, new_near, n_new, max(rq - window, 0),
                 min(rq + window + 1, h), max(cq - window, 0), min(cq + window + 1, w),
             )  # fmt: skip
     return n_front, n_new
@@ -368,7 +382,7 @@ def _sparse_iterate(
         new_near = lists[2]
         n_front, n_new = _redistance(
             stepped, phi, side, dist2, cand, n_cand, near, n_near, front, foot, new_foot,
-            new_near, far, window,
+            new_near, values[0], far, window,
         )  # fmt: skip
         # Sides flip on C only; window sums follow.
         for k in range(n_changed):
@@ -383,17 +397,12 @@ def _sparse_iterate(
                     for cc in range(max(c - rad, c0), min(c + rad + 1, c1)):
                         win_count[rr, cc] += sgn
                         win_sum[rr, cc] += x
-        # stepped = phi again (it differs on the old and new near pixels only).
-        for k in range(n_near):
-            r = near[k, 0]
-            c = near[k, 1]
-            stepped[r, c] = phi[r, c]
+        # The new near pixels and band (as _band_list); stepped = phi again.
         n_band = 0
         for k in range(n_new):
             r = new_near[k, 0]
             c = new_near[k, 1]
             p = phi[r, c]
-            stepped[r, c] = p
             near[k, 0] = r
             near[k, 1] = c
             # The new band (as _band_list).

@@ -98,6 +98,7 @@ def _start(
     band_px: np.ndarray,
     lists: np.ndarray,
     new_foot: np.ndarray,
+    values: np.ndarray,
     counts: np.ndarray,
     rad: int,
     band: float,
@@ -136,8 +137,8 @@ def _start(
                 cand[n_cand, 1] = c
                 n_cand += 1
     n_front, n_near = _redistance(
-        stepped, phi, side, dist2, cand, n_cand, near, 0, front, foot, new_foot, lists[2], far,
-        window,
+        stepped, phi, side, dist2, cand, n_cand, near, 0, front, foot, new_foot, lists[2],
+        values[0], far, window,
     )  # fmt: skip
     for k in range(n_near):
         near[k, 0] = lists[2][k, 0]
@@ -216,7 +217,7 @@ class SparseState:
             inside, feature, self.phi, self.stepped, self.sum_all, self.count_in, self.sum_in,
             self.win_count, self.win_sum, self.win_all, self.win_area, self.side, self.dist2,
             self.front, self.foot, self.near, self.band_px, self.lists, self.new_foot,
-            self.counts, int(radius), float(band), active, float(far), self.window,
+            self.values, self.counts, int(radius), float(band), active, float(far), self.window,
             self.incremental,
         )  # fmt: skip
 
