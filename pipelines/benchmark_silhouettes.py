@@ -88,18 +88,18 @@ def person_crop(
 
 
 def per_iteration(feature: np.ndarray, start: np.ndarray, lc: LevelSetConfig) -> dict[str, float]:
-    """Seconds per iteration of a whole refine call (both methods, the faster of two runs) and
+    """Seconds per iteration of a whole refine call (both methods, the fastest of three runs) and
     of ``morphological_chan_vese`` (one run) on the person's region of one view-frame
     (:func:`person_crop`), and that region's pixel count."""
     crop, initial = person_crop(feature, start, lc)
     out = {"pixels": float(crop.size)}
-    for method in levelset.METHODS:
-        best = math.inf
-        for _ in range(2):  # the faster of two runs: the first may find cold caches
+    best = dict.fromkeys(levelset.METHODS, math.inf)
+    for order in (1, -1, 1):  # the fastest of three runs each, in alternating order
+        for method in levelset.METHODS[::order]:
             t = time.perf_counter()
             res = levelset.refine(crop, initial, lc, method=method)
-            best = min(best, (time.perf_counter() - t) / max(res.iterations, 1))
-        out[method] = best
+            best[method] = min(best[method], (time.perf_counter() - t) / max(res.iterations, 1))
+    out.update(best)
     n = lc.iterations
     t = time.perf_counter()
     morphological_chan_vese(crop, n, init_level_set=initial, smoothing=1)
