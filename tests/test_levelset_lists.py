@@ -195,6 +195,15 @@ def test_refine_with_lists_equals_refine_with_spans(energy, start, integer):
     assert_same_refine(feature, initial, replace(LONG, energy=energy, margin=5))
 
 
+@pytest.mark.parametrize("band", [1.0, 2.0, 3.5])
+def test_lists_equal_spans_for_other_bands(band):
+    """Other band widths: other truncations and spreading windows (the general loops)."""
+    image, truth = ellipse_scene()
+    initial = ndi.binary_erosion(truth, iterations=3)
+    assert_same_refine(np.round(255 * image), initial, replace(LONG, band=band, margin=5))
+    assert_same_refine(image, initial, replace(LONG, band=band, margin=5))
+
+
 def test_callback_sees_the_same_masks_with_both_methods():
     image, truth = ellipse_scene()
     initial = np.roll(truth, (3, -3), axis=(0, 1))
