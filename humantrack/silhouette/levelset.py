@@ -51,12 +51,24 @@ Differences from ``localized_seg.m``
 * Only the region of interest (the initial mask's bounding box grown by ``margin``) may change,
   and the level set stops after :data:`PATIENCE` iterations without any pixel changing side.
 
-Local sums come from integral images of ``I H(-phi)``, ``H(-phi)`` and ``I`` (the first two
-rebuilt every iteration by a kernel in ``cv2.integral``'s summation order). All iterations run
-in one call of the Numba kernel ``_iterate`` (one per iteration when a callback listens), which
-visits only the narrow band: the pixels within a few rows and columns of the front, where phi
-is not truncated (see :mod:`~humantrack.silhouette._levelset_kernels` for why that gives the
-same result as visiting the whole region of interest, bit for bit; tested).
+Two implementations give the same masks, phi and iteration counts, bit for bit (tested), chosen
+by ``refine(..., method=)``:
+
+* ``"lists"`` (the default; :mod:`~humantrack.silhouette._levelset_sparse`) keeps the front,
+  the near pixels and the band as pixel lists and works on them alone: the step on the band, the
+  front test on the pixels that can be on the new front (the old front and the pixels that
+  changed side, with their 4-neighbours), the spreading from the new front. For an integer
+  feature (the grey levels of an 8-bit frame) the window sums of ``H(-phi)`` and ``I H(-phi)``
+  are kept up to date for the 10-30 pixels that change side per iteration, exact in any order;
+  otherwise the integral images are rebuilt every iteration.
+* ``"spans"`` (the earlier kernels, the reference) builds integral images of ``I H(-phi)``,
+  ``H(-phi)`` and ``I`` (the first two rebuilt every iteration by a kernel in
+  ``cv2.integral``'s summation order) and visits, per row, every column between the first and
+  last pixel within a few pixels of the front (see :mod:`~humantrack.silhouette._levelset_kernels`
+  for why that gives the same result as visiting the whole region of interest, bit for bit).
+
+Either runs all iterations in one call of its Numba kernel (one per iteration when a callback
+listens).
 
 Why the region of interest is exact, not an approximation: only band pixels move, only inside
 the initial mask's box grown by ``margin`` (the ``active`` box), and the front moves at most
@@ -80,6 +92,8 @@ References
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -90,9 +104,16 @@ import numpy as np
 from humantrack.errors import InputError
 from humantrack.settings import check as check_settings
 from humantrack.silhouette import _levelset_kernels as _k
+from humantrack.silhouette import _levelset_sparse as _sparse
+from humantrack.silhouette import _levelset_sparse_state as _sparse_state
 from humantrack.silhouette.config import ENERGIES, LevelSetConfig
 
-__all__ = ["ENERGIES", "PATIENCE", "LevelSetResult", "reach", "refine"]
+__all__ = ["ENERGIES", "METHODS", "PATIENCE", "LevelSetResult", "reach", "refine"]
+
+#: Implementations of :func:`refine`, equal bit for bit: ``"lists"`` (pixel lists, window sums
+#: kept up to date; :mod:`~humantrack.silhouette._levelset_sparse`) and ``"spans"`` (row spans,
+#: integral images rebuilt every iteration; the reference).
+METHODS = ("lists", "spans")
 
 #: Consecutive iterations without a pixel changing side after which :func:`refine` stops. A front
 #: pixel is within one pixel of the zero crossing and moves at most 0.45 px per iteration, so a
@@ -127,6 +148,22 @@ class LevelSetResult:
     phi: np.ndarray
     iterations: int
     contours: list[np.ndarray] = field(default_factory=list)
+
+
+@functools.lru_cache(maxsize=32)
+def _checked(config: LevelSetConfig, types: tuple[type, ...]) -> None:
+    """check_settings, remembered per (config, field types): the chain refines several regions
+    per view-frame with one config, and each check costs about 60 us."""
+    check_settings(config, prefix="levelset")
+
+
+def _check_config(config: LevelSetConfig) -> None:
+    """Check the settings (raises ConfigError), once per distinct config and field types."""
+    try:
+        types = tuple(type(getattr(config, f.name)) for f in dataclasses.fields(config))
+        _checked(config, types)
+    except TypeError:  # not a dataclass or not hashable: check without remembering
+        check_settings(config, prefix="levelset")
 
 
 def reach(band: float) -> int:
@@ -196,23 +233,32 @@ def _contours(phi: np.ndarray, inside: np.ndarray, row0: int, col0: int) -> list
     """
     h, w = phi.shape
     traced, _ = cv2.findContours(inside.view(np.uint8), cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
+    if not traced:
+        return []
+    # All traced points in one pass, split per line afterwards.
+    points = np.concatenate(traced)[:, 0, :]
+    x = points[:, 0].astype(np.intp)
+    y = points[:, 1].astype(np.intp)
+    xm, xp = np.maximum(x - 1, 0), np.minimum(x + 1, w - 1)
+    ym, yp = np.maximum(y - 1, 0), np.minimum(y + 1, h - 1)
+    gx = (phi[y, xp] - phi[y, xm]) / np.maximum(xp - xm, 1)
+    gy = (phi[yp, x] - phi[ym, x]) / np.maximum(yp - ym, 1)
+    g2 = gx * gx + gy * gy
+    step = np.where(g2 > 1e-12, -phi[y, x] / np.maximum(g2, 1e-12), 0.0)
+    dx, dy = step * gx, step * gy
+    norm = np.maximum(np.hypot(dx, dy), 1.0)
+    moved = np.empty((x.size, 2))
+    moved[:, 0] = x + dx / norm + col0
+    moved[:, 1] = y + dy / norm + row0
     out = []
+    start = 0
     for line in traced:
-        x = line[:, 0, 0].astype(np.intp)
-        y = line[:, 0, 1].astype(np.intp)
-        xm, xp = np.maximum(x - 1, 0), np.minimum(x + 1, w - 1)
-        ym, yp = np.maximum(y - 1, 0), np.minimum(y + 1, h - 1)
-        gx = (phi[y, xp] - phi[y, xm]) / np.maximum(xp - xm, 1)
-        gy = (phi[yp, x] - phi[ym, x]) / np.maximum(yp - ym, 1)
-        g2 = gx * gx + gy * gy
-        step = np.where(g2 > 1e-12, -phi[y, x] / np.maximum(g2, 1e-12), 0.0)
-        dx, dy = step * gx, step * gy
-        norm = np.maximum(np.hypot(dx, dy), 1.0)
-        xy = np.empty((x.size + 1, 2))
-        xy[:-1, 0] = x + dx / norm + col0
-        xy[:-1, 1] = y + dy / norm + row0
+        n = len(line)
+        xy = np.empty((n + 1, 2))
+        xy[:-1] = moved[start : start + n]
         xy[-1] = xy[0]
         out.append(xy)
+        start += n
     return out
 
 
@@ -260,21 +306,42 @@ def _kernel_arguments(
     return (phi, inside, lo, hi, feat, *scratch, *settings)
 
 
+def _sparse_arguments(
+    feat: np.ndarray, inside: np.ndarray, config: LevelSetConfig, active: np.ndarray, far: float
+) -> tuple:
+    """The arguments of ``_sparse._sparse_iterate`` before its iteration count (see
+    :func:`_kernel_arguments`): phi, stepped, inside, the feature, the state's arrays
+    (:class:`~humantrack.silhouette._levelset_sparse_state.SparseState`) and the settings."""
+    state = _sparse_state.SparseState(inside, feat, config.radius, config.band, active, far)
+    settings = (
+        int(config.radius),
+        float(config.band),
+        float(config.alpha),
+        config.energy == "chan_vese",
+        active,
+        float(far),
+        state.window,
+        state.incremental,
+    )
+    return (state.phi, state.stepped, inside, feat, *state.arrays(), *settings)
+
+
 def _iterate_reporting(
+    step: Callable[..., tuple[int, int]],
     args: tuple,
+    inside: np.ndarray,
     initial: np.ndarray,
     row0: int,
     col0: int,
     iterations: int,
     callback: Callable[[int, np.ndarray], None],
 ) -> int:
-    """Run the kernel one iteration per call, calling ``callback(i, mask)`` after each with the
-    full (H, W) mask (``initial`` with the ROI's mask at (row0, col0)); stops after
-    :data:`PATIENCE` iterations without change. Returns the iterations run."""
-    inside = args[1]
+    """Run the kernel ``step`` one iteration per call, calling ``callback(i, mask)`` after each
+    with the full (H, W) mask (``initial`` with the ROI's mask ``inside`` at (row0, col0));
+    stops after :data:`PATIENCE` iterations without change. Returns the iterations run."""
     done = still = 0
     for it in range(1, iterations + 1):
-        _, still = _k._iterate(*args, 1, PATIENCE, still)
+        _, still = step(*args, 1, PATIENCE, still)
         done = it
         callback(it, _paste(initial, inside, row0, col0))
         if still >= PATIENCE:
@@ -294,6 +361,7 @@ def refine(
     initial: np.ndarray,
     config: LevelSetConfig | None = None,
     callback: Callable[[int, np.ndarray], None] | None = None,
+    method: str = "lists",
 ) -> LevelSetResult:
     """Refine a silhouette with the localized region-based active contour.
 
@@ -318,6 +386,9 @@ def refine(
     callback : callable, optional
         Called after every iteration as ``callback(i, mask)`` with ``i`` = 1, 2, ... and the
         current (H, W) bool mask (a fresh array the callee may keep).
+    method : {"lists", "spans"}
+        Implementation (:data:`METHODS`); both give the same result bit for bit. ``"spans"``,
+        the earlier row-span kernels, is kept as the reference.
 
     Returns
     -------
@@ -347,7 +418,9 @@ def refine(
     a 4 px error needs about 30.
     """
     config = LevelSetConfig() if config is None else config
-    check_settings(config, prefix="levelset")
+    _check_config(config)
+    if method not in METHODS:
+        raise InputError(f"expected one of {METHODS}, got {method!r}", field="method")
     feature, initial = _check_inputs(feature, initial)
     far = reach(config.band)
     h, w = initial.shape
@@ -365,12 +438,15 @@ def refine(
             field="feature",
         )
     inside = np.array(initial[r0:r1, c0:c1], dtype=np.bool_, order="C")
-    args = _kernel_arguments(feat, inside, config, active, far)
+    if method == "lists":
+        step, args = _sparse._sparse_iterate, _sparse_arguments(feat, inside, config, active, far)
+    else:
+        step, args = _k._iterate, _kernel_arguments(feat, inside, config, active, far)
     phi = args[0]
     if callback is None:
-        done, _ = _k._iterate(*args, config.iterations, PATIENCE, 0)
+        done, _ = step(*args, config.iterations, PATIENCE, 0)
     else:
-        done = _iterate_reporting(args, initial, r0, c0, config.iterations, callback)
+        done = _iterate_reporting(step, args, inside, initial, r0, c0, config.iterations, callback)
 
     mask = _paste(initial, inside, r0, c0)
     phi_full = np.full((h, w), far, dtype=np.float32)
