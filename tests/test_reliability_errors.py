@@ -67,3 +67,70 @@ def test_convert_onto_a_file_leaves_nothing_behind(seq, tmp_path, capsys):
     assert "is a file" in line
     assert target.read_text() == "a file\n"
     assert not (tmp_path / "file.partial").exists()
+
+
+def test_a_full_disk_under_the_recording_names_the_file_and_the_reason(tmp_path, monkeypatch):
+    """Rerun reports a full disk only as 'File-writer thread shut down prematurely': the sink
+    turns it into ENOSPC naming the recording when the disk has no room, else EIO."""
+    import errno
+    import shutil
+    from collections import namedtuple
+
+    from humantrack.record import rerun_sink
+
+    class Stopped:
+        def flush(self):
+            raise RuntimeError("File-writer thread shut down prematurely")
+
+    usage = namedtuple("usage", "total used free")
+    path = tmp_path / "track.rrd"
+    monkeypatch.setattr(shutil, "disk_usage", lambda _: usage(10, 10, 0))
+    with pytest.raises(OSError) as full:
+        rerun_sink._flush(Stopped(), path)
+    assert full.value.errno == errno.ENOSPC and full.value.filename == str(path)
+    assert "no space left on device" in str(full.value)
+    monkeypatch.setattr(shutil, "disk_usage", lambda _: usage(10, 0, 10 << 30))
+    with pytest.raises(OSError) as other:
+        rerun_sink._flush(Stopped(), path)
+    assert other.value.errno == errno.EIO and "File-writer thread" in str(other.value)
+
+
+@pytest.fixture()
+def read_only_folder(tmp_path):
+    """A folder on a read-only bind mount, which refuses writes even to root (permissions do
+    not); skipped where mounting is not allowed."""
+    import subprocess
+
+    source, target = tmp_path / "source", tmp_path / "read-only"
+    source.mkdir()
+    target.mkdir()
+    steps = (
+        ["mount", "--bind", str(source), str(target)],
+        ["mount", "-o", "remount,ro,bind", str(target)],
+    )
+    for step in steps:
+        if subprocess.run(step, capture_output=True).returncode != 0:
+            subprocess.run(["umount", str(target)], capture_output=True)
+            pytest.skip("cannot make a read-only bind mount here")
+    yield target
+    subprocess.run(["umount", str(target)], capture_output=True)
+
+
+def test_a_read_only_output_folder_gets_one_line(read_only_folder, capsys):
+    """config --out and track --out into a read-only folder: exit status 1 and one line naming
+    the path and the reason, no traceback."""
+    from track_helpers import small_sequence
+
+    from humantrack.cli import main
+
+    assert main(["config", "--out", str(read_only_folder / "c.toml")]) == 1
+    err = capsys.readouterr().err
+    assert "humantrack config: error:" in err and "Read-only file system" in err
+    assert "Traceback" not in err
+    args = ["track", str(small_sequence()), "--out", str(read_only_folder / "run"), "--frames",
+            "1", "--set", "tracker.apf.particles=10", "--set", "tracker.apf.layers=1",
+            "--no-record"]  # fmt: skip
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert f"{read_only_folder / 'run'}: Read-only file system" in err
+    assert "Traceback" not in err

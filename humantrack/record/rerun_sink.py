@@ -44,7 +44,9 @@ Packet entries it records (when present in ``packet.data``)
 
 from __future__ import annotations
 
+import errno
 import os
+import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -437,7 +439,7 @@ class RerunSink:
     def _next_part(self, frame: int) -> rr.RecordingStream:
         """End the current file and continue the recording in ``<stem>.part<frame>.rrd``."""
         assert self.rec is not None
-        self.rec.flush()
+        _flush(self.rec, self.path)
         self.rec.disconnect()
         path = self.path.with_name(f"{self.path.stem}.part{frame:06d}{self.path.suffix}")
         self.rec = self._start_stream(path)
@@ -445,16 +447,43 @@ class RerunSink:
 
     def close(self) -> None:
         """Flush; end the recording unless :attr:`keep_open` (then, with ``compact``, rewrite
-        the file with fewer, larger chunks: about half the size)."""
+        the file with fewer, larger chunks: about half the size).
+
+        Raises
+        ------
+        OSError
+            When the recording could not be written: ``ENOSPC`` naming the file when its disk
+            is full (Rerun itself only says that its file-writer thread stopped), else ``EIO``.
+        """
         if self.rec is None:
             return
-        self.rec.flush()
+        _flush(self.rec, self.path)
         if self.keep_open:
             return
         rec, self.rec = self.rec, None
         rec.disconnect()
         if self.compact:
             compact_recording(self.path, default_blueprint(self.cameras, self.series))
+
+
+#: Below this many free bytes, a stopped file writer is taken to mean a full disk.
+_FULL_DISK_BYTES = 1 << 20
+
+
+def _flush(rec: rr.RecordingStream, path: Path) -> None:
+    """``rec.flush()``, with Rerun's error turned into an ``OSError`` that names the file and,
+    when the disk is full, says so."""
+    try:
+        rec.flush()
+    except RuntimeError as exc:
+        try:
+            free = shutil.disk_usage(path.parent).free
+        except OSError:
+            free = None
+        if free is not None and free < _FULL_DISK_BYTES:
+            why = f"no space left on device ({free} bytes free); the recording stopped"
+            raise OSError(errno.ENOSPC, why, str(path)) from exc
+        raise OSError(errno.EIO, f"the recording could not be written ({exc})", str(path)) from exc
 
 
 def compact_recording(path: str | Path, blueprint: rrb.Blueprint | None = None) -> None:
