@@ -193,6 +193,11 @@ class RunSettings:
         likelihood). With ``"truth"``, a sequence without ``groundtruth/states.csv`` starts
         from ``init_joints.csv`` when it has one, else automatically
         (:mod:`humantrack.jobs.start`).
+    overlap : bool
+        Overlap the work of consecutive frames: decode and extract the silhouettes of the next
+        frames in a worker thread while the current one is tracked, and write the recording in
+        another (:mod:`humantrack.pipeline.prefetch`). The results are bit-identical either way;
+        false runs every step of a frame in one thread, one frame after the other.
     """
 
     seed: int = setting(0, low=0)
@@ -201,6 +206,7 @@ class RunSettings:
     working_size: int = setting(720, low=0, high=16384)
     calibrate_baseline_delta: bool = True
     start: str = setting("truth", choices=("truth", "joints", "auto"))
+    overlap: bool = True
 
 
 @dataclass(frozen=True)

@@ -77,6 +77,7 @@ from humantrack.jobs.track_checks import (
     check_truth,
 )
 from humantrack.pipeline.checkpoint import Checkpoint, fingerprint, load_checkpoint
+from humantrack.pipeline.prefetch import BackgroundSink
 from humantrack.pipeline.region_stage import PersonRegionStage
 from humantrack.pipeline.runner import FramePacket, RunContext, Runner
 from humantrack.pipeline.stages import (
@@ -190,7 +191,7 @@ def open_track_inputs(sequence_dir: str | Path, config: TrackConfig) -> TrackInp
 
 
 def _fingerprint(seq: SequenceFolder, config: TrackConfig) -> str:
-    settings = replace(config, run=replace(config.run, max_frames=0))
+    settings = replace(config, run=replace(config.run, max_frames=0, overlap=True))
     return fingerprint(config_to_toml(settings), str(seq.root.resolve()), str(seq.n_frames))
 
 
@@ -363,7 +364,7 @@ def _track_frames(
             recorder = _track_recorder(recording, seq.info.name, fp, out_cfg)
         else:
             recording = recorder.path
-        sinks.append(recorder)
+        sinks.append(BackgroundSink(recorder) if config.run.overlap else recorder)
     tables = RunTables(out, names, inputs.has_truth_joints)
     sinks.append(
         RunFolderSink(
@@ -396,7 +397,9 @@ def _track_frames(
         if on_frame is not None:
             on_frame(packet)
 
-    summary = Runner(context, sequence_packets(seq, start, n), stages, sinks).run(on_frame=step)
+    packets = sequence_packets(seq, start, n)
+    ahead = 1 if config.run.overlap else 0  # decoding and silhouettes; the region reads the track
+    summary = Runner(context, packets, stages, sinks, ahead=ahead).run(on_frame=step)
     timings.update(summary.stage_seconds)
     log.info(
         "seconds per step: %s",

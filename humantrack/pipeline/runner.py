@@ -8,18 +8,24 @@ sequence length. Stages and sinks are plain objects with the methods of :class:`
 Sinks are always closed, also when a stage or the source fails, so that what was written for the
 frames already processed is kept (each sink decides how: the Rerun sink streams to its file,
 table sinks rename finished files into place).
+
+With ``ahead=n`` the source and the first n stages run for the next frames in a worker thread
+while the other stages work on the current one (:class:`~humantrack.pipeline.prefetch.Prefetch`);
+a sink wrapped in :class:`~humantrack.pipeline.prefetch.BackgroundSink` writes behind in a thread
+of its own. The packets still reach every stage and sink in frame order.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from humantrack.camera import Camera
+from humantrack.pipeline.prefetch import Prefetch
 
 __all__ = ["FramePacket", "RunContext", "Stage", "Sink", "Runner", "RunSummary"]
 
@@ -97,6 +103,12 @@ class RunSummary:
     ``stage_seconds`` holds every stage by class name, ``"source"`` (producing the packets:
     decoding the frames and reading the ground truth) and every sink as
     ``"sink:<class name>"``; with the runner's own bookkeeping they add up to ``seconds``.
+
+    When work overlaps, the source, the stages run ahead and the sinks written behind are
+    timed in their worker threads, and the runner's own thread adds ``"wait:source"`` (waiting
+    for a prepared packet) and ``"wait:sink:<class name>"`` (waiting for room in a sink's
+    queue, and for it to drain at the end); the entries then add up to more than ``seconds``,
+    and ``seconds`` less the waits is what the runner's thread spent computing.
     """
 
     frames: int
@@ -114,6 +126,12 @@ class Runner:
         Yields packets in frame order (for example from a sequence reader).
     stages : sequence of Stage
     sinks : sequence of Sink
+    ahead : int
+        Run the source and the first ``ahead`` stages in a worker thread, up to ``depth``
+        packets ahead (0: everything in this thread, one frame after the other). Only stages
+        that read nothing from earlier frames' results may run ahead.
+    depth : int
+        Packets the worker may hold ready.
     """
 
     def __init__(
@@ -122,16 +140,23 @@ class Runner:
         source: Iterable[FramePacket],
         stages: Sequence[Stage] = (),
         sinks: Sequence[Sink] = (),
+        ahead: int = 0,
+        depth: int = 2,
     ) -> None:
         for obj, kind, method in [(s, "stage", "process") for s in stages] + [
             (s, "sink", "write") for s in sinks
         ]:
             if not callable(getattr(obj, method, None)):
                 raise TypeError(f"{type(obj).__name__} is not a {kind}: it has no {method}()")
+        if not 0 <= ahead <= len(stages):
+            raise ValueError(f"ahead: expected 0 to {len(stages)} stages, got {ahead}")
         self.context = context
         self.source = source
         self.stages = list(stages)
         self.sinks = list(sinks)
+        self.ahead = int(ahead)
+        self.depth = int(depth)
+        self.prefetch: Prefetch | None = None
 
     def run(self, on_frame: Callable[[FramePacket], None] | None = None) -> RunSummary:
         """Process every packet of the source; returns a :class:`RunSummary`.
@@ -140,11 +165,20 @@ class Runner:
         """
         timings = {type(s).__name__: 0.0 for s in self.stages}
         timings["source"] = 0.0
-        timings |= {f"sink:{type(s).__name__}": 0.0 for s in self.sinks}
+        keys = [getattr(s, "timing_key", f"sink:{type(s).__name__}") for s in self.sinks]
+        timings |= dict.fromkeys(keys, 0.0)
         start = time.perf_counter()
         frames = 0
         opened: list[Sink] = []
-        packets = iter(self.source)
+        stages = self.stages
+        source_key = "source"
+        if self.ahead:
+            self.prefetch = Prefetch(self.source, self.stages[: self.ahead], self.depth)
+            packets: Iterator[FramePacket] = self.prefetch
+            stages, source_key = self.stages[self.ahead :], "wait:source"
+            timings[source_key] = 0.0
+        else:
+            packets = iter(self.source)
         try:
             for sink in self.sinks:
                 sink.open(self.context)
@@ -152,27 +186,33 @@ class Runner:
             while True:
                 t0 = time.perf_counter()
                 packet = next(packets, None)
-                timings["source"] += time.perf_counter() - t0
+                timings[source_key] += time.perf_counter() - t0
                 if packet is None:
                     break
-                for stage in self.stages:
+                for stage in stages:
                     t0 = time.perf_counter()
                     stage.process(packet)
                     timings[type(stage).__name__] += time.perf_counter() - t0
-                for sink in self.sinks:
+                for sink, key in zip(self.sinks, keys, strict=True):
                     t0 = time.perf_counter()
                     sink.write(packet)
-                    timings[f"sink:{type(sink).__name__}"] += time.perf_counter() - t0
+                    timings[key] += time.perf_counter() - t0
                 frames += 1
                 if on_frame is not None:
                     on_frame(packet)
+                del packet
         finally:
+            if self.prefetch is not None:
+                self.prefetch.close()
             errors = []
             for sink in opened:
                 try:
                     sink.close()
                 except Exception as exc:  # keep closing the others
                     errors.append(exc)
+            for worker in [self.prefetch, *self.sinks]:
+                for key, value in getattr(worker, "worker_seconds", dict)().items():
+                    timings[key] = timings.get(key, 0.0) + value
             if errors:
                 raise errors[0]
         return RunSummary(frames, time.perf_counter() - start, timings)
