@@ -22,6 +22,10 @@ Sections, each also written to ``<out>/<name>.csv`` (times in seconds):
    count and ring size (method 3 of the paper's experiment on the studio jog, several seeds).
 8. ``silhouettes``: the improved chain's stages per view-frame (``benchmark_silhouettes.py``).
 9. ``studio``: the studio renderer's stages per view-frame (``benchmark_studio.py``).
+10. ``end_to_end``: the whole ``humantrack track`` job on the clip, without and with the
+    recording, serial and overlapped, each step's share, and MOG2, the silhouette chain and
+    the tracker alone on the same frames, with the ratios (``benchmark_end_to_end.py``; with
+    ``--pose2sim SESSION`` also on the Pose2Sim demo trial at its working size).
 
 The tracker sections use the studio clip's true person masks (``--clip``, default walk), so
 that they time the tracker alone; the accuracy section uses extracted silhouettes.
@@ -82,6 +86,9 @@ def main() -> int:
     parser.add_argument(
         "--only", default=None, help="comma-separated sections (default: all), e.g. tracker"
     )
+    parser.add_argument(
+        "--pose2sim", type=Path, default=None, help="Pose2Sim session (end-to-end section)"
+    )
     args = parser.parse_args()
     quick = args.quick
     frames = args.frames or (6 if quick else 21)
@@ -137,6 +144,12 @@ def main() -> int:
         "studio": (
             "9. studio renderer per view-frame, 656 x 490 (benchmark_studio.py, 10 frames)",
             lambda: _studio_rows(args.clip, repeats),
+        ),
+        "end_to_end": (
+            "10. the whole track job, serial and overlapped (benchmark_end_to_end.py)",
+            lambda: _sibling("benchmark_end_to_end").end_to_end_rows(
+                args.clip, 30 if quick else 0, 1, args.out / "end_to_end", args.pose2sim
+            ),
         ),
     }
     chosen = list(sections) if args.only is None else [s for s in args.only.split(",") if s]

@@ -4,6 +4,7 @@ the serial order, every packet through in order, failures where they happened, m
 from __future__ import annotations
 
 import threading
+import time
 import weakref
 
 import pytest
@@ -54,8 +55,9 @@ class Running:
 class Collect:
     """A sink that keeps what it saw, in order, and how many packets were alive then."""
 
-    def __init__(self, source: Live | None = None) -> None:
+    def __init__(self, source: Live | None = None, delay: float = 0.0) -> None:
         self.source = source
+        self.delay = delay
         self.rows: list[tuple] = []
         self.most_alive = 0
         self.threads: set[str] = set()
@@ -65,6 +67,8 @@ class Collect:
         pass
 
     def write(self, packet: FramePacket) -> None:
+        if self.delay:
+            time.sleep(self.delay)
         self.rows.append((packet.index, packet.data["square"], packet.data["total"]))
         self.threads.add(threading.current_thread().name)
         if self.source is not None:
@@ -94,9 +98,11 @@ class WriteFailsAt(Collect):
         super().write(packet)
 
 
-def _run(n: int, ahead: int, behind: bool, depth: int = 2) -> tuple[Collect, Live, Runner]:
+def _run(
+    n: int, ahead: int, behind: bool, depth: int = 2, slow_sink: bool = False
+) -> tuple[Collect, Live, Runner]:
     source = Live(n)
-    sink = Collect(source)
+    sink = Collect(source, delay=1e-3 if slow_sink else 0.0)
     runner = Runner(
         RunContext("toy", [], 60.0, n),
         source,
@@ -124,18 +130,17 @@ def test_background_sink_writes_in_its_own_thread():
 
 
 def test_live_packets_stay_bounded_whatever_the_length():
-    """Memory stays flat: the packets alive at once do not grow with the run's length."""
-    alive = {}
+    """Memory stays flat: the packets alive at once are bounded by the queues, not by the
+    run's length, although the sink is slower than the stages (unbounded queues would fill
+    with most of the packets)."""
     for n in (20, 200):
-        sink, source, runner = _run(n, ahead=1, behind=True, depth=2)
-        alive[n] = sink.most_alive
+        sink, source, runner = _run(n, ahead=1, behind=True, depth=2, slow_sink=True)
         # Prefetch queue (2) + the one the worker holds, the runner's, the writer's queue (2)
         # and the one being written.
         assert runner.prefetch.max_ahead <= 3
         assert sink.most_alive <= 7
         del sink, runner
         assert source.alive() == 0  # nothing kept after the run
-    assert alive[200] <= alive[20]
 
 
 def test_prefetch_failure_is_raised_at_its_frame_after_the_frames_before():
@@ -203,3 +208,21 @@ def test_track_overlapped_equals_serial_bit_for_bit(tmp_path):
     for out in outs.values():
         frames = rrd_frames(out / "track.rrd", "/world/estimate/skeleton/markers")
         assert frames == set(range(FRAMES))
+
+
+def test_kernels_may_not_overlap_under_the_workqueue_layer(monkeypatch):
+    import numba
+
+    from humantrack.pipeline import prefetch
+
+    monkeypatch.setattr(numba, "threading_layer", lambda: "workqueue")
+    assert not prefetch.kernels_may_overlap()
+    monkeypatch.setattr(numba, "threading_layer", lambda: "omp")
+    assert prefetch.kernels_may_overlap()
+
+    def not_chosen() -> str:
+        raise ValueError("Threading layer is not initialized.")
+
+    monkeypatch.setattr(numba, "threading_layer", not_chosen)
+    monkeypatch.setattr(numba.config, "THREADING_LAYER", "workqueue")
+    assert not prefetch.kernels_may_overlap()

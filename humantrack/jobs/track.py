@@ -77,7 +77,7 @@ from humantrack.jobs.track_checks import (
     check_truth,
 )
 from humantrack.pipeline.checkpoint import Checkpoint, fingerprint, load_checkpoint
-from humantrack.pipeline.prefetch import BackgroundSink
+from humantrack.pipeline.prefetch import BackgroundSink, kernels_may_overlap
 from humantrack.pipeline.region_stage import PersonRegionStage
 from humantrack.pipeline.runner import FramePacket, RunContext, Runner
 from humantrack.pipeline.stages import (
@@ -332,6 +332,9 @@ def _track_frames(
     tracker = _start_tracker(inputs, silhouettes, config, checkpoint, out, start, fp)
     timings["start"] = time.perf_counter() - t0
     record = recorder is not None or out_cfg.record
+    overlap = config.run.overlap and kernels_may_overlap()
+    if config.run.overlap and not overlap:
+        log.info("run.overlap: Numba's workqueue threading layer runs kernels in one thread only")
     region = PersonRegionStage(
         tracker, seq.cameras, config.run.silhouettes, config.region, config.tracker.ring_points
     )
@@ -364,7 +367,7 @@ def _track_frames(
             recorder = _track_recorder(recording, seq.info.name, fp, out_cfg)
         else:
             recording = recorder.path
-        sinks.append(BackgroundSink(recorder) if config.run.overlap else recorder)
+        sinks.append(BackgroundSink(recorder) if overlap else recorder)
     tables = RunTables(out, names, inputs.has_truth_joints)
     sinks.append(
         RunFolderSink(
@@ -398,7 +401,7 @@ def _track_frames(
             on_frame(packet)
 
     packets = sequence_packets(seq, start, n)
-    ahead = 1 if config.run.overlap else 0  # decoding and silhouettes; the region reads the track
+    ahead = 1 if overlap else 0  # decoding and silhouettes ahead; the region reads the track
     summary = Runner(context, packets, stages, sinks, ahead=ahead).run(on_frame=step)
     timings.update(summary.stage_seconds)
     log.info(

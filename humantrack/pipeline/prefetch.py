@@ -27,16 +27,19 @@ kernels). docs/performance.md measures what the overlap gives on 2 cores.
 
 from __future__ import annotations
 
+import importlib
 import queue
 import threading
 import time
 from collections.abc import Iterable, Iterator, Sequence
 from typing import TYPE_CHECKING, Any
 
+import numba
+
 if TYPE_CHECKING:
     from humantrack.pipeline.runner import FramePacket, RunContext
 
-__all__ = ["Prefetch", "BackgroundSink", "DEFAULT_DEPTH"]
+__all__ = ["Prefetch", "BackgroundSink", "DEFAULT_DEPTH", "kernels_may_overlap"]
 
 #: Packets a queue holds (a worker may hold one more while it computes it).
 DEFAULT_DEPTH = 2
@@ -266,3 +269,26 @@ class BackgroundSink:
         """Wall time of the wrapped sink's writes in the worker (``"sink:<class>"``) and the
         caller's wait at :meth:`close` (``"wait:sink:<class>"``), seconds."""
         return dict(self._seconds)
+
+
+def kernels_may_overlap() -> bool:
+    """Whether Numba's parallel kernels may run in two threads at once.
+
+    Numba's ``omp`` and ``tbb`` threading layers accept parallel kernels launched from several
+    threads; its ``workqueue`` layer does not (it stops the process). Returns False when the
+    layer in use, or the one Numba would choose (``NUMBA_THREADING_LAYER``, then ``tbb``,
+    ``omp``, ``workqueue``), is ``workqueue``.
+    """
+    try:
+        return numba.threading_layer() != "workqueue"
+    except ValueError:  # not chosen yet: the first parallel kernel will choose it
+        pass
+    wanted = str(numba.config.THREADING_LAYER).lower()
+    layers = {"tbb": ["tbb"], "omp": ["omp"], "safe": ["tbb"], "forksafe": ["tbb"]}
+    for name in layers.get(wanted, [] if wanted == "workqueue" else ["tbb", "omp"]):
+        try:
+            importlib.import_module(f"numba.np.ufunc.{name}pool")
+        except (ImportError, OSError):
+            continue
+        return True
+    return False
