@@ -2,7 +2,7 @@
 
     python pipelines/benchmark_end_to_end.py [--clip walk] [--frames N] [--repeats 1]
         [--out out/benchmark-end-to-end] [--pose2sim /path/to/pose2sim-demo [--trial T]]
-        [--set KEY=VALUE ...]
+        [--no-studio] [--set KEY=VALUE ...]
 
 On the studio clip (default walk: 4 views of 656 x 490, improved silhouettes, the default
 5 layers x 200 particles, from the first true state) the script
@@ -23,10 +23,14 @@ On the studio clip (default walk: 4 views of 656 x 490, improved silhouettes, th
 
 With ``--pose2sim SESSION`` it also converts a trial of the Pose2Sim demonstration session and
 times the job on it at its working size (``run.working_size``), from the automatic start,
-without and with the recording, serial and overlapped.
+without and with the recording, serial and overlapped (the parts alone need a known start, so
+they are timed on the studio clip only).
 
-Every figure is measured by this run (the median of ``--repeats``, in the order serial,
-overlapped, serial, ... so that both see the same load); the machine line gives the load.
+Every figure is measured by this run: each way's middle run of ``--repeats`` (the ways
+interleaved, so that all see the same load; every run is printed), and the frames per second
+of the parts alone from one pass. The process's CPU time (all threads) is printed beside the
+wall time, and the machine line gives the load: on a shared machine a run with more threads
+gets a larger share of the cores, which flatters the overlap.
 """
 
 from __future__ import annotations
@@ -70,7 +74,8 @@ def job_runs(
     sequence: Path, out: Path, overrides: list[str], repeats: int, label: str
 ) -> list[dict]:
     """Time ``run_track`` on ``sequence`` without and with the recording, serial and
-    overlapped; one row per way (median seconds of ``repeats``), steps in seconds."""
+    overlapped; one row per way, steps in seconds: the middle run of ``repeats`` by wall time
+    (of an even number, the slower of the two middle ones)."""
     ways = [(rec, ov) for rec in (False, True) for ov in (False, True)]
     runs: dict[tuple[bool, bool], list] = {w: [] for w in ways}
     for ov in (False, True):  # warm-up: kernels loaded, files in the page cache; not timed
@@ -227,7 +232,7 @@ def pose2sim_sequence(session: Path, trial: str, out: Path) -> Path:
 
 
 def end_to_end_rows(
-    clip: str = "walk",
+    clip: str | None = "walk",
     frames: int = 0,
     repeats: int = 1,
     out: Path = Path("out/benchmark-end-to-end"),
@@ -237,22 +242,24 @@ def end_to_end_rows(
 ) -> list[dict]:
     """Run the benchmark, printing its tables as it goes; returns one summary row per way of
     the job and per part alone (``case``, ``way``, ``frames``, ``seconds``, ``frames_per_s``):
-    the section of ``pipelines/benchmark.py``."""
-    (folder,) = synthesize_default(clips=[clip], record=False)
+    the section of ``pipelines/benchmark.py``. ``clip=None`` leaves the studio out."""
     base = [*sets] + ([f"run.max_frames={frames}"] if frames else [])
-    print(f"\n  studio {clip}: {folder}")
-    rows = job_runs(folder, out, base, repeats, clip)
-    print_job(rows)
-    config = load_config(None, [parse_override(s) for s in base])
-    alone = parts_alone(folder, config, frames)
-    print_ratios(rows, alone)
-    summary = [_summary(r) for r in rows]
-    n = alone["frames"]
-    for k in ("decode", "mog2", "silhouettes", "tracker"):
-        summary.append(
-            {"case": clip, "way": f"{k} alone", "frames": n, "seconds": alone[k],
-             "frames_per_s": n / alone[k]}
-        )  # fmt: skip
+    summary = []
+    if clip is not None:
+        (folder,) = synthesize_default(clips=[clip], record=False)
+        print(f"\n  studio {clip}: {folder}")
+        rows = job_runs(folder, out, base, repeats, clip)
+        print_job(rows)
+        config = load_config(None, [parse_override(s) for s in base])
+        alone = parts_alone(folder, config, frames)
+        print_ratios(rows, alone)
+        summary += [_summary(r) for r in rows]
+        n = alone["frames"]
+        for k in ("decode", "mog2", "silhouettes", "tracker"):
+            summary.append(
+                {"case": clip, "way": f"{k} alone", "frames": n, "seconds": alone[k],
+                 "frames_per_s": n / alone[k]}
+            )  # fmt: skip
     if pose2sim is not None:
         print(f"\n  Pose2Sim trial {trial}")
         seq = pose2sim_sequence(pose2sim, trial, out / "pose2sim")
@@ -273,6 +280,7 @@ def _summary(row: dict) -> dict:
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--clip", default="walk", help="studio clip (default walk)")
+    p.add_argument("--no-studio", action="store_true", help="only the Pose2Sim trial")
     p.add_argument("--frames", type=int, default=0, help="only the first N frames (0: all)")
     p.add_argument("--repeats", type=int, default=1, help="timed runs of each way (median)")
     p.add_argument("--out", type=Path, default=Path("out/benchmark-end-to-end"))
@@ -282,7 +290,13 @@ def main() -> int:
     args = p.parse_args()
     print(machine_line(), flush=True)
     end_to_end_rows(
-        args.clip, args.frames, args.repeats, args.out, args.pose2sim, args.trial, tuple(args.set)
+        None if args.no_studio else args.clip,
+        args.frames,
+        args.repeats,
+        args.out,
+        args.pose2sim,
+        args.trial,
+        tuple(args.set),
     )
     print(f"\n{machine_line()}")
     return 0

@@ -6,7 +6,9 @@ the ground-truth state of the first frame, at the state fitted to ``init_joints.
 the state :mod:`humantrack.tracking.auto_start` finds in frame 0's silhouettes: see
 :mod:`humantrack.jobs.start`), pose errors when ground truth exists, and sinks:
 the Rerun recording and the run folder's tables and checkpoints. Nothing is kept per frame, so
-memory does not grow with the sequence length.
+memory does not grow with the sequence length. With ``run.overlap`` the next frames are decoded
+and their silhouettes extracted in a worker thread, and the recording is written in another
+(:mod:`humantrack.pipeline.prefetch`); the results are the same.
 
 Run folder
 ----------
