@@ -2,7 +2,8 @@
 
     python pipelines/benchmark_end_to_end.py [--clip walk] [--frames N] [--repeats 1]
         [--out out/benchmark-end-to-end] [--pose2sim /path/to/pose2sim-demo [--trial T]]
-        [--no-studio] [--set KEY=VALUE ...]
+        [--pose2sim-frames N] [--pose2sim-record both|off|on] [--no-studio]
+        [--set KEY=VALUE ...]
 
 On the studio clip (default walk: 4 views of 656 x 490, improved silhouettes, the default
 5 layers x 200 particles, from the first true state) the script
@@ -24,7 +25,9 @@ On the studio clip (default walk: 4 views of 656 x 490, improved silhouettes, th
 With ``--pose2sim SESSION`` it also converts a trial of the Pose2Sim demonstration session and
 times the job on it at its working size (``run.working_size``), from the automatic start,
 without and with the recording, serial and overlapped (the parts alone need a known start, so
-they are timed on the studio clip only).
+they are timed on the studio clip only). Its runs have no warm-up (the studio's, when it runs
+first, compiles the kernels), and ``--pose2sim-frames`` and ``--pose2sim-record`` shorten
+them: a lost track's restarts from the automatic start make the trial slow.
 
 Every figure is measured by this run: each way's middle run of ``--repeats`` (the ways
 interleaved, so that all see the same load; every run is printed), and the frames per second
@@ -71,14 +74,21 @@ STEPS = (
 
 
 def job_runs(
-    sequence: Path, out: Path, overrides: list[str], repeats: int, label: str
+    sequence: Path,
+    out: Path,
+    overrides: list[str],
+    repeats: int,
+    label: str,
+    records: tuple[bool, ...] = (False, True),
+    warmup: bool = True,
 ) -> list[dict]:
     """Time ``run_track`` on ``sequence`` without and with the recording, serial and
     overlapped; one row per way, steps in seconds: the middle run of ``repeats`` by wall time
-    (of an even number, the slower of the two middle ones)."""
-    ways = [(rec, ov) for rec in (False, True) for ov in (False, True)]
+    (of an even number, the slower of the two middle ones). ``records`` says which of
+    without and with the recording to run; ``warmup`` runs 3 frames of each first, untimed."""
+    ways = [(rec, ov) for rec in records for ov in (False, True)]
     runs: dict[tuple[bool, bool], list] = {w: [] for w in ways}
-    for ov in (False, True):  # warm-up: kernels loaded, files in the page cache; not timed
+    for ov in (False, True) if warmup else ():  # kernels loaded, files in the page cache
         sets = [*overrides, "run.max_frames=3", f"run.overlap={str(ov).lower()}"]
         config = load_config(None, [parse_override(s) for s in sets])
         run_track(sequence, out / f"{label}-warmup", config, force=True, console=False)
@@ -210,7 +220,7 @@ def print_ratios(rows: list[dict], alone: dict[str, float]) -> None:
             f"  job ({way}): {fps:.2f} frames/s = {fps / (n / alone['mog2']):.3f} x MOG2's, "
             f"{fps / (n / alone['tracker']):.3f} x the tracker's alone"
         )
-    for rec in (False, True):
+    for rec in sorted({r["record"] for r in rows}):
         s, o = (next(r for r in rows if r["record"] == rec and r["overlap"] == ov)
                 for ov in (False, True))  # fmt: skip
         print(
@@ -239,6 +249,8 @@ def end_to_end_rows(
     pose2sim: Path | None = None,
     trial: str = "balancing",
     sets: tuple[str, ...] = (),
+    pose2sim_frames: int = 0,
+    pose2sim_record: tuple[bool, ...] = (False, True),
 ) -> list[dict]:
     """Run the benchmark, printing its tables as it goes; returns one summary row per way of
     the job and per part alone (``case``, ``way``, ``frames``, ``seconds``, ``frames_per_s``):
@@ -263,7 +275,9 @@ def end_to_end_rows(
     if pose2sim is not None:
         print(f"\n  Pose2Sim trial {trial}")
         seq = pose2sim_sequence(pose2sim, trial, out / "pose2sim")
-        p2s = job_runs(seq, out / "pose2sim", [*base, "run.start=auto"], repeats, trial)
+        sets2 = [*sets, "run.start=auto"]
+        sets2 += [f"run.max_frames={pose2sim_frames}"] if pose2sim_frames else []
+        p2s = job_runs(seq, out / "pose2sim", sets2, repeats, trial, pose2sim_record, False)
         print_job(p2s)
         summary += [_summary(r) for r in p2s]
     return summary
@@ -286,6 +300,13 @@ def main() -> int:
     p.add_argument("--out", type=Path, default=Path("out/benchmark-end-to-end"))
     p.add_argument("--pose2sim", type=Path, default=None, help="Pose2Sim session folder")
     p.add_argument("--trial", default="balancing", help="trial of the Pose2Sim session")
+    p.add_argument("--pose2sim-frames", type=int, default=0, help="its first N frames (0: all)")
+    p.add_argument(
+        "--pose2sim-record",
+        choices=("both", "off", "on"),
+        default="both",
+        help="the trial's runs without the recording, with it, or both (default)",
+    )
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = p.parse_args()
     print(machine_line(), flush=True)
@@ -297,6 +318,8 @@ def main() -> int:
         args.pose2sim,
         args.trial,
         tuple(args.set),
+        args.pose2sim_frames,
+        {"both": (False, True), "off": (False,), "on": (True,)}[args.pose2sim_record],
     )
     print(f"\n{machine_line()}")
     return 0
