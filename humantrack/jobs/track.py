@@ -6,7 +6,9 @@ the ground-truth state of the first frame, at the state fitted to ``init_joints.
 the state :mod:`humantrack.tracking.auto_start` finds in frame 0's silhouettes: see
 :mod:`humantrack.jobs.start`), pose errors when ground truth exists, and sinks:
 the Rerun recording and the run folder's tables and checkpoints. Nothing is kept per frame, so
-memory does not grow with the sequence length.
+memory does not grow with the sequence length. With ``run.overlap`` the next frames are decoded
+and their silhouettes extracted in a worker thread, and the recording is written in another
+(:mod:`humantrack.pipeline.prefetch`); the results are the same.
 
 Run folder
 ----------
@@ -77,6 +79,7 @@ from humantrack.jobs.track_checks import (
     check_truth,
 )
 from humantrack.pipeline.checkpoint import Checkpoint, fingerprint, load_checkpoint
+from humantrack.pipeline.prefetch import BackgroundSink, kernels_may_overlap
 from humantrack.pipeline.region_stage import PersonRegionStage
 from humantrack.pipeline.runner import FramePacket, RunContext, Runner
 from humantrack.pipeline.stages import (
@@ -190,7 +193,7 @@ def open_track_inputs(sequence_dir: str | Path, config: TrackConfig) -> TrackInp
 
 
 def _fingerprint(seq: SequenceFolder, config: TrackConfig) -> str:
-    settings = replace(config, run=replace(config.run, max_frames=0))
+    settings = replace(config, run=replace(config.run, max_frames=0, overlap=True))
     return fingerprint(config_to_toml(settings), str(seq.root.resolve()), str(seq.n_frames))
 
 
@@ -331,6 +334,9 @@ def _track_frames(
     tracker = _start_tracker(inputs, silhouettes, config, checkpoint, out, start, fp)
     timings["start"] = time.perf_counter() - t0
     record = recorder is not None or out_cfg.record
+    overlap = config.run.overlap and kernels_may_overlap()
+    if config.run.overlap and not overlap:
+        log.info("run.overlap: Numba's workqueue threading layer runs kernels in one thread only")
     region = PersonRegionStage(
         tracker, seq.cameras, config.run.silhouettes, config.region, config.tracker.ring_points
     )
@@ -363,7 +369,7 @@ def _track_frames(
             recorder = _track_recorder(recording, seq.info.name, fp, out_cfg)
         else:
             recording = recorder.path
-        sinks.append(recorder)
+        sinks.append(BackgroundSink(recorder) if overlap else recorder)
     tables = RunTables(out, names, inputs.has_truth_joints)
     sinks.append(
         RunFolderSink(
@@ -399,7 +405,9 @@ def _track_frames(
         if on_frame is not None:
             on_frame(packet)
 
-    summary = Runner(context, sequence_packets(seq, start, n), stages, sinks).run(on_frame=step)
+    packets = sequence_packets(seq, start, n)
+    ahead = 1 if overlap else 0  # decoding and silhouettes ahead; the region reads the track
+    summary = Runner(context, packets, stages, sinks, ahead=ahead).run(on_frame=step)
     timings.update(summary.stage_seconds)
     log.info(
         "seconds per step: %s",
