@@ -195,11 +195,11 @@ def test_track_without_a_first_frame_state_or_joints_starts_automatically(tmp_pa
 
 
 def test_a_lost_track_restarts_from_the_automatic_start(tmp_path):
-    """A first-frame state 400 mm off the person: frame 0's estimate is lost (lost_frames = 1),
+    """A first-frame state 1000 mm off the person: frame 0's estimate is lost (lost_frames = 1),
     the tracker restarts there from the automatic start, and the tables and the log say so."""
     seq = _without(tmp_path)
     states = pd.read_csv(seq / "groundtruth" / "states.csv")
-    states.loc[0, "root_tx"] += 400.0
+    states.loc[0, "root_tx"] += 1000.0
     states.to_csv(seq / "groundtruth" / "states.csv", index=False)
     out = tmp_path / "o"
     extra = ["--frames", "2", "--set", "tracker.lost_frames=1"]
@@ -209,7 +209,8 @@ def test_a_lost_track_restarts_from_the_automatic_start(tmp_path):
     log = (out / "track.log").read_text()
     assert "frame 0: the track is lost" in log and "frame 0: restarted at pelvis" in log
     metrics = pd.read_csv(out / "metrics.csv")
-    # Measured (seed 0): 64 mm at frame 0 after the restart; 350 with tracker.restart_lost=false.
+    # Measured (seed 0, 2026-12-22): 53 mm at frame 0 after the restart; 787 with
+    # tracker.restart_lost=false.
     assert metrics["error_3d_mm"][0] < 200.0, metrics
 
 
