@@ -16,6 +16,11 @@ the frames scored.
 
     python pipelines/plate_free_silhouettes.py --out out/plate-free
     python pipelines/plate_free_silhouettes.py --clips balance --frames 40 --out out/pf-quick
+    python pipelines/plate_free_silhouettes.py --other-clips --frame-step 6 --no-baseline \
+        --backgrounds "masked median" --out out/plate-free-trials
+
+``--other-clips`` treats the clips as one session: each clip's plate-free background also
+uses the other clips (:mod:`humantrack.silhouette.other_trials`).
 """
 
 from __future__ import annotations
@@ -110,6 +115,12 @@ def main() -> int:
     parser.add_argument(
         "--no-baseline", action="store_true", help="score the improved chain only (faster)"
     )
+    parser.add_argument(
+        "--other-clips",
+        action="store_true",
+        help="without plates, give each clip the other clips of --clips as "
+        "silhouette.background.other_trials (one session of trials)",
+    )
     parser.add_argument("--cache", type=Path, default=None, help="folder of the studio clips")
     parser.add_argument("--config", type=Path, default=None, help="silhouette settings TOML")
     args = parser.parse_args()
@@ -123,11 +134,14 @@ def main() -> int:
     folders = synthesize_default(args.cache, clips=clips, record=False, progress=progress)
     rows = []
     for folder in folders:
+        own = config
+        if args.other_clips:
+            others = tuple(str(f) for f in folders if f != folder)
+            bg = dataclasses.replace(config.background, other_trials=others)
+            own = dataclasses.replace(config, background=bg)
         for kind in kinds:
             stages = ("improved",) if args.no_baseline else ("baseline", "improved")
-            rows.append(
-                measure(folder, kind, config, args.frames, progress, args.frame_step, stages)
-            )
+            rows.append(measure(folder, kind, own, args.frames, progress, args.frame_step, stages))
             print(" ".join(f"{k}={v}" for k, v in rows[-1].items()), flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
     with (args.out / "plate_free.csv").open("w", newline="", encoding="utf-8") as f:
