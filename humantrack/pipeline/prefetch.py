@@ -214,6 +214,7 @@ class BackgroundSink:
         self._queue: queue.Queue = queue.Queue(maxsize=self.depth)
         self._stop = threading.Event()
         self._error: BaseException | None = None
+        self._failed = threading.Event()
         self._thread: threading.Thread | None = None
         self._seconds = {self._key: 0.0, self.timing_key: 0.0}
 
@@ -228,13 +229,16 @@ class BackgroundSink:
             packet = self._queue.get()
             if packet is _END:
                 return
-            if self._error is not None:
+            if self._failed.is_set():
                 continue  # drop what follows a failure, keep draining
             t0 = time.perf_counter()
             try:
                 self.sink.write(packet)
             except BaseException as exc:  # noqa: BLE001 - raised in the caller's thread
                 self._error = exc
+                # Stays set after the error is raised in the caller's thread, so that the
+                # packets queued behind the failed one are still dropped.
+                self._failed.set()
             self._seconds[self._key] += time.perf_counter() - t0
             del packet
 
