@@ -16,8 +16,8 @@ what happened:
 Usage (the counts go to standard output, one line per case, then the totals)::
 
     humantrack synth --clips jog --frames 5 --out /tmp/studio --no-record
-    PYTHONPATH=. python pipelines/bad_inputs.py /tmp/studio/jog
-    PYTHONPATH=. python pipelines/bad_inputs.py /tmp/studio/jog --code /path/to/other/checkout
+    PYTHONPATH=. python pipelines/bad_inputs.py /tmp/studio/jog-first5
+    PYTHONPATH=. python pipelines/bad_inputs.py /tmp/studio/jog-first5 --code /path/to/checkout
 
 ``--code`` runs the commands with another checkout of the package first on the path (to count
 the outcomes before a change); ``--only`` runs the cases whose name contains the text.

@@ -136,7 +136,7 @@ def test_demo_command_films_tracks_four_methods_and_records(tmp_path, capsys):
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "rerun " in printed and "jog" in printed and "4 improved + adaptive + search" in printed
-    assert (cache / "jog" / "sequence.toml").is_file()
+    assert (cache / "jog-first3" / "sequence.toml").is_file()  # a short render has its own folder
     for name in ("errors.csv", "summary.csv", "error_jog.png", "jog.rrd"):
         assert (out / name).is_file(), name
     for k in (1, 2, 3, 4):

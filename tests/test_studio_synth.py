@@ -20,6 +20,7 @@ from humantrack.io.sequence import Sequence
 from humantrack.io.tables import read_joints_csv
 from humantrack.render.studio import StudioConfig, synthesize_clip
 from humantrack.render.studio import synth as studio_synth
+from humantrack.render.studio.synth import clip_folder_name
 
 
 @pytest.fixture(scope="module")
@@ -203,6 +204,17 @@ def test_interrupted_render_leaves_no_finished_sequence(tmp_path, synth_cameras,
 
     with pytest.raises(KeyboardInterrupt):
         synth(tmp_path, synth_cameras, progress=stop)
-    assert not (tmp_path / SYNTH_CLIP / "sequence.toml").exists()
-    assert (tmp_path / f"{SYNTH_CLIP}.partial").is_dir()
-    assert not (tmp_path / f"{SYNTH_CLIP}.partial" / "sequence.toml").exists()
+    name = clip_folder_name(SYNTH_CLIP, SYNTH_FRAMES)
+    assert name == f"{SYNTH_CLIP}-first{SYNTH_FRAMES}"
+    assert not (tmp_path / name / "sequence.toml").exists()
+    assert (tmp_path / f"{name}.partial").is_dir()
+    assert not (tmp_path / f"{name}.partial" / "sequence.toml").exists()
+
+
+def test_a_short_render_keeps_the_whole_clip_in_its_own_folder(tmp_path, synth_cameras, replay):
+    """The first frames of a clip go to <clip>-first<N>, beside the whole clip's <clip>
+    folder, so that neither replaces the other in a shared cache."""
+    short = synth(tmp_path, synth_cameras)
+    assert short == tmp_path / f"{SYNTH_CLIP}-first{SYNTH_FRAMES}"
+    assert clip_folder_name(SYNTH_CLIP) == SYNTH_CLIP
+    assert not (tmp_path / SYNTH_CLIP).exists()

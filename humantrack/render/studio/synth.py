@@ -46,7 +46,14 @@ from humantrack.render.studio.person import person_capsules
 from humantrack.render.studio.render import StudioRenderer
 from humantrack.render.studio.sensor import VideoWriter, expose, flicker_gains
 
-__all__ = ["STUDIO_FORMAT", "cache_key", "interpolate_mocap", "synthesize_clip", "synthesize_clips"]
+__all__ = [
+    "STUDIO_FORMAT",
+    "cache_key",
+    "clip_folder_name",
+    "interpolate_mocap",
+    "synthesize_clip",
+    "synthesize_clips",
+]
 
 #: Bumped whenever the studio's output for the same settings changes.
 STUDIO_FORMAT = 1
@@ -107,6 +114,12 @@ def _write_mask(path: Path, mask: np.ndarray) -> None:
         raise OSError(f"cannot write {path}")
 
 
+def clip_folder_name(clip: str, max_frames: int | None = None) -> str:
+    """The sequence folder's name of a clip rendered whole (``"jog"``) or only its first
+    ``max_frames`` frames (``"jog-first20"``)."""
+    return clip if max_frames is None else f"{clip}-first{int(max_frames)}"
+
+
 def synthesize_clip(
     clip: str,
     out_root: str | Path,
@@ -118,7 +131,9 @@ def synthesize_clip(
     force: bool = False,
     progress: Callable[[int, int], None] | None = None,
 ) -> Path:
-    """Render a bundled clip (``walk``, ``jog`` or ``balance``) into ``out_root/<clip>``.
+    """Render a bundled clip (``walk``, ``jog`` or ``balance``) into ``out_root/<clip>``, or
+    with ``max_frames`` into ``out_root/<clip>-first<max_frames>`` (:func:`clip_folder_name`), so
+    that a short render never replaces a cached whole clip, nor the other way round.
 
     Parameters
     ----------
@@ -145,7 +160,7 @@ def synthesize_clip(
     config = StudioConfig() if config is None else config
     cameras = list(humaneva_like_rig() if cameras is None else cameras)
     out_root = Path(out_root)
-    final = out_root / clip
+    final = out_root / clip_folder_name(clip, max_frames)
     key = cache_key(clip, config, seed, cameras, max_frames)
     stamp = final / "studio.toml"
     if not force and (final / "sequence.toml").is_file() and stamp.is_file():
@@ -161,7 +176,7 @@ def synthesize_clip(
     offsets = ((np.arange(blur) + 0.5) / blur - 0.5) * sensor.exposure_fraction
     centre_caps, materials = person_capsules(mocap, stature, config.person.radius_scale)
 
-    work = out_root / f"{clip}.partial"
+    work = out_root / f"{final.name}.partial"
     if work.exists():
         shutil.rmtree(work)
     work.mkdir(parents=True)
