@@ -29,6 +29,8 @@ Numba kernels (inputs trusted: call them from kernels or from wrappers that chec
     ``(nearest depth, v_min, v_max)``.
 ``project_local(rot, org, cam, lx, ly, lz, f)``
     One part-frame point to ``(u, v, depth)``.
+``project_world(cam, x, y, z, f)``
+    One world point to ``(u, v, depth)`` (depth below ``NEAR_MM``: not seen, u = v = 0).
 ``cone_extent(pts, k, vmin, vmax, h, lo, hi, first, last, turns)``
     Row by row, a projected cone's extent in u; returns its rows ``(r0, r1)``.
 ``index_span(lo, hi, n)``
@@ -51,6 +53,7 @@ from humantrack.cones._projection_kernels import (
     local_rings,
     project_local,
     project_rings,
+    project_world,
 )
 from humantrack.cones.inputs import (
     RING_POINTS,
@@ -71,6 +74,7 @@ __all__ = [
     "local_rings",
     "project_local",
     "project_rings",
+    "project_world",
     "ring_samples",
     "ring_table",
 ]

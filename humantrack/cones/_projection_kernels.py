@@ -60,6 +60,10 @@ def _project(cam: np.ndarray, x: float, y: float, z: float, f: float) -> tuple[f
     return u, v, zc
 
 
+#: The public name of :func:`_project` for the other packages' kernels.
+project_world = _project
+
+
 @kernel(inline="always")
 def compose(rot: np.ndarray, org: np.ndarray, cam: np.ndarray, out: np.ndarray) -> None:
     """Camera-from-part transform of one part pose: ``out[:9]`` the rotation ``R_cam @ rot``

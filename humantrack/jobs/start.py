@@ -46,8 +46,10 @@ from humantrack.io import toml_write
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.io.sequence import write_shape_toml
 from humantrack.io.truth_frames import frame_rows
+from humantrack.pipeline.region_stage import agree_on_frame
 from humantrack.pipeline.stages import SilhouetteStage, sequence_packets
 from humantrack.progress import LOGGER_NAME
+from humantrack.silhouette.view_agreement import ViewAgreementConfig
 from humantrack.tracking.auto_start import auto_start, hull_heading
 from humantrack.tracking.facing import WalkingHeading
 from humantrack.tracking.joints_start import JointsStart, joints_start
@@ -179,11 +181,29 @@ def choose_start(seq: SequenceFolder, config: TrackConfig) -> StartChoice:
     return choice
 
 
-def first_masks(seq: SequenceFolder, stage: SilhouetteStage, kind: str) -> list[np.ndarray]:
-    """Frame 0's full-size silhouettes, in camera order."""
+def first_masks(
+    seq: SequenceFolder,
+    stage: SilhouetteStage,
+    kind: str,
+    agreement: ViewAgreementConfig | None = None,
+) -> list[np.ndarray]:
+    """Frame 0's full-size silhouettes, in camera order, limited to what the views agree on
+    when ``agreement`` is given (:func:`humantrack.pipeline.region_stage.agree_on_frame`, the
+    grid at the rays' meeting point), as the tracker will see the frames after it."""
     packet = next(iter(sequence_packets(seq, 0, 1)))
     stage.process(packet)
-    return [packet.data["silhouettes"][c][kind] for c in seq.camera_names]
+    sils = packet.data["silhouettes"]
+    masks = [sils[c][kind] for c in seq.camera_names]
+    if agreement is None:
+        return masks
+    unknown = [sils[c].get("unknown") for c in seq.camera_names]
+    masks, removed = agree_on_frame(masks, seq.cameras, agreement, unknown)
+    if removed:
+        log.info(
+            "frame 0: the views' agreement removed %s foreground pixels",
+            ", ".join(f"{c} {n}" for c, n in removed.items()),
+        )
+    return masks
 
 
 def heading_evidence(

@@ -433,7 +433,7 @@ def _start_tracker(
     shape, state, first, choice = inputs.shape, inputs.initial_state, None, inputs.start
     if checkpoint is None:
         if choice.kind == "auto" or config.tracker.fit_shape:
-            first = first_masks(seq, silhouettes, config.run.silhouettes)
+            first = first_masks(seq, silhouettes, config.run.silhouettes, config.region.agreement)
         if choice.kind == "auto":
             find_auto(choice, seq, first, config, silhouettes)
             state, shape = choice.state, choice.shape

@@ -21,7 +21,7 @@ to the tracker.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -32,6 +32,7 @@ from humantrack.body.shape import BodyShape
 from humantrack.camera import Camera
 from humantrack.render.rasterize import render_labels
 from humantrack.settings import setting
+from humantrack.silhouette.view_agreement import ViewAgreementConfig
 
 __all__ = ["PersonRegionConfig", "region_margin_mm", "person_regions", "limit_to_region"]
 
@@ -52,12 +53,16 @@ class PersonRegionConfig:
     scale : int
         The region is drawn at 1/scale of the working size, then enlarged (a coarse region
         is enough; its margin is far wider than one block).
+    agreement : ViewAgreementConfig
+        The cross-view agreement test, applied before the region on every frame, the first
+        included (:mod:`humantrack.silhouette.view_agreement`).
     """
 
     enabled: bool = True
     margin_mm: float = setting(250.0, low=0.0, high=5000.0)
     motion_gain: float = setting(3.0, low=0.0, high=100.0)
     scale: int = setting(4, choices=(1, 2, 4, 8))
+    agreement: ViewAgreementConfig = field(default_factory=ViewAgreementConfig)
 
     def __post_init__(self) -> None:
         settings.check(self)

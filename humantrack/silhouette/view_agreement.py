@@ -1,0 +1,209 @@
+"""Cross-view agreement: keep only the foreground that the other views can explain.
+
+A second person seen by two cameras, clutter the background model cannot explain (a mat, a
+treadmill belt, a reflection) or a shadow left in one view puts foreground into some views
+that no single body in the room could cast into all of them. The tracked person, on the other
+hand, lies in the visual hull of every view's silhouette [1]_. So the foreground that reaches
+the tracker is limited to what the views agree on:
+
+1. A voxel grid of edge ``voxel_mm`` covers ``half_width_mm`` horizontally and
+   ``half_height_mm`` vertically around a centre (the last estimate's pelvis, or the point
+   nearest the rays through the silhouettes' centroids).
+2. A voxel is *supported* when at least two views see it, at least two show foreground within
+   its footprint, and at most ``missing_views`` of the views that see it show none. The
+   footprint is the box of half size ``fx * r / depth`` around the pixel its centre projects
+   to, r the radius of the voxel's bounding sphere, so a limb thinner than a voxel is not lost
+   between voxel centres. A pixel whose background is unknown (the person never uncovered it,
+   :mod:`humantrack.silhouette.plate_free`) counts as foreground: it cannot refute the voxel.
+3. Each view keeps the foreground pixels that lie in the footprint of a supported voxel.
+
+Allowing ``missing_views`` (1 by default) keeps the person where one view has lost part of
+them, for example a torso that matches the background in that view. So with three views a
+blob needs two of them, and with four views three; a rig of two views cannot refute anything
+and is passed unchanged. Voxels of a second person who stands in front of the tracked one in
+some view are supported only if the views agree, which is what a visual hull cannot avoid.
+
+The test is conservative by construction: a pixel is removed only if no point of its ray
+within the grid is seen as foreground by all but ``missing_views`` of the other views.
+
+References
+----------
+.. [1] A. Laurentini, "The visual hull concept for silhouette-based image understanding",
+   IEEE TPAMI 16(2), 1994.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from humantrack import settings
+from humantrack.camera import Camera
+from humantrack.cones import camera_parameters
+from humantrack.errors import InputError
+from humantrack.settings import setting
+from humantrack.silhouette import _agreement_kernels as _k
+
+__all__ = ["ViewAgreementConfig", "AgreementResult", "agreement_grid", "agreeing_silhouettes"]
+
+
+@dataclass(frozen=True)
+class ViewAgreementConfig:
+    """The cross-view agreement test (module notes).
+
+    Attributes
+    ----------
+    enabled : bool
+        Keep only the foreground the views agree on (off: the silhouettes pass whole).
+    voxel_mm : float
+        Edge of a voxel of the grid.
+    half_width_mm, half_height_mm : float
+        Half extent of the grid around its centre, horizontally (x and y) and vertically (z).
+    missing_views : int
+        How many of the views that see a voxel may show no foreground there, in a blob that
+        the views otherwise agree on (see ``blob_share``).
+    blob_share : float
+        A blob (8-connected component of a view's silhouette) of which at least this share
+        is backed by voxels every view agrees on keeps the pixels backed with
+        ``missing_views`` missing; other blobs keep only the pixels every view agrees on.
+    """
+
+    enabled: bool = True
+    voxel_mm: float = setting(40.0, low=5.0, high=500.0)
+    half_width_mm: float = setting(1500.0, low=100.0, high=20000.0)
+    half_height_mm: float = setting(1400.0, low=100.0, high=20000.0)
+    missing_views: int = setting(1, low=0, high=8)
+    blob_share: float = setting(0.7, low=0.0, high=1.0)
+
+    def __post_init__(self) -> None:
+        settings.check(self)
+
+
+@dataclass(frozen=True)
+class AgreementResult:
+    """The silhouettes the views agree on, and what the test did.
+
+    Attributes
+    ----------
+    masks : list of (H, W) bool ndarray
+        Each view's foreground limited to the supported voxels' footprints.
+    removed : list of int
+        Foreground pixels each view lost.
+    supported : int
+        Supported voxels.
+    """
+
+    masks: list[np.ndarray]
+    removed: list[int]
+    supported: int
+
+
+def agreement_grid(
+    centre: np.ndarray, config: ViewAgreementConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """The voxel grid around ``centre`` (3,) mm: its first voxel centre (3,) and its cells per
+    axis (3,) int64 (voxel ``(i, j, l)`` at ``origin + voxel_mm * (i, j, l)``)."""
+    step = float(config.voxel_mm)
+    half = np.array([config.half_width_mm, config.half_width_mm, config.half_height_mm])
+    dims = (np.floor(2.0 * half / step).astype(np.int64) + 1).astype(np.int64)
+    origin = np.asarray(centre, dtype=np.float64) - 0.5 * step * (dims - 1)
+    return origin, dims
+
+
+def agreeing_silhouettes(
+    silhouettes: Sequence[np.ndarray],
+    cameras: Sequence[Camera],
+    centre: np.ndarray,
+    config: ViewAgreementConfig,
+    unknown: Sequence[np.ndarray | None] | None = None,
+) -> AgreementResult:
+    """Limit every view's silhouette to the foreground the other views agree on (module notes).
+
+    Parameters
+    ----------
+    silhouettes : sequence of K (H_k, W_k) bool ndarray
+        Foreground of each view, at the size of the matching camera.
+    cameras : sequence of K Camera
+    centre : (3,) array_like
+        Centre of the voxel grid, world mm.
+    config : ViewAgreementConfig
+    unknown : sequence of K (H_k, W_k) bool ndarray or None, optional
+        Pixels of each view whose background is unknown; they support a voxel like foreground
+        but are not foreground themselves.
+
+    Returns
+    -------
+    AgreementResult
+
+    Raises
+    ------
+    InputError
+        When a silhouette's size is not its camera's, or the centre is not finite.
+    """
+    cams = list(cameras)
+    masks = [np.asarray(s, dtype=bool) for s in silhouettes]
+    if len(masks) != len(cams):
+        raise InputError(f"view agreement: {len(masks)} silhouettes for {len(cams)} cameras")
+    for cam, mask in zip(cams, masks, strict=True):
+        if mask.shape != (cam.height, cam.width):
+            raise InputError(
+                f"view agreement: camera {cam.name}: silhouette {mask.shape[1]}x{mask.shape[0]}, "
+                f"expected the camera's {cam.width}x{cam.height}"
+            )
+    centre = np.asarray(centre, dtype=np.float64).reshape(3)
+    if not np.all(np.isfinite(centre)):
+        raise InputError(f"view agreement: the grid's centre {centre} is not finite")
+    if not config.enabled or len(cams) < 3:
+        return AgreementResult([m.copy() for m in masks], [0] * len(masks), 0)
+    unknown = [None] * len(masks) if unknown is None else list(unknown)
+    params = np.stack([camera_parameters(c) for c in cams])
+    sizes = np.array([[c.height, c.width] for c in cams], dtype=np.int64)
+    tables = np.zeros((len(cams), sizes[:, 0].max() + 1, sizes[:, 1].max() + 1), dtype=np.int32)
+    for k, (mask, extra) in enumerate(zip(masks, unknown, strict=True)):
+        evidence = mask if extra is None else mask | np.asarray(extra, dtype=bool)
+        h, w = mask.shape
+        tables[k, : h + 1, : w + 1] = cv2.integral(evidence.astype(np.uint8), sdepth=cv2.CV_32S)
+    origin, dims = agreement_grid(centre, config)
+    radius = 0.5 * np.sqrt(3.0) * float(config.voxel_mm)
+    missing = int(config.missing_views)
+    misses = np.empty(int(np.prod(dims)), dtype=np.int8)
+    _k.vote_voxels(
+        origin, float(config.voxel_mm), dims, params, tables, sizes, radius, missing, misses
+    )
+    planes = tables.shape[:1] + (tables.shape[1] - 1, tables.shape[2] - 1)
+    strong = _support(misses == 0, origin, dims, config, params, sizes, radius, planes)
+    weak = strong
+    if missing > 0:
+        weak = _support(misses <= missing, origin, dims, config, params, sizes, radius, planes)
+    out, removed = [], []
+    for k, mask in enumerate(masks):
+        h, w = mask.shape
+        limited = _keep_blobs(mask, strong[k, :h, :w] > 0, weak[k, :h, :w] > 0, config.blob_share)
+        out.append(limited)
+        removed.append(int(mask.sum() - limited.sum()))
+    return AgreementResult(out, removed, int(np.count_nonzero(misses <= missing)))
+
+
+def _support(kept, origin, dims, config, params, sizes, radius, planes) -> np.ndarray:
+    """The footprints of the ``kept`` (N,) bool voxels in every view, (K, Hmax, Wmax) uint8."""
+    index = np.stack(np.unravel_index(np.flatnonzero(kept), tuple(dims)), axis=1)
+    points = np.ascontiguousarray(origin + float(config.voxel_mm) * index)
+    support = np.zeros(planes, dtype=np.uint8)
+    _k.splat_voxels(points, params, sizes, radius, support)
+    return support
+
+
+def _keep_blobs(mask: np.ndarray, strong: np.ndarray, weak: np.ndarray, share: float) -> np.ndarray:
+    """Each 8-connected blob of ``mask`` keeps its ``weak`` pixels when at least ``share`` of
+    it has ``strong`` support, else only its ``strong`` pixels (all (H, W) bool)."""
+    if weak is strong or not mask.any():
+        return mask & strong
+    n, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+    size = np.bincount(labels.reshape(-1), minlength=n)
+    backed = np.bincount(labels.reshape(-1), weights=(mask & strong).reshape(-1), minlength=n)
+    trusted = backed >= share * np.maximum(size, 1)
+    trusted[0] = False
+    return mask & (strong | (weak & trusted[labels]))

@@ -1,0 +1,165 @@
+"""Cross-view agreement: kernels against py_func and NumPy, the body kept, what only some views
+show removed, unknown pixels as support, and the stage's choices."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from humantrack.body.kinematics import markers
+from humantrack.body.layout import N_DOF, dof_index
+from humantrack.body.shape import BodyShape
+from humantrack.camera import humaneva_like_rig
+from humantrack.cones import camera_parameters
+from humantrack.errors import InputError
+from humantrack.render.rasterize import render_masks
+from humantrack.silhouette import _agreement_kernels as K
+from humantrack.silhouette.view_agreement import (
+    ViewAgreementConfig,
+    agreeing_silhouettes,
+    agreement_grid,
+)
+
+
+def _standing(dx: float = 0.0) -> np.ndarray:
+    x = np.zeros(N_DOF)
+    x[dof_index("root_tz")] = 950.0
+    x[dof_index("root_tx")] = dx
+    for side in ("l", "r"):
+        x[dof_index(f"shoulder_{side}_abduction")] = np.deg2rad(30)
+    return x
+
+
+@pytest.fixture(scope="module")
+def scene():
+    shape, cams = BodyShape(), humaneva_like_rig()
+    x = _standing()
+    body = [render_masks(x, shape, cam)[0] for cam in cams]
+    centre = markers(x[None], shape)[0].mean(axis=0)
+    return shape, cams, x, body, centre
+
+
+def _numpy_vote(origin, step, dims, cams, masks, radius, missing):
+    """Independent reference: every voxel centre through Camera.project, box sums by slicing."""
+    idx = np.stack(np.meshgrid(*[np.arange(d) for d in dims], indexing="ij"), -1).reshape(-1, 3)
+    pts = origin + step * idx
+    seen = np.zeros(len(pts), int)
+    votes = np.zeros(len(pts), int)
+    for cam, mask in zip(cams, masks, strict=True):
+        uv, depth = cam.project(pts, return_depth=True)
+        h, w = mask.shape
+        ok = (depth >= 10.0) & (uv[:, 0] >= -0.5) & (uv[:, 1] >= -0.5)
+        ok &= (uv[:, 0] < w - 0.5) & (uv[:, 1] < h - 0.5)
+        for p in np.flatnonzero(ok):
+            r = int(np.ceil(cam.fx * radius / depth[p]))
+            c, row = int(np.floor(uv[p, 0] + 0.5)), int(np.floor(uv[p, 1] + 0.5))
+            box = mask[max(row - r, 0) : row + r + 1, max(c - r, 0) : c + r + 1]
+            seen[p] += 1
+            votes[p] += bool(box.any())
+    misses = seen - votes
+    ok = (seen >= 2) & (votes >= 2) & (misses <= missing)
+    return np.where(ok, misses, missing + 1).astype(np.int8)
+
+
+def test_vote_and_splat_kernels_match_py_func_and_numpy(scene):
+    shape, cams, x, body, centre = scene
+    config = ViewAgreementConfig(voxel_mm=120.0, half_width_mm=600.0, half_height_mm=900.0)
+    origin, dims = agreement_grid(centre, config)
+    params = np.stack([camera_parameters(c) for c in cams])
+    sizes = np.array([[c.height, c.width] for c in cams], dtype=np.int64)
+    import cv2
+
+    tables = np.zeros((len(cams), sizes[:, 0].max() + 1, sizes[:, 1].max() + 1), np.int32)
+    for k, m in enumerate(body):
+        tables[k, : m.shape[0] + 1, : m.shape[1] + 1] = cv2.integral(m.astype(np.uint8))
+    radius = 0.5 * np.sqrt(3) * 120.0
+    fast = np.zeros(int(np.prod(dims)), np.int8)
+    slow = np.zeros_like(fast)
+    shown = [body[0], body[1] & (np.arange(body[1].shape[1]) < 330), body[2], body[3]]
+    for k, m in enumerate(shown):
+        tables[k, : m.shape[0] + 1, : m.shape[1] + 1] = cv2.integral(m.astype(np.uint8))
+    K.vote_voxels(origin, 120.0, dims, params, tables, sizes, radius, 1, fast)
+    K.vote_voxels.py_func(origin, 120.0, dims, params, tables, sizes, radius, 1, slow)
+    np.testing.assert_array_equal(fast, slow)
+    np.testing.assert_array_equal(fast, _numpy_vote(origin, 120.0, dims, cams, shown, radius, 1))
+    assert set(np.unique(fast)) == {0, 1, 2}  # all agree, one view missing, not supported
+    fast = fast <= 1
+
+    pts = origin + 120.0 * np.stack(np.unravel_index(np.flatnonzero(fast), tuple(dims)), 1)
+    out_fast = np.zeros((len(cams), tables.shape[1] - 1, tables.shape[2] - 1), np.uint8)
+    out_slow = np.zeros_like(out_fast)
+    K.splat_voxels(pts, params, sizes, radius, out_fast)
+    K.splat_voxels.py_func(pts, params, sizes, radius, out_slow)
+    np.testing.assert_array_equal(out_fast, out_slow)
+    ref = np.zeros_like(out_fast)
+    for k, cam in enumerate(cams):
+        uv, depth = cam.project(pts, return_depth=True)
+        for (u, v), d in zip(uv, depth, strict=True):
+            if d < 10.0 or not (-0.5 <= u < cam.width - 0.5 and -0.5 <= v < cam.height - 0.5):
+                continue
+            r = int(np.ceil(cam.fx * radius / d))
+            c, row = int(np.floor(u + 0.5)), int(np.floor(v + 0.5))
+            ref[k, max(row - r, 0) : row + r + 1, max(c - r, 0) : c + r + 1] = 1
+    np.testing.assert_array_equal(out_fast, ref)
+
+
+def test_the_body_is_kept_and_what_two_views_show_is_removed(scene):
+    shape, cams, x, body, centre = scene
+    assert len(cams) == 4
+    other = [render_masks(_standing(dx=1400.0), shape, cam)[0] for cam in cams]
+    speck = np.zeros_like(body[0])
+    speck[20:60, 30:70] = True  # a blob in one view only
+    shown = [
+        body[0] | speck,
+        body[1],
+        body[2] | (other[2] & ~body[2]),
+        body[3] | (other[3] & ~body[3]),
+    ]
+    result = agreeing_silhouettes(shown, cams, centre, ViewAgreementConfig(blob_share=0.7))
+    for k in range(4):
+        kept_body = np.count_nonzero(result.masks[k] & body[k]) / np.count_nonzero(body[k])
+        assert kept_body > 0.995, k
+        assert not np.any(result.masks[k] & ~shown[k])  # nothing is added
+    assert not np.any(result.masks[0] & speck & ~body[0])
+    for k in (2, 3):
+        second = other[k] & ~body[k]
+        assert second.sum() > 500
+        assert np.count_nonzero(result.masks[k] & second) < 0.05 * second.sum()
+    # One view with a hole across the torso: the other views keep the whole body.
+    holed = [b.copy() for b in body]
+    rows = np.flatnonzero(holed[0].any(axis=1))
+    holed[0][rows[len(rows) // 3] : rows[len(rows) // 2]] = False
+    result = agreeing_silhouettes(holed, cams, centre, ViewAgreementConfig())
+    for k in range(1, 4):
+        assert np.array_equal(result.masks[k], body[k]), k
+    assert result.removed[1] == np.count_nonzero(shown[1] & ~result.masks[1])
+    assert result.supported > 0
+
+
+def test_unknown_pixels_support_but_are_not_foreground(scene):
+    shape, cams, x, body, centre = scene
+    lost = [body[0], np.zeros_like(body[1]), np.zeros_like(body[2]), body[3]]
+    config = ViewAgreementConfig()
+    # Two of four views lost the person: with one view allowed missing, nothing is supported.
+    alone = agreeing_silhouettes(lost, cams, centre, config)
+    assert alone.masks[0].sum() < 0.05 * body[0].sum()
+    unknown = [None, body[1], body[2], None]
+    helped = agreeing_silhouettes(lost, cams, centre, config, unknown=unknown)
+    assert np.count_nonzero(helped.masks[0] & body[0]) > 0.995 * body[0].sum()
+    assert not helped.masks[1].any() and not helped.masks[2].any()
+
+
+def test_two_views_or_disabled_pass_unchanged_and_bad_sizes_name_the_camera(scene):
+    shape, cams, x, body, centre = scene
+    speck = body[0].copy()
+    speck[:10, :10] = True
+    two = agreeing_silhouettes([speck, body[1]], cams[:2], centre, ViewAgreementConfig())
+    np.testing.assert_array_equal(two.masks[0], speck)
+    off = agreeing_silhouettes([speck, *body[1:]], cams, centre, ViewAgreementConfig(enabled=False))
+    np.testing.assert_array_equal(off.masks[0], speck)
+    with pytest.raises(InputError, match=cams[1].name):
+        agreeing_silhouettes(
+            [body[0], body[1][:-1], *body[2:]], cams, centre, ViewAgreementConfig()
+        )
+    with pytest.raises(InputError, match="not finite"):
+        agreeing_silhouettes(body, cams, [np.nan, 0, 0], ViewAgreementConfig())
