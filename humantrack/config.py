@@ -219,6 +219,12 @@ class OutputSettings:
         Write the Rerun recording ``track.rrd``.
     record_images : bool
         Record the camera frames (JPEG-compressed) in the recording.
+    record_full_frames : bool
+        Also record, for every camera whose frames are larger than ``run.working_size``, the
+        frames at their own size (``world/<cam>/full``, under a pinhole of the full-size
+        camera, in a second tab of the recording's layout). Each frame is still decoded once
+        (the working-size frame is reduced from it); the tracking is the same either way. Off
+        by default: it makes the recording larger (docs/performance.md).
     record_silhouettes : bool
         Record the silhouette stages of every view.
     silhouette_stages : tuple of str
@@ -250,6 +256,7 @@ class OutputSettings:
 
     record: bool = True
     record_images: bool = True
+    record_full_frames: bool = False
     record_silhouettes: bool = True
     record_particles: bool = True
     silhouette_stages: tuple[str, ...] = setting(

@@ -169,13 +169,37 @@ class FrameSource:
         Images are (H, W, 3) uint8 at the working size, or with ``full`` at the file's own
         size.
         """
+        size = None if full else self.work_size
+        decoded = self._decoded(start, stop)
+        try:
+            for i, image in decoded:
+                yield i, self._reduced(image, size)
+        finally:
+            decoded.close()
+
+    def frame_pairs(
+        self, start: int = 0, stop: int | None = None
+    ) -> Iterator[tuple[int, np.ndarray, np.ndarray | None]]:
+        """Yield ``(index, rgb, full)`` for frames ``start`` to ``stop`` (exclusive): each frame
+        decoded once, ``rgb`` (h, w, 3) uint8 reduced to the working size from ``full``, the
+        decoded (H, W, 3) uint8 image at the file's own size; ``full`` is None when the frame
+        is not reduced (the working size is the file's size), ``rgb`` being that image then."""
+        decoded = self._decoded(start, stop)
+        try:
+            for i, image in decoded:
+                reduced = self._reduced(image, self.work_size)
+                yield i, reduced, None if reduced is image else image
+        finally:
+            decoded.close()
+
+    def _decoded(self, start: int, stop: int | None) -> Iterator[tuple[int, np.ndarray]]:
+        """Frames ``start`` to ``stop`` (exclusive) as decoded and checked, at the file's size."""
         if start < 0 or (stop is not None and stop < 0):
             raise InputError(f"frames: expected start, stop >= 0, got {start}, {stop}")
         stop = self.n_frames if stop is None else min(stop, self.n_frames)
-        size = None if full else self.work_size
         if self.kind == "images":
             for i in range(start, stop):
-                yield i, self._reduced(self._checked(self._read_image(i), i), size)
+                yield i, self._checked(self._read_image(i), i)
             return
         cap = cv2.VideoCapture(str(self.path))
         try:
@@ -192,7 +216,7 @@ class FrameSource:
                         frame=i,
                     )
                 offset_ms = self._check_position(cap, i, offset_ms)
-                yield i, self._reduced(self._checked(_to_rgb(image), i), size)
+                yield i, self._checked(_to_rgb(image), i)
         finally:
             cap.release()
 

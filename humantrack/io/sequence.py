@@ -166,10 +166,16 @@ def read_shape_toml(path: str | Path) -> BodyShape:
 
 @dataclass
 class MultiViewFrame:
-    """One synchronised frame: index and an RGB image (H, W, 3) uint8 per camera."""
+    """One synchronised frame: index and an RGB image (H, W, 3) uint8 per camera.
+
+    ``full_images`` holds, when asked for (:meth:`Sequence.frames_with_full`), the same frames
+    at the files' own size for the cameras whose frames were reduced to the working size
+    (camera name to (H, W, 3) uint8); it is empty otherwise.
+    """
 
     index: int
     images: dict[str, np.ndarray]
+    full_images: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def _find_source(root: Path, camera: str, video_dir: str, image_dir: str) -> Path | None:
@@ -192,19 +198,32 @@ def stream_frames(
     start: int = 0,
     stop: int | None = None,
     full: bool = False,
+    with_full: bool = False,
 ) -> Iterator[MultiViewFrame]:
     """Synchronised frames ``start`` to ``stop`` (exclusive) of one source per camera, streamed;
     every source is closed when the stream ends or is abandoned. With ``full``, the frames at
-    the files' own size instead of the working size (sources that have one)."""
-    iters = [
-        sources[c].frames(start, stop, full=True) if full else sources[c].frames(start, stop)
-        for c in cameras
-    ]
+    the files' own size instead of the working size (sources that have one). With
+    ``with_full``, the working-size frames and, in ``full_images``, the full-size frames they
+    were reduced from (:meth:`FrameSource.frame_pairs`: each frame decoded once)."""
+    if with_full:
+        iters = [sources[c].frame_pairs(start, stop) for c in cameras]
+    else:
+        iters = [
+            sources[c].frames(start, stop, full=True) if full else sources[c].frames(start, stop)
+            for c in cameras
+        ]
     try:
         for items in zip(*iters, strict=True):
-            yield MultiViewFrame(
-                items[0][0], {c: img for c, (_, img) in zip(cameras, items, strict=True)}
+            frame = MultiViewFrame(
+                items[0][0], {c: item[1] for c, item in zip(cameras, items, strict=True)}
             )
+            if with_full:
+                frame.full_images = {
+                    c: item[2]
+                    for c, item in zip(cameras, items, strict=True)
+                    if item[2] is not None
+                }
+            yield frame
     finally:
         for it in iters:
             it.close()
@@ -319,6 +338,13 @@ class Sequence(StreamedViews):
         """Stream synchronised frames ``start`` to ``stop`` (exclusive) at the files' own size
         (for a recording that shows them; :attr:`full_cameras` goes with them)."""
         return stream_frames(self.sources, self.camera_names, start, stop, full=True)
+
+    def frames_with_full(self, start: int = 0, stop: int | None = None) -> Iterator[MultiViewFrame]:
+        """Stream synchronised frames ``start`` to ``stop`` (exclusive) at the working size,
+        each with, in ``full_images``, the full-size frames of the cameras whose frames are
+        reduced (for a recording that shows them; :attr:`full_cameras` goes with them). Each
+        frame is decoded once: the working-size frame is reduced from the full-size one."""
+        return stream_frames(self.sources, self.camera_names, start, stop, with_full=True)
 
     def background(self, camera: str) -> FrameSource | None:
         """The background plates of ``camera``, or None when the sequence has none.

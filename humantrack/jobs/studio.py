@@ -30,7 +30,7 @@ def record_sequence(
     return Runner(
         context,
         sequence_packets(seq, stop=max_frames),
-        sinks=[RerunSink(rrd_path, application_id="humantrack-studio")],
+        sinks=[RerunSink(rrd_path, application_id="humantrack-studio", record_silhouettes=False)],
     ).run()
 
 

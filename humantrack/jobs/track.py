@@ -366,7 +366,8 @@ def _track_frames(
         stages.append(outline)
         if recorder is None:
             recording = out / ("track.rrd" if start == 0 else f"track.from{start:06d}.rrd")
-            recorder = _track_recorder(recording, seq.info.name, fp, out_cfg)
+            full = seq.full_cameras if out_cfg.record_full_frames else ()
+            recorder = _track_recorder(recording, seq.info.name, fp, out_cfg, full)
         else:
             recording = recorder.path
         sinks.append(BackgroundSink(recorder) if overlap else recorder)
@@ -405,7 +406,7 @@ def _track_frames(
         if on_frame is not None:
             on_frame(packet)
 
-    packets = sequence_packets(seq, start, n)
+    packets = sequence_packets(seq, start, n, full_frames=record and bool(recorder.full_cameras))
     ahead = 1 if overlap else 0  # decoding and silhouettes ahead; the region reads the track
     summary = Runner(context, packets, stages, sinks, ahead=ahead).run(on_frame=step)
     timings.update(summary.stage_seconds)
@@ -461,9 +462,12 @@ def _start_tracker(
     return tracker
 
 
-def _track_recorder(recording: Path, name: str, fp: str, out_cfg: OutputSettings) -> RerunSink:
+def _track_recorder(
+    recording: Path, name: str, fp: str, out_cfg: OutputSettings, full_cameras=()
+) -> RerunSink:
     """The run's own Rerun recording at ``recording``, with the recording id
-    ``<sequence name>-<fingerprint>`` that a resumed run shares."""
+    ``<sequence name>-<fingerprint>`` that a resumed run shares (and the full-size frames of
+    ``full_cameras``: ``output.record_full_frames``)."""
     return RerunSink(
         recording,
         application_id="humantrack-track",
@@ -475,6 +479,7 @@ def _track_recorder(recording: Path, name: str, fp: str, out_cfg: OutputSettings
         masks_as_png=True,
         silhouette_stages=out_cfg.silhouette_stages,
         part_frames=out_cfg.recording_part_frames,
+        full_cameras=full_cameras,
     )
 
 

@@ -55,18 +55,30 @@ def ground_truth_packets(result: RetargetResult, stop: int | None = None) -> Ite
 
 
 def sequence_packets(
-    sequence: SequenceFolder, start: int = 0, stop: int | None = None, truth: bool = True
+    sequence: SequenceFolder,
+    start: int = 0,
+    stop: int | None = None,
+    truth: bool = True,
+    full_frames: bool = False,
 ) -> Iterator[FramePacket]:
-    """Packets of a sequence folder, streamed: the images of every camera and, with ``truth``,
-    whatever ground truth the folder has: ``gt_markers`` (15, 3), ``gt_state`` (D,),
-    ``gt_masks`` and ``gt_shadows`` (camera name to (H, W) bool). Ground-truth rows are found
-    by their ``frame`` column (:mod:`humantrack.io.truth_frames`)."""
+    """Packets of a sequence folder, streamed: the images of every camera at the working size
+    and, with ``truth``, whatever ground truth the folder has: ``gt_markers`` (15, 3),
+    ``gt_state`` (D,), ``gt_masks`` and ``gt_shadows`` (camera name to (H, W) bool).
+    Ground-truth rows are found by their ``frame`` column (:mod:`humantrack.io.truth_frames`).
+
+    With ``full_frames``, ``full_images`` too: camera name to the frame at the file's own size,
+    (H, W, 3) uint8, for the cameras whose working size is smaller
+    (:meth:`~humantrack.io.sequence.Sequence.frames_with_full`, each frame decoded once; the
+    entry is left out when no camera's frames are reduced). Only a recording reads it."""
     joints = sequence.ground_truth_joints() if truth else None
     states = sequence.ground_truth_states() if truth else None
     joint_rows = {} if joints is None else frame_rows(joints[0])
     state_rows = {} if states is None else frame_rows(states[0])
-    for frame in sequence.frames(start, stop):
+    frames = sequence.frames_with_full if full_frames else sequence.frames
+    for frame in frames(start, stop):
         packet = FramePacket(index=frame.index, images=frame.images)
+        if frame.full_images:
+            packet.data["full_images"] = frame.full_images
         if frame.index in joint_rows:  # matched by the frame column, not the row position
             packet.data["gt_markers"] = joints[1][joint_rows[frame.index]]
         if frame.index in state_rows:

@@ -21,13 +21,19 @@ from humantrack.camera import Camera, floor_grid
 __all__ = ["log_camera", "log_camera_frustums", "record_check"]
 
 
-def log_camera(rec: rr.RecordingStream, entity: str, cam: Camera, frustum_mm: float) -> None:
+def log_camera(
+    rec: rr.RecordingStream,
+    entity: str,
+    cam: Camera,
+    frustum_mm: float,
+    image: str | None = None,
+) -> None:
     """Log one camera, static: its pose at ``entity`` (world from camera) and its pinhole
-    (our K, image size, OpenCV's right-down-forward axes) at ``<entity>/image``, with the image
-    plane drawn ``frustum_mm`` in front of the centre."""
+    (our K, image size, OpenCV's right-down-forward axes) at ``image`` (default
+    ``<entity>/image``), with the image plane drawn ``frustum_mm`` in front of the centre."""
     rec.log(entity, rr.Transform3D(translation=cam.center, mat3x3=cam.R.T), static=True)
     rec.log(
-        f"{entity}/image",
+        f"{entity}/image" if image is None else image,
         rr.Pinhole(
             image_from_camera=cam.K,
             resolution=[cam.width, cam.height],

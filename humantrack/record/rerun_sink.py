@@ -39,7 +39,12 @@ Packet entries it records (when present in ``packet.data``)
     ``world/<estimate>/particles`` on the ``layer`` timeline, which counts layers over the whole
     run (``frame * M + (M - m)``), and each layer's ``beta`` under ``metrics/beta``.
 ``packet.images``
-    RGB frames, JPEG-compressed, as ``world/<cam>/image``.
+    RGB frames, JPEG-compressed, as ``world/<cam>/image`` (drawn below the masks).
+``full_images`` : dict of camera name to (H, W, 3) uint8
+    With ``full_cameras``, the frames at the files' own size, from which ``packet.images``
+    were reduced to the working size: JPEG-compressed as ``world/<cam>/full``, under a pinhole
+    of the full-size camera (its own intrinsics and resolution), so that the frame can be seen
+    at its own resolution; the overlays stay at the working size under ``world/<cam>/image``.
 """
 
 from __future__ import annotations
@@ -111,28 +116,68 @@ TRACK_SERIES: tuple[tuple[str, str], ...] = (
 )
 
 
+def _full_entity(cam: Camera) -> str:
+    return f"world/{cam.name}/full"
+
+
+#: 2-D draw order: the frame below the masks, the masks below the lines (Rerun leaves the order
+#: of two images with the same draw order undefined, and gives every image the same default).
+_FRAME_ORDER = -10.0
+_MASK_ORDER = 0.0
+
+
 def default_blueprint(
-    cameras: Sequence[Camera], series: Sequence[tuple[str, str]] = (("metrics", "metrics"),)
+    cameras: Sequence[Camera],
+    series: Sequence[tuple[str, str]] = (("metrics", "metrics"),),
+    full_cameras: Sequence[Camera] = (),
+    silhouettes: bool = True,
 ) -> rrb.Blueprint:
     """A 3-D view of the rig, body and particles above time-series panels, beside a grid of the
-    camera views (each holding the image, silhouette stages, projected model and ground truth).
+    camera views: each camera's frame (with the projected model, both skeletons and the true
+    masks drawn on it) and, with ``silhouettes``, beside it its silhouette stages on their own.
 
     Parameters
     ----------
     cameras : sequence of Camera
     series : sequence of (str, str)
         One time-series panel per (name, origin entity), e.g. :data:`TRACK_SERIES`.
+    full_cameras : sequence of Camera
+        Cameras whose frames are also recorded at the files' own size (``world/<cam>/full``):
+        they get a second tab, one view per camera at that size, and are left out of the 3-D
+        view (their frustum is the working-size one's).
+    silhouettes : bool
+        Give every camera a view of its silhouette stages beside its frame.
     """
-    views = [rrb.Spatial2DView(origin=f"{_camera_entity(c)}/image", name=c.name) for c in cameras]
+    views = []
+    for c in cameras:
+        origin = f"{_camera_entity(c)}/image"
+        if not silhouettes:
+            views.append(rrb.Spatial2DView(origin=origin, name=c.name))
+            continue
+        frame = rrb.Spatial2DView(
+            origin=origin, contents=["+ $origin/**", "- $origin/silhouette/**"], name=c.name
+        )
+        masks = rrb.Spatial2DView(
+            origin=origin, contents="+ $origin/silhouette/**", name=f"{c.name} silhouettes"
+        )
+        views.append(rrb.Horizontal(frame, masks))
     panels = [rrb.TimeSeriesView(origin=origin, name=name) for name, origin in series]
+    cams: rrb.Container = rrb.Grid(*views, name="frames and silhouettes")
+    if full_cameras:
+        full = [
+            rrb.Spatial2DView(origin=_full_entity(c), name=f"{c.name} {c.width} x {c.height}")
+            for c in full_cameras
+        ]
+        cams = rrb.Tabs(cams, rrb.Grid(*full, name="full-size frames"), active_tab=0)
+    rig = rrb.Spatial3DView(
+        origin="world",
+        contents=["+ $origin/**", *(f"- {_full_entity(c)}/**" for c in full_cameras)],
+        name="rig, body and particles",
+    )
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Vertical(
-                rrb.Spatial3DView(origin="world", name="rig, body and particles"),
-                *panels,
-                row_shares=[3] + [1] * len(panels),
-            ),
-            rrb.Grid(*views),
+            rrb.Vertical(rig, *panels, row_shares=[3] + [1] * len(panels)),
+            cams,
             column_shares=[2, 3],
         ),
         collapse_panels=True,
@@ -180,6 +225,11 @@ class RerunSink:
         Log the ground-truth and silhouette masks as colour PNG overlays (``EncodedImage``,
         about 4 kB each) instead of ``SegmentationImage`` (about 17 kB each in an ``.rrd``),
         so that long recordings stay small.
+    full_cameras : sequence of Camera
+        The cameras at the files' own size (:attr:`humantrack.io.sequence.Sequence.full_cameras`),
+        to record the full-size frames the packets carry (``packet.data["full_images"]``) at
+        ``world/<cam>/full``, each under a pinhole of that size; only the cameras whose size is
+        not the working camera's of the same name. Empty (default): not recorded.
 
     Attributes
     ----------
@@ -205,6 +255,7 @@ class RerunSink:
         silhouette_stages: Sequence[str] = ("eq5", "shadow", "baseline", "improved", "contour"),
         compact: bool = False,
         part_frames: int = 0,
+        full_cameras: Sequence[Camera] = (),
     ) -> None:
         if part_frames < 0 or (part_frames and compact):
             raise InputError(f"part_frames: expected >= 0 (and 0 with compact), got {part_frames}")
@@ -223,6 +274,9 @@ class RerunSink:
         self.masks_as_png = masks_as_png
         self.silhouette_stages = tuple(silhouette_stages)
         self.compact = compact
+        self.full_cameras = list(full_cameras)
+        self._full: list[Camera] = []
+        self._blueprint: rrb.Blueprint | None = None
         self.keep_open = False
         self.rec: rr.RecordingStream | None = None
         self._recording_id = ""
@@ -239,13 +293,20 @@ class RerunSink:
             return
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.cameras = list(context.cameras)
+        sizes = {c.name: tuple(c.size) for c in self.cameras}
+        self._full = [
+            c for c in self.full_cameras if c.name in sizes and tuple(c.size) != sizes[c.name]
+        ]
+        self._blueprint = default_blueprint(
+            self.cameras, self.series, self._full, silhouettes=self.record_silhouettes
+        )
         self._recording_id = self.recording_id or f"{context.name}"
         self.rec = self._start_stream(self.path)
 
     def _start_stream(self, path: Path) -> rr.RecordingStream:
         """A recording stream saving to ``path``, with the static rig and annotations logged."""
         rec = rr.RecordingStream(self.application_id, recording_id=self._recording_id)
-        rec.save(path, default_blueprint=default_blueprint(self.cameras, self.series))
+        rec.save(path, default_blueprint=self._blueprint)
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         rec.log(
             "world",
@@ -282,6 +343,10 @@ class RerunSink:
                 static=True,
             )
             log_camera(rec, entity, cam, self.frustum_mm)
+            frame_order = rr.EncodedImage.from_fields(draw_order=_FRAME_ORDER)
+            rec.log(f"{entity}/image", frame_order, static=True)
+        for cam in self._full:
+            log_camera(rec, _camera_entity(cam), cam, self.frustum_mm, image=_full_entity(cam))
         return rec
 
     def write(self, packet: FramePacket) -> None:
@@ -303,10 +368,12 @@ class RerunSink:
         for cam in self.cameras:
             image = packet.images.get(cam.name) if self.record_images else None
             if image is not None:
-                rec.log(
-                    f"{_camera_entity(cam)}/image",
-                    rr.Image(image).compress(jpeg_quality=self.jpeg_quality),
-                )
+                rec.log(f"{_camera_entity(cam)}/image", self._frame(image))
+        full_images = packet.data.get("full_images", {}) if self.record_images else {}
+        for cam in self._full:
+            image = full_images.get(cam.name)
+            if image is not None:
+                rec.log(_full_entity(cam), self._frame(image))
         markers = packet.data.get("gt_markers") if self.record_truth else None
         if markers is not None:
             self.log_skeleton("world/ground_truth", markers)
@@ -350,6 +417,10 @@ class RerunSink:
         if layers:
             self._log_layers(packet.index, layers)
 
+    def _frame(self, image: np.ndarray):
+        """An RGB frame (H, W, 3) uint8, JPEG-compressed."""
+        return rr.Image(image).compress(jpeg_quality=self.jpeg_quality)
+
     def _mask(self, classes: np.ndarray, colors: dict, opacity: float):
         """A class image (H, W) uint8 as a segmentation image or a colour PNG overlay."""
         if not self.masks_as_png:
@@ -360,7 +431,9 @@ class RerunSink:
         ok, png = cv2.imencode(".png", rgba)
         if not ok:
             raise RuntimeError("cannot encode a mask as PNG")
-        return rr.EncodedImage(contents=png.tobytes(), media_type="image/png")
+        return rr.EncodedImage(
+            contents=png.tobytes(), media_type="image/png", draw_order=_MASK_ORDER
+        )
 
     def _scalar_entity(self, name: str) -> str:
         if self.scalar_group is None:
@@ -463,7 +536,7 @@ class RerunSink:
         rec, self.rec = self.rec, None
         rec.disconnect()
         if self.compact:
-            compact_recording(self.path, default_blueprint(self.cameras, self.series))
+            compact_recording(self.path, self._blueprint)
 
 
 #: Below this many free bytes, a stopped file writer is taken to mean a full disk.
