@@ -68,9 +68,10 @@ def test_a_resized_frame_puts_a_bright_spot_where_the_scaled_camera_projects_it(
     assert centre == pytest.approx(((u + 0.5) * sx - 0.5, (v + 0.5) * sy - 0.5), abs=1e-6)
 
 
-def test_a_sequence_reads_its_frames_at_the_working_size(tmp_path, data_dir):
+def _video_sequence(tmp_path, data_dir):
+    """A 3-frame, one-camera sequence folder of 768 x 576 MJPG video; returns its root."""
     from humantrack.camera import write_calibration_toml
-    from humantrack.io.sequence import Sequence, SequenceInfo, write_sequence_info
+    from humantrack.io.sequence import SequenceInfo, write_sequence_info
 
     src = data_dir / "video" / "vtest_first120.avi"
     root = tmp_path / "seq"
@@ -86,6 +87,13 @@ def test_a_sequence_reads_its_frames_at_the_working_size(tmp_path, data_dir):
     cam = look_at("A", [4000.0, 0.0, 1500.0], [0.0, 0.0, 900.0], size=(768, 576), focal=900.0)
     write_calibration_toml(root / "calibration.toml", [cam])
     write_sequence_info(root, SequenceInfo("tiny", 10.0, 3, ("A",)))
+    return root
+
+
+def test_a_sequence_reads_its_frames_at_the_working_size(tmp_path, data_dir):
+    from humantrack.io.sequence import Sequence
+
+    root = _video_sequence(tmp_path, data_dir)
     seq = Sequence(root, working_size=384)
     assert seq.working_sizes() == {"A": ((768, 576), (384, 288))}
     assert seq.cameras[0].size == (384, 288) and seq.full_cameras[0].size == (768, 576)
@@ -94,4 +102,28 @@ def test_a_sequence_reads_its_frames_at_the_working_size(tmp_path, data_dir):
     assert [im.shape for im in small] == [(288, 384, 3)] * 3
     assert [im.shape for im in full] == [(576, 768, 3)] * 3
     np.testing.assert_array_equal(small[1], resize_frame(full[1], (384, 288)))
+    shutil.rmtree(root)
+
+
+def test_frames_with_full_decodes_each_frame_once_and_reduces_it(tmp_path, data_dir, monkeypatch):
+    from humantrack.io import frame_source
+    from humantrack.io.sequence import Sequence
+
+    root = _video_sequence(tmp_path, data_dir)
+    seq = Sequence(root, working_size=384)
+    small = [f.images["A"] for f in seq.frames()]
+    full = [f.images["A"] for f in seq.full_frames()]
+    decoded = []
+    to_rgb = frame_source._to_rgb
+    monkeypatch.setattr(frame_source, "_to_rgb", lambda im: decoded.append(1) or to_rgb(im))
+    both = list(seq.frames_with_full(1, 3))
+    assert len(decoded) == 2  # one decode per frame, not one per size
+    assert [f.index for f in both] == [1, 2]
+    for f in both:
+        np.testing.assert_array_equal(f.images["A"], small[f.index])
+        np.testing.assert_array_equal(f.full_images["A"], full[f.index])
+    # frames kept at their own size have no separate full-size frame
+    same = list(Sequence(root, working_size=0).frames_with_full(0, 2))
+    assert [f.full_images for f in same] == [{}, {}]
+    np.testing.assert_array_equal(same[0].images["A"], full[0])
     shutil.rmtree(root)
