@@ -1,10 +1,11 @@
-"""The Rerun recorder: the only module that talks to Rerun.
+"""The Rerun recorder: with :mod:`humantrack.record.blueprint` (its default layout) and
+:mod:`humantrack.record.frustums`, the only code that talks to Rerun.
 
 A :class:`RerunSink` writes an ``.rrd`` file as the runner goes, so a run that stops early still
 leaves a readable recording of the frames it finished. Entity paths follow the rig (Rerun's own
 examples): ``world/<cam>`` holds the camera's pose, ``world/<cam>/image`` its pinhole and images,
-``world/<cam>/image/...`` 2-D overlays; time is the ``frame`` sequence timeline; constant things
-are static.
+``world/<cam>/image/...`` 2-D overlays, ``world/<cam>/full`` the full-size frames when they are
+recorded; time is the ``frame`` sequence timeline; constant things are static.
 
 Packet entries it records (when present in ``packet.data``)
 -------------------------------------------------------------
@@ -65,6 +66,12 @@ from humantrack.body.layout import PART_NAMES, SKELETON_EDGES
 from humantrack.camera import Camera
 from humantrack.errors import InputError
 from humantrack.pipeline.runner import FramePacket, RunContext
+from humantrack.record.blueprint import (
+    TRACK_SERIES,
+    camera_entity,
+    default_blueprint,
+    full_entity,
+)
 from humantrack.record.frustums import log_camera
 
 __all__ = [
@@ -103,85 +110,10 @@ _SILHOUETTE_CLASSES = {"eq5": 1, "shadow": 2, "baseline": 3, "improved": 4}
 _SILHOUETTE_COLORS = {1: (80, 160, 255), 2: (220, 40, 200), 3: (255, 140, 0), 4: (40, 220, 90)}
 
 
-def _camera_entity(cam: Camera) -> str:
-    return f"world/{cam.name}"
-
-
-#: Time-series panels of a tracking recording: (panel name, entity origin).
-TRACK_SERIES: tuple[tuple[str, str], ...] = (
-    ("3-D error (mm)", "metrics/error_3d_mm"),
-    ("2-D error (px)", "metrics/error_2d_px"),
-    ("view weights theta", "metrics/theta"),
-    ("confidence: cost, explained share", "metrics/confidence"),
-)
-
-
-def _full_entity(cam: Camera) -> str:
-    return f"world/{cam.name}/full"
-
-
 #: 2-D draw order: the frame below the masks, the masks below the lines (Rerun leaves the order
 #: of two images with the same draw order undefined, and gives every image the same default).
 _FRAME_ORDER = -10.0
 _MASK_ORDER = 0.0
-
-
-def default_blueprint(
-    cameras: Sequence[Camera],
-    series: Sequence[tuple[str, str]] = (("metrics", "metrics"),),
-    full_cameras: Sequence[Camera] = (),
-    silhouettes: bool = True,
-) -> rrb.Blueprint:
-    """A 3-D view of the rig, body and particles above time-series panels, beside a grid of the
-    camera views: each camera's frame (with the projected model, both skeletons and the true
-    masks drawn on it) and, with ``silhouettes``, beside it its silhouette stages on their own.
-
-    Parameters
-    ----------
-    cameras : sequence of Camera
-    series : sequence of (str, str)
-        One time-series panel per (name, origin entity), e.g. :data:`TRACK_SERIES`.
-    full_cameras : sequence of Camera
-        Cameras whose frames are also recorded at the files' own size (``world/<cam>/full``):
-        they get a second tab, one view per camera at that size, and are left out of the 3-D
-        view (their frustum is the working-size one's).
-    silhouettes : bool
-        Give every camera a view of its silhouette stages beside its frame.
-    """
-    views = []
-    for c in cameras:
-        origin = f"{_camera_entity(c)}/image"
-        if not silhouettes:
-            views.append(rrb.Spatial2DView(origin=origin, name=c.name))
-            continue
-        frame = rrb.Spatial2DView(
-            origin=origin, contents=["+ $origin/**", "- $origin/silhouette/**"], name=c.name
-        )
-        masks = rrb.Spatial2DView(
-            origin=origin, contents="+ $origin/silhouette/**", name=f"{c.name} silhouettes"
-        )
-        views.append(rrb.Horizontal(frame, masks))
-    panels = [rrb.TimeSeriesView(origin=origin, name=name) for name, origin in series]
-    cams: rrb.Container = rrb.Grid(*views, name="frames and silhouettes")
-    if full_cameras:
-        full = [
-            rrb.Spatial2DView(origin=_full_entity(c), name=f"{c.name} {c.width} x {c.height}")
-            for c in full_cameras
-        ]
-        cams = rrb.Tabs(cams, rrb.Grid(*full, name="full-size frames"), active_tab=0)
-    rig = rrb.Spatial3DView(
-        origin="world",
-        contents=["+ $origin/**", *(f"- {_full_entity(c)}/**" for c in full_cameras)],
-        name="rig, body and particles",
-    )
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(rig, *panels, row_shares=[3] + [1] * len(panels)),
-            cams,
-            column_shares=[2, 3],
-        ),
-        collapse_panels=True,
-    )
 
 
 class RerunSink:
@@ -317,7 +249,7 @@ class RerunSink:
             static=True,
         )
         for cam in self.cameras:
-            entity = _camera_entity(cam)
+            entity = camera_entity(cam)
             rec.log(
                 f"{entity}/image/truth",
                 rr.AnnotationContext(
@@ -346,7 +278,7 @@ class RerunSink:
             frame_order = rr.EncodedImage.from_fields(draw_order=_FRAME_ORDER)
             rec.log(f"{entity}/image", frame_order, static=True)
         for cam in self._full:
-            log_camera(rec, _camera_entity(cam), cam, self.frustum_mm, image=_full_entity(cam))
+            log_camera(rec, camera_entity(cam), cam, self.frustum_mm, image=full_entity(cam))
         return rec
 
     def write(self, packet: FramePacket) -> None:
@@ -368,12 +300,12 @@ class RerunSink:
         for cam in self.cameras:
             image = packet.images.get(cam.name) if self.record_images else None
             if image is not None:
-                rec.log(f"{_camera_entity(cam)}/image", self._frame(image))
+                rec.log(f"{camera_entity(cam)}/image", self._frame(image))
         full_images = packet.data.get("full_images", {}) if self.record_images else {}
         for cam in self._full:
             image = full_images.get(cam.name)
             if image is not None:
-                rec.log(_full_entity(cam), self._frame(image))
+                rec.log(full_entity(cam), self._frame(image))
         markers = packet.data.get("gt_markers") if self.record_truth else None
         if markers is not None:
             self.log_skeleton("world/ground_truth", markers)
@@ -383,7 +315,7 @@ class RerunSink:
                 if cam.name in labels:
                     full = _to_full_resolution(labels[cam.name], cam)
                     rec.log(
-                        f"{_camera_entity(cam)}/image/model",
+                        f"{camera_entity(cam)}/image/model",
                         rr.SegmentationImage(full, opacity=0.5),
                     )
         masks = packet.data.get("gt_masks", {}) if self.record_truth else {}
@@ -395,12 +327,12 @@ class RerunSink:
                     truth[shadows[cam.name]] = 2
                 if cam.name in masks:
                     truth[masks[cam.name]] = 1
-                rec.log(f"{_camera_entity(cam)}/image/truth", self._mask(truth, _TRUTH_COLORS, 0.4))
+                rec.log(f"{camera_entity(cam)}/image/truth", self._mask(truth, _TRUTH_COLORS, 0.4))
         for cam in self.cameras:
             sil = packet.data.get("silhouettes", {}).get(cam.name)
             if sil is None or not self.record_silhouettes:
                 continue
-            base = f"{_camera_entity(cam)}/image/silhouette"
+            base = f"{camera_entity(cam)}/image/silhouette"
             for stage, class_id in _SILHOUETTE_CLASSES.items():
                 if stage in sil and stage in self.silhouette_stages:
                     classes = sil[stage].astype(np.uint8) * class_id
@@ -462,7 +394,7 @@ class RerunSink:
                 continue
             strips, ids = _label_outlines(labels, cam.height // labels.shape[0])
             rec.log(
-                f"{_camera_entity(cam)}/image/{self.estimate_name}/outline",
+                f"{camera_entity(cam)}/image/{self.estimate_name}/outline",
                 rr.LineStrips2D(strips, class_ids=ids, radii=1.0),
             )
 
@@ -505,7 +437,7 @@ class RerunSink:
             uv, depth = cam.project(markers, return_depth=True)
             if np.all(depth > 0):
                 rec.log(
-                    f"{_camera_entity(cam)}/image/{image_name}",
+                    f"{camera_entity(cam)}/image/{image_name}",
                     rr.LineStrips2D(uv[edges], radii=1.5, colors=color),
                 )
 
