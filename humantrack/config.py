@@ -220,11 +220,12 @@ class OutputSettings:
     record_images : bool
         Record the camera frames (JPEG-compressed) in the recording.
     record_full_frames : bool
-        Also record, for every camera whose frames are larger than ``run.working_size``, the
-        frames at their own size (``world/<cam>/full``, under a pinhole of the full-size
-        camera, in a second tab of the recording's layout). Each frame is still decoded once
-        (the working-size frame is reduced from it); the tracking is the same either way. Off
-        by default: it makes the recording larger (docs/performance.md).
+        With ``record_images``, also record, for every camera whose frames are larger than
+        ``run.working_size``, the frames at their own size (``world/<cam>/full``, under a
+        pinhole of the full-size camera, in a second tab of the recording's layout). Each
+        frame is still decoded once (the working-size frame is reduced from it); the tracking
+        is the same either way. Off by default: it makes the recording larger
+        (docs/performance.md).
     record_silhouettes : bool
         Record the silhouette stages of every view.
     silhouette_stages : tuple of str

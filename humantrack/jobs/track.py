@@ -366,7 +366,7 @@ def _track_frames(
         stages.append(outline)
         if recorder is None:
             recording = out / ("track.rrd" if start == 0 else f"track.from{start:06d}.rrd")
-            full = seq.full_cameras if out_cfg.record_full_frames else ()
+            full = seq.full_cameras if out_cfg.record_full_frames and out_cfg.record_images else ()
             recorder = _track_recorder(recording, seq.info.name, fp, out_cfg, full)
         else:
             recording = recorder.path
