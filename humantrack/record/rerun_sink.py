@@ -1,10 +1,11 @@
-"""The Rerun recorder: the only module that talks to Rerun.
+"""The Rerun recorder: with :mod:`humantrack.record.blueprint` (its default layout) and
+:mod:`humantrack.record.frustums`, the only code that talks to Rerun.
 
 A :class:`RerunSink` writes an ``.rrd`` file as the runner goes, so a run that stops early still
 leaves a readable recording of the frames it finished. Entity paths follow the rig (Rerun's own
 examples): ``world/<cam>`` holds the camera's pose, ``world/<cam>/image`` its pinhole and images,
-``world/<cam>/image/...`` 2-D overlays; time is the ``frame`` sequence timeline; constant things
-are static.
+``world/<cam>/image/...`` 2-D overlays, ``world/<cam>/full`` the full-size frames when they are
+recorded; time is the ``frame`` sequence timeline; constant things are static.
 
 Packet entries it records (when present in ``packet.data``)
 -------------------------------------------------------------
@@ -39,7 +40,12 @@ Packet entries it records (when present in ``packet.data``)
     ``world/<estimate>/particles`` on the ``layer`` timeline, which counts layers over the whole
     run (``frame * M + (M - m)``), and each layer's ``beta`` under ``metrics/beta``.
 ``packet.images``
-    RGB frames, JPEG-compressed, as ``world/<cam>/image``.
+    RGB frames, JPEG-compressed, as ``world/<cam>/image`` (drawn below the masks).
+``full_images`` : dict of camera name to (H, W, 3) uint8
+    With ``full_cameras``, the frames at the files' own size, from which ``packet.images``
+    were reduced to the working size: JPEG-compressed as ``world/<cam>/full``, under a pinhole
+    of the full-size camera (its own intrinsics and resolution), so that the frame can be seen
+    at its own resolution; the overlays stay at the working size under ``world/<cam>/image``.
 """
 
 from __future__ import annotations
@@ -60,6 +66,12 @@ from humantrack.body.layout import PART_NAMES, SKELETON_EDGES
 from humantrack.camera import Camera
 from humantrack.errors import InputError
 from humantrack.pipeline.runner import FramePacket, RunContext
+from humantrack.record.blueprint import (
+    TRACK_SERIES,
+    camera_entity,
+    default_blueprint,
+    full_entity,
+)
 from humantrack.record.frustums import log_camera
 
 __all__ = [
@@ -98,45 +110,10 @@ _SILHOUETTE_CLASSES = {"eq5": 1, "shadow": 2, "baseline": 3, "improved": 4}
 _SILHOUETTE_COLORS = {1: (80, 160, 255), 2: (220, 40, 200), 3: (255, 140, 0), 4: (40, 220, 90)}
 
 
-def _camera_entity(cam: Camera) -> str:
-    return f"world/{cam.name}"
-
-
-#: Time-series panels of a tracking recording: (panel name, entity origin).
-TRACK_SERIES: tuple[tuple[str, str], ...] = (
-    ("3-D error (mm)", "metrics/error_3d_mm"),
-    ("2-D error (px)", "metrics/error_2d_px"),
-    ("view weights theta", "metrics/theta"),
-    ("confidence: cost, explained share", "metrics/confidence"),
-)
-
-
-def default_blueprint(
-    cameras: Sequence[Camera], series: Sequence[tuple[str, str]] = (("metrics", "metrics"),)
-) -> rrb.Blueprint:
-    """A 3-D view of the rig, body and particles above time-series panels, beside a grid of the
-    camera views (each holding the image, silhouette stages, projected model and ground truth).
-
-    Parameters
-    ----------
-    cameras : sequence of Camera
-    series : sequence of (str, str)
-        One time-series panel per (name, origin entity), e.g. :data:`TRACK_SERIES`.
-    """
-    views = [rrb.Spatial2DView(origin=f"{_camera_entity(c)}/image", name=c.name) for c in cameras]
-    panels = [rrb.TimeSeriesView(origin=origin, name=name) for name, origin in series]
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                rrb.Spatial3DView(origin="world", name="rig, body and particles"),
-                *panels,
-                row_shares=[3] + [1] * len(panels),
-            ),
-            rrb.Grid(*views),
-            column_shares=[2, 3],
-        ),
-        collapse_panels=True,
-    )
+#: 2-D draw order: the frame below the masks, the masks below the lines (Rerun leaves the order
+#: of two images with the same draw order undefined, and gives every image the same default).
+_FRAME_ORDER = -10.0
+_MASK_ORDER = 0.0
 
 
 class RerunSink:
@@ -180,6 +157,11 @@ class RerunSink:
         Log the ground-truth and silhouette masks as colour PNG overlays (``EncodedImage``,
         about 4 kB each) instead of ``SegmentationImage`` (about 17 kB each in an ``.rrd``),
         so that long recordings stay small.
+    full_cameras : sequence of Camera
+        The cameras at the files' own size (:attr:`humantrack.io.sequence.Sequence.full_cameras`),
+        to record the full-size frames the packets carry (``packet.data["full_images"]``) at
+        ``world/<cam>/full``, each under a pinhole of that size; only the cameras whose size is
+        not the working camera's of the same name. Empty (default): not recorded.
 
     Attributes
     ----------
@@ -205,6 +187,7 @@ class RerunSink:
         silhouette_stages: Sequence[str] = ("eq5", "shadow", "baseline", "improved", "contour"),
         compact: bool = False,
         part_frames: int = 0,
+        full_cameras: Sequence[Camera] = (),
     ) -> None:
         if part_frames < 0 or (part_frames and compact):
             raise InputError(f"part_frames: expected >= 0 (and 0 with compact), got {part_frames}")
@@ -223,6 +206,9 @@ class RerunSink:
         self.masks_as_png = masks_as_png
         self.silhouette_stages = tuple(silhouette_stages)
         self.compact = compact
+        self.full_cameras = list(full_cameras)
+        self._full: list[Camera] = []
+        self._blueprint: rrb.Blueprint | None = None
         self.keep_open = False
         self.rec: rr.RecordingStream | None = None
         self._recording_id = ""
@@ -239,13 +225,20 @@ class RerunSink:
             return
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.cameras = list(context.cameras)
+        sizes = {c.name: tuple(c.size) for c in self.cameras}
+        self._full = [
+            c for c in self.full_cameras if c.name in sizes and tuple(c.size) != sizes[c.name]
+        ]
+        self._blueprint = default_blueprint(
+            self.cameras, self.series, self._full, silhouettes=self.record_silhouettes
+        )
         self._recording_id = self.recording_id or f"{context.name}"
         self.rec = self._start_stream(self.path)
 
     def _start_stream(self, path: Path) -> rr.RecordingStream:
         """A recording stream saving to ``path``, with the static rig and annotations logged."""
         rec = rr.RecordingStream(self.application_id, recording_id=self._recording_id)
-        rec.save(path, default_blueprint=default_blueprint(self.cameras, self.series))
+        rec.save(path, default_blueprint=self._blueprint)
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         rec.log(
             "world",
@@ -256,7 +249,7 @@ class RerunSink:
             static=True,
         )
         for cam in self.cameras:
-            entity = _camera_entity(cam)
+            entity = camera_entity(cam)
             rec.log(
                 f"{entity}/image/truth",
                 rr.AnnotationContext(
@@ -282,6 +275,10 @@ class RerunSink:
                 static=True,
             )
             log_camera(rec, entity, cam, self.frustum_mm)
+            frame_order = rr.EncodedImage.from_fields(draw_order=_FRAME_ORDER)
+            rec.log(f"{entity}/image", frame_order, static=True)
+        for cam in self._full:
+            log_camera(rec, camera_entity(cam), cam, self.frustum_mm, image=full_entity(cam))
         return rec
 
     def write(self, packet: FramePacket) -> None:
@@ -303,10 +300,12 @@ class RerunSink:
         for cam in self.cameras:
             image = packet.images.get(cam.name) if self.record_images else None
             if image is not None:
-                rec.log(
-                    f"{_camera_entity(cam)}/image",
-                    rr.Image(image).compress(jpeg_quality=self.jpeg_quality),
-                )
+                rec.log(f"{camera_entity(cam)}/image", self._frame(image))
+        full_images = packet.data.get("full_images", {}) if self.record_images else {}
+        for cam in self._full:
+            image = full_images.get(cam.name)
+            if image is not None:
+                rec.log(full_entity(cam), self._frame(image))
         markers = packet.data.get("gt_markers") if self.record_truth else None
         if markers is not None:
             self.log_skeleton("world/ground_truth", markers)
@@ -316,7 +315,7 @@ class RerunSink:
                 if cam.name in labels:
                     full = _to_full_resolution(labels[cam.name], cam)
                     rec.log(
-                        f"{_camera_entity(cam)}/image/model",
+                        f"{camera_entity(cam)}/image/model",
                         rr.SegmentationImage(full, opacity=0.5),
                     )
         masks = packet.data.get("gt_masks", {}) if self.record_truth else {}
@@ -328,12 +327,12 @@ class RerunSink:
                     truth[shadows[cam.name]] = 2
                 if cam.name in masks:
                     truth[masks[cam.name]] = 1
-                rec.log(f"{_camera_entity(cam)}/image/truth", self._mask(truth, _TRUTH_COLORS, 0.4))
+                rec.log(f"{camera_entity(cam)}/image/truth", self._mask(truth, _TRUTH_COLORS, 0.4))
         for cam in self.cameras:
             sil = packet.data.get("silhouettes", {}).get(cam.name)
             if sil is None or not self.record_silhouettes:
                 continue
-            base = f"{_camera_entity(cam)}/image/silhouette"
+            base = f"{camera_entity(cam)}/image/silhouette"
             for stage, class_id in _SILHOUETTE_CLASSES.items():
                 if stage in sil and stage in self.silhouette_stages:
                     classes = sil[stage].astype(np.uint8) * class_id
@@ -350,6 +349,10 @@ class RerunSink:
         if layers:
             self._log_layers(packet.index, layers)
 
+    def _frame(self, image: np.ndarray):
+        """An RGB frame (H, W, 3) uint8, JPEG-compressed."""
+        return rr.Image(image).compress(jpeg_quality=self.jpeg_quality)
+
     def _mask(self, classes: np.ndarray, colors: dict, opacity: float):
         """A class image (H, W) uint8 as a segmentation image or a colour PNG overlay."""
         if not self.masks_as_png:
@@ -360,7 +363,9 @@ class RerunSink:
         ok, png = cv2.imencode(".png", rgba)
         if not ok:
             raise RuntimeError("cannot encode a mask as PNG")
-        return rr.EncodedImage(contents=png.tobytes(), media_type="image/png")
+        return rr.EncodedImage(
+            contents=png.tobytes(), media_type="image/png", draw_order=_MASK_ORDER
+        )
 
     def _scalar_entity(self, name: str) -> str:
         if self.scalar_group is None:
@@ -389,7 +394,7 @@ class RerunSink:
                 continue
             strips, ids = _label_outlines(labels, cam.height // labels.shape[0])
             rec.log(
-                f"{_camera_entity(cam)}/image/{self.estimate_name}/outline",
+                f"{camera_entity(cam)}/image/{self.estimate_name}/outline",
                 rr.LineStrips2D(strips, class_ids=ids, radii=1.0),
             )
 
@@ -432,7 +437,7 @@ class RerunSink:
             uv, depth = cam.project(markers, return_depth=True)
             if np.all(depth > 0):
                 rec.log(
-                    f"{_camera_entity(cam)}/image/{image_name}",
+                    f"{camera_entity(cam)}/image/{image_name}",
                     rr.LineStrips2D(uv[edges], radii=1.5, colors=color),
                 )
 
@@ -463,7 +468,7 @@ class RerunSink:
         rec, self.rec = self.rec, None
         rec.disconnect()
         if self.compact:
-            compact_recording(self.path, default_blueprint(self.cameras, self.series))
+            compact_recording(self.path, self._blueprint)
 
 
 #: Below this many free bytes, a stopped file writer is taken to mean a full disk.
