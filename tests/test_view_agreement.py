@@ -3,6 +3,7 @@ show removed, unknown pixels as support, and the stage's choices."""
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
@@ -14,6 +15,7 @@ from humantrack.cones import camera_parameters
 from humantrack.errors import InputError
 from humantrack.render.rasterize import render_masks
 from humantrack.silhouette import _agreement_kernels as K
+from humantrack.silhouette import view_agreement as VA
 from humantrack.silhouette.view_agreement import (
     ViewAgreementConfig,
     agreeing_silhouettes,
@@ -39,10 +41,8 @@ def scene():
     return shape, cams, x, body, centre
 
 
-def _numpy_vote(origin, step, dims, cams, masks, radius, missing):
+def _numpy_vote(pts, cams, masks, radius, missing):
     """Independent reference: every voxel centre through Camera.project, box sums by slicing."""
-    idx = np.stack(np.meshgrid(*[np.arange(d) for d in dims], indexing="ij"), -1).reshape(-1, 3)
-    pts = origin + step * idx
     seen = np.zeros(len(pts), int)
     votes = np.zeros(len(pts), int)
     for cam, mask in zip(cams, masks, strict=True):
@@ -61,46 +61,80 @@ def _numpy_vote(origin, step, dims, cams, masks, radius, missing):
     return np.where(ok, misses, missing + 1).astype(np.int8)
 
 
-def test_vote_and_splat_kernels_match_py_func_and_numpy(scene):
+def _tables(masks, sizes):
+    tables = np.zeros((len(masks), sizes[:, 0].max() + 1, sizes[:, 1].max() + 1), np.int32)
+    for k, m in enumerate(masks):
+        tables[k, : m.shape[0] + 1, : m.shape[1] + 1] = cv2.integral(m.astype(np.uint8))
+    return tables
+
+
+def _grid_points(centre, config):
+    origin, dims = agreement_grid(centre, config)
+    idx = np.stack(np.meshgrid(*[np.arange(d) for d in dims], indexing="ij"), -1).reshape(-1, 3)
+    return np.ascontiguousarray(origin + config.voxel_mm * idx)
+
+
+def test_vote_and_footprint_kernels_match_py_func_and_numpy(scene):
     shape, cams, x, body, centre = scene
     config = ViewAgreementConfig(voxel_mm=120.0, half_width_mm=600.0, half_height_mm=900.0)
-    origin, dims = agreement_grid(centre, config)
+    pts = _grid_points(centre, config)
     params = np.stack([camera_parameters(c) for c in cams])
     sizes = np.array([[c.height, c.width] for c in cams], dtype=np.int64)
-    import cv2
-
-    tables = np.zeros((len(cams), sizes[:, 0].max() + 1, sizes[:, 1].max() + 1), np.int32)
-    for k, m in enumerate(body):
-        tables[k, : m.shape[0] + 1, : m.shape[1] + 1] = cv2.integral(m.astype(np.uint8))
-    radius = 0.5 * np.sqrt(3) * 120.0
-    fast = np.zeros(int(np.prod(dims)), np.int8)
-    slow = np.zeros_like(fast)
     shown = [body[0], body[1] & (np.arange(body[1].shape[1]) < 330), body[2], body[3]]
-    for k, m in enumerate(shown):
-        tables[k, : m.shape[0] + 1, : m.shape[1] + 1] = cv2.integral(m.astype(np.uint8))
-    K.vote_voxels(origin, 120.0, dims, params, tables, sizes, radius, 1, fast)
-    K.vote_voxels.py_func(origin, 120.0, dims, params, tables, sizes, radius, 1, slow)
+    tables = _tables(shown, sizes)
+    radius = 0.5 * np.sqrt(3) * 120.0
+    fast = np.zeros(len(pts), np.int8)
+    slow = np.zeros_like(fast)
+    K.vote_points(pts, params, tables, sizes, radius, 1, fast)
+    K.vote_points.py_func(pts, params, tables, sizes, radius, 1, slow)
     np.testing.assert_array_equal(fast, slow)
-    np.testing.assert_array_equal(fast, _numpy_vote(origin, 120.0, dims, cams, shown, radius, 1))
+    np.testing.assert_array_equal(fast, _numpy_vote(pts, cams, shown, radius, 1))
     assert set(np.unique(fast)) == {0, 1, 2}  # all agree, one view missing, not supported
-    fast = fast <= 1
 
-    pts = origin + 120.0 * np.stack(np.unravel_index(np.flatnonzero(fast), tuple(dims)), 1)
-    out_fast = np.zeros((len(cams), tables.shape[1] - 1, tables.shape[2] - 1), np.uint8)
-    out_slow = np.zeros_like(out_fast)
-    K.splat_voxels(pts, params, sizes, radius, out_fast)
-    K.splat_voxels.py_func(pts, params, sizes, radius, out_slow)
-    np.testing.assert_array_equal(out_fast, out_slow)
-    ref = np.zeros_like(out_fast)
+    kept = pts[fast <= 1]
+    planes = (len(cams), tables.shape[1] - 1, tables.shape[2] - 1)
+    radii_fast = np.zeros(planes, np.int32)
+    radii_slow = np.zeros(planes, np.int32)
+    start = np.tile(np.array([1 << 30, -1, 1 << 30, -1, 0], np.int64), (len(cams), 1))
+    bounds_fast, bounds_slow = start.copy(), start.copy()
+    K.footprint_radii(kept, params, sizes, radius, radii_fast, bounds_fast)
+    K.footprint_radii.py_func(kept, params, sizes, radius, radii_slow, bounds_slow)
+    np.testing.assert_array_equal(radii_fast, radii_slow)
+    np.testing.assert_array_equal(bounds_fast, bounds_slow)
+    for k in range(len(cams)):
+        rows, cols = np.nonzero(radii_fast[k])
+        want = [rows.min(), rows.max(), cols.min(), cols.max(), radii_fast[k].max()]
+        np.testing.assert_array_equal(bounds_fast[k], want)
+    # The wrapper's dilation of those radii paints exactly the footprint boxes.
+    painted = VA._support(kept, params, sizes, radius, planes)
+    ref = np.zeros(planes, bool)
     for k, cam in enumerate(cams):
-        uv, depth = cam.project(pts, return_depth=True)
+        uv, depth = cam.project(kept, return_depth=True)
         for (u, v), d in zip(uv, depth, strict=True):
             if d < 10.0 or not (-0.5 <= u < cam.width - 0.5 and -0.5 <= v < cam.height - 0.5):
                 continue
             r = int(np.ceil(cam.fx * radius / d))
             c, row = int(np.floor(u + 0.5)), int(np.floor(v + 0.5))
-            ref[k, max(row - r, 0) : row + r + 1, max(c - r, 0) : c + r + 1] = 1
-    np.testing.assert_array_equal(out_fast, ref)
+            ref[k, max(row - r, 0) : row + r + 1, max(c - r, 0) : c + r + 1] = True
+    np.testing.assert_array_equal(painted, ref)
+
+
+def test_coarse_to_fine_finds_the_voxels_of_the_whole_fine_grid(scene):
+    shape, cams, x, body, centre = scene
+    config = ViewAgreementConfig()
+    params = np.stack([camera_parameters(c) for c in cams])
+    sizes = np.array([[c.height, c.width] for c in cams], dtype=np.int64)
+    shown = [body[0], body[1] & (np.arange(body[1].shape[1]) < 330), body[2], body[3]]
+    tables = _tables(shown, sizes)
+    pts, misses = VA._voted_voxels(centre, config, params, tables, sizes)
+    every = _grid_points(centre, config)
+    full = np.zeros(len(every), np.int8)
+    K.vote_points(every, params, tables, sizes, 0.5 * np.sqrt(3) * config.voxel_mm, 1, full)
+    found = {tuple(np.round(p, 6)) for p in pts}
+    wanted = {tuple(np.round(p, 6)) for p in every[full <= 1]}
+    assert len(wanted) > 1000
+    assert len(wanted - found) <= 0.002 * len(wanted)  # footprints round to whole pixels
+    assert found <= wanted
 
 
 def test_the_body_is_kept_and_what_two_views_show_is_removed(scene):

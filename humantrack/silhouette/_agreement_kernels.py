@@ -36,10 +36,8 @@ def _footprint(
 
 
 @kernel
-def vote_voxels(
-    origin: np.ndarray,
-    step: float,
-    dims: np.ndarray,
+def vote_points(
+    points: np.ndarray,
     cams: np.ndarray,
     tables: np.ndarray,
     sizes: np.ndarray,
@@ -47,58 +45,69 @@ def vote_voxels(
     missing: int,
     misses_out: np.ndarray,
 ) -> None:
-    """Count, for every voxel, the views that see it but show no foreground in its footprint.
+    """Count, for every voxel centre of ``points`` (N, 3), the views that see it but show no
+    foreground in its footprint (``radius_mm``: its bounding sphere's radius).
 
-    Voxel ``(i, j, l)`` of the grid ``origin + step * (i, j, l)``, ``dims`` (3,) int64 cells,
-    sits at flat index ``(i * dims[1] + j) * dims[2] + l`` of ``misses_out`` (N,) int8. The
-    count is written when at least two views see the voxel, at least two show foreground in its
-    footprint and at most ``missing`` show none; otherwise the voxel gets ``missing + 1`` (the
-    count stops there). cams (K, 22), tables (K, Hmax + 1, Wmax + 1) int32 summed-area tables,
-    sizes (K, 2) int64 rows and columns.
+    ``misses_out`` (N,) int8 gets the count when at least two views see the voxel, at least
+    two show foreground in its footprint and at most ``missing`` show none; otherwise
+    ``missing + 1`` (the count stops there). cams (K, 22), tables (K, Hmax + 1, Wmax + 1)
+    int32 summed-area tables, sizes (K, 2) int64 rows and columns.
     """
     n_views = cams.shape[0]
-    for i in range(dims[0]):
-        x = origin[0] + step * i
-        for j in range(dims[1]):
-            y = origin[1] + step * j
-            for m in range(dims[2]):
-                zz = origin[2] + step * m
-                seen = 0
-                votes = 0
-                misses = 0
-                for k in range(n_views):
-                    state, r0, r1, c0, c1 = _footprint(
-                        cams[k], x, y, zz, radius_mm, sizes[k, 0], sizes[k, 1]
-                    )
-                    if state == 0:
-                        continue
-                    seen += 1
-                    t = tables[k]
-                    count = t[r1 + 1, c1 + 1] - t[r0, c1 + 1] - t[r1 + 1, c0] + t[r0, c0]
-                    if count > 0:
-                        votes += 1
-                    else:
-                        misses += 1
-                        if misses > missing:
-                            break
-                ok = seen >= 2 and votes >= 2 and misses <= missing
-                misses_out[(i * dims[1] + j) * dims[2] + m] = misses if ok else missing + 1
-
-
-@kernel
-def splat_voxels(
-    points: np.ndarray, cams: np.ndarray, sizes: np.ndarray, radius_mm: float, out: np.ndarray
-) -> None:
-    """Set, in each view's (Hmax, Wmax) uint8 plane of ``out`` (K, Hmax, Wmax), the footprint
-    (as :func:`vote_voxels` takes it) of every voxel centre of ``points`` (M, 3) the view sees."""
     for p in range(points.shape[0]):
         x, y, z = points[p, 0], points[p, 1], points[p, 2]
-        for k in range(cams.shape[0]):
+        seen = 0
+        votes = 0
+        misses = 0
+        for k in range(n_views):
             state, r0, r1, c0, c1 = _footprint(
                 cams[k], x, y, z, radius_mm, sizes[k, 0], sizes[k, 1]
             )
             if state == 0:
                 continue
-            for r in range(r0, r1 + 1):
-                for c in range(c0, c1 + 1):
-                    out[k, r, c] = 1
+            seen += 1
+            t = tables[k]
+            count = t[r1 + 1, c1 + 1] - t[r0, c1 + 1] - t[r1 + 1, c0] + t[r0, c0]
+            if count > 0:
+                votes += 1
+            else:
+                misses += 1
+                if misses > missing:
+                    break
+        ok = seen >= 2 and votes >= 2 and misses <= missing
+        misses_out[p] = misses if ok else missing + 1
+
+
+@kernel
+def footprint_radii(
+    points: np.ndarray,
+    cams: np.ndarray,
+    sizes: np.ndarray,
+    radius_mm: float,
+    out: np.ndarray,
+    bounds: np.ndarray,
+) -> None:
+    """Write, at the pixel each voxel centre of ``points`` (M, 3) projects to in each view that
+    sees it, the largest footprint half size r (px, at least 1 for a positive radius) of the
+    voxels there, into ``out`` (K, Hmax, Wmax) int32, zero elsewhere. Dilating the pixels of
+    each r by a square of side ``2 r + 1`` paints every footprint box as
+    :func:`vote_points` takes it, clipped to the image. ``bounds`` (K, 5) int64 gets, per
+    view, the first and last row and column written and the largest r (left as given for a
+    view that sees no point: start it at ``(big, -1, big, -1, 0)``)."""
+    for p in range(points.shape[0]):
+        x, y, z = points[p, 0], points[p, 1], points[p, 2]
+        for k in range(cams.shape[0]):
+            u, v, depth = project_world(cams[k], x, y, z, 1.0)
+            h, w = sizes[k, 0], sizes[k, 1]
+            if depth < NEAR_MM or u < -0.5 or v < -0.5 or u >= w - 0.5 or v >= h - 0.5:
+                continue
+            r = int(math.ceil(cams[k, 0] * radius_mm / depth))
+            c = int(math.floor(u + 0.5))
+            row = int(math.floor(v + 0.5))
+            if r > out[k, row, c]:
+                out[k, row, c] = r
+            bounds[k, 0] = min(bounds[k, 0], row)
+            bounds[k, 1] = max(bounds[k, 1], row)
+            bounds[k, 2] = min(bounds[k, 2], c)
+            bounds[k, 3] = max(bounds[k, 3], c)
+            bounds[k, 4] = max(bounds[k, 4], r)

@@ -66,9 +66,9 @@ class ViewAgreementConfig:
         How many of the views that see a voxel may show no foreground there, in a blob that
         the views otherwise agree on (see ``blob_share``).
     blob_share : float
-        A blob (8-connected component of a view's silhouette) of which at least this share
-        is backed by voxels every view agrees on keeps the pixels backed with
-        ``missing_views`` missing; other blobs keep only the pixels every view agrees on.
+        A blob (8-connected component of a view's silhouette) keeps the pixels backed with
+        ``missing_views`` missing when at least this share of them is backed by voxels every
+        view agrees on; other blobs keep only the pixels every view agrees on.
     """
 
     enabled: bool = True
@@ -105,12 +105,14 @@ def agreement_grid(
     centre: np.ndarray, config: ViewAgreementConfig
 ) -> tuple[np.ndarray, np.ndarray]:
     """The voxel grid around ``centre`` (3,) mm: its first voxel centre (3,) and its cells per
-    axis (3,) int64 (voxel ``(i, j, l)`` at ``origin + voxel_mm * (i, j, l)``)."""
+    axis (3,) int64, even (voxel ``(i, j, l)`` at ``origin + voxel_mm * (i, j, l)``; each
+    block of 2 x 2 x 2 voxels from an even index is one voxel of the coarse level, whose
+    centres lie ``voxel_mm`` apart from ``centre`` on)."""
     step = float(config.voxel_mm)
     half = np.array([config.half_width_mm, config.half_width_mm, config.half_height_mm])
-    dims = (np.floor(2.0 * half / step).astype(np.int64) + 1).astype(np.int64)
-    origin = np.asarray(centre, dtype=np.float64) - 0.5 * step * (dims - 1)
-    return origin, dims
+    coarse = np.floor(half / step).astype(np.int64) + 1  # coarse cells of edge 2 * step
+    origin = np.asarray(centre, dtype=np.float64) - step * (coarse - 1) - 0.5 * step
+    return origin, 2 * coarse
 
 
 def agreeing_silhouettes(
@@ -166,44 +168,80 @@ def agreeing_silhouettes(
         evidence = mask if extra is None else mask | np.asarray(extra, dtype=bool)
         h, w = mask.shape
         tables[k, : h + 1, : w + 1] = cv2.integral(evidence.astype(np.uint8), sdepth=cv2.CV_32S)
-    origin, dims = agreement_grid(centre, config)
-    radius = 0.5 * np.sqrt(3.0) * float(config.voxel_mm)
+    step = float(config.voxel_mm)
     missing = int(config.missing_views)
-    misses = np.empty(int(np.prod(dims)), dtype=np.int8)
-    _k.vote_voxels(
-        origin, float(config.voxel_mm), dims, params, tables, sizes, radius, missing, misses
-    )
+    points, misses = _voted_voxels(centre, config, params, tables, sizes)
     planes = tables.shape[:1] + (tables.shape[1] - 1, tables.shape[2] - 1)
-    strong = _support(misses == 0, origin, dims, config, params, sizes, radius, planes)
+    radius = 0.5 * np.sqrt(3.0) * step
+    strong = _support(points[misses == 0], params, sizes, radius, planes)
     weak = strong
     if missing > 0:
-        weak = _support(misses <= missing, origin, dims, config, params, sizes, radius, planes)
+        weak = _support(points[misses <= missing], params, sizes, radius, planes)
     out, removed = [], []
     for k, mask in enumerate(masks):
         h, w = mask.shape
-        limited = _keep_blobs(mask, strong[k, :h, :w] > 0, weak[k, :h, :w] > 0, config.blob_share)
+        limited = _keep_blobs(mask, strong[k, :h, :w], weak[k, :h, :w], config.blob_share)
         out.append(limited)
         removed.append(int(mask.sum() - limited.sum()))
     return AgreementResult(out, removed, int(np.count_nonzero(misses <= missing)))
 
 
-def _support(kept, origin, dims, config, params, sizes, radius, planes) -> np.ndarray:
-    """The footprints of the ``kept`` (N,) bool voxels in every view, (K, Hmax, Wmax) uint8."""
-    index = np.stack(np.unravel_index(np.flatnonzero(kept), tuple(dims)), axis=1)
-    points = np.ascontiguousarray(origin + float(config.voxel_mm) * index)
-    support = np.zeros(planes, dtype=np.uint8)
-    _k.splat_voxels(points, params, sizes, radius, support)
+def _voted_voxels(centre, config, params, tables, sizes) -> tuple[np.ndarray, np.ndarray]:
+    """The voxels worth keeping and their misses (:func:`_agreement_kernels.vote_points`),
+    coarse to fine: the grid is first voted on at twice the voxel edge, and only the eight
+    children of a coarse voxel that passed are voted on at the voxel edge. A child's bounding
+    sphere lies inside its parent's, so a child the views support has a parent they support
+    (up to the rounding of the footprints to whole pixels). Returns (M, 3) centres and (M,)
+    int8 misses."""
+    step = float(config.voxel_mm)
+    missing = int(config.missing_views)
+    origin, dims = agreement_grid(centre, config)
+    index = np.stack(np.meshgrid(*[np.arange(d // 2) for d in dims], indexing="ij"), -1)
+    parents = np.ascontiguousarray(origin + 0.5 * step + 2.0 * step * index.reshape(-1, 3))
+    votes = np.empty(len(parents), dtype=np.int8)
+    _k.vote_points(parents, params, tables, sizes, np.sqrt(3.0) * step, missing, votes)
+    parents = parents[votes <= missing]
+    offsets = 0.5 * step * np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)])
+    children = np.ascontiguousarray((parents[:, None, :] + offsets[None]).reshape(-1, 3))
+    misses = np.empty(len(children), dtype=np.int8)
+    _k.vote_points(children, params, tables, sizes, 0.5 * np.sqrt(3.0) * step, missing, misses)
+    keep = misses <= missing
+    return children[keep], misses[keep]
+
+
+def _support(points: np.ndarray, params, sizes, radius: float, planes) -> np.ndarray:
+    """The footprints of the voxel centres ``points`` (M, 3) in every view, (K, Hmax, Wmax)
+    bool: each centre's pixel dilated by a square of side ``2 r + 1``, r its footprint's half
+    size (:func:`_agreement_kernels.footprint_radii`)."""
+    radii = np.zeros(planes, dtype=np.int32)
+    bounds = np.tile(np.array([1 << 30, -1, 1 << 30, -1, 0], dtype=np.int64), (planes[0], 1))
+    _k.footprint_radii(np.ascontiguousarray(points), params, sizes, radius, radii, bounds)
+    support = np.zeros(planes, dtype=bool)
+    for k, (top, bottom, left, right, grow) in enumerate(bounds.tolist()):
+        if bottom < 0:
+            continue
+        r0, c0 = max(top - grow, 0), max(left - grow, 0)
+        window = radii[k, r0 : bottom + grow + 1, c0 : right + grow + 1]
+        out = support[k, r0 : bottom + grow + 1, c0 : right + grow + 1]
+        for r in np.unique(window):
+            if r == 0:
+                continue
+            square = np.ones((2 * int(r) + 1, 2 * int(r) + 1), dtype=np.uint8)
+            grown = cv2.dilate((window == r).astype(np.uint8), square, borderValue=0)
+            out |= grown > 0
     return support
 
 
 def _keep_blobs(mask: np.ndarray, strong: np.ndarray, weak: np.ndarray, share: float) -> np.ndarray:
     """Each 8-connected blob of ``mask`` keeps its ``weak`` pixels when at least ``share`` of
-    it has ``strong`` support, else only its ``strong`` pixels (all (H, W) bool)."""
+    them have ``strong`` support, else only its ``strong`` pixels (all (H, W) bool). Pixels
+    without any support do not count: clutter attached to the person does not distrust the
+    person's blob."""
     if weak is strong or not mask.any():
         return mask & strong
     n, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
-    size = np.bincount(labels.reshape(-1), minlength=n)
-    backed = np.bincount(labels.reshape(-1), weights=(mask & strong).reshape(-1), minlength=n)
-    trusted = backed >= share * np.maximum(size, 1)
+    backed = np.bincount(labels[mask & strong], minlength=n)
+    supported = np.bincount(labels[mask & weak], minlength=n)
+    trusted = backed >= share * np.maximum(supported, 1)
     trusted[0] = False
     return mask & (strong | (weak & trusted[labels]))
