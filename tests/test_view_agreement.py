@@ -85,8 +85,8 @@ def test_vote_and_footprint_kernels_match_py_func_and_numpy(scene):
     radius = 0.5 * np.sqrt(3) * 120.0
     fast = np.zeros(len(pts), np.int8)
     slow = np.zeros_like(fast)
-    K.vote_points(pts, params, tables, sizes, radius, 1, fast)
-    K.vote_points.py_func(pts, params, tables, sizes, radius, 1, slow)
+    K.vote_points(pts, params, tables, sizes, radius, 1, 0.0, fast)
+    K.vote_points.py_func(pts, params, tables, sizes, radius, 1, 0.0, slow)
     np.testing.assert_array_equal(fast, slow)
     np.testing.assert_array_equal(fast, _numpy_vote(pts, cams, shown, radius, 1))
     assert set(np.unique(fast)) == {0, 1, 2}  # all agree, one view missing, not supported
@@ -129,7 +129,7 @@ def test_coarse_to_fine_finds_the_voxels_of_the_whole_fine_grid(scene):
     pts, misses = VA._voted_voxels(centre, config, params, tables, sizes)
     every = _grid_points(centre, config)
     full = np.zeros(len(every), np.int8)
-    K.vote_points(every, params, tables, sizes, 0.5 * np.sqrt(3) * config.voxel_mm, 1, full)
+    K.vote_points(every, params, tables, sizes, 0.5 * np.sqrt(3) * config.voxel_mm, 1, 0.0, full)
     found = {tuple(np.round(p, 6)) for p in pts}
     wanted = {tuple(np.round(p, 6)) for p in every[full <= 1]}
     assert len(wanted) > 1000
@@ -197,3 +197,16 @@ def test_two_views_or_disabled_pass_unchanged_and_bad_sizes_name_the_camera(scen
         )
     with pytest.raises(InputError, match="not finite"):
         agreeing_silhouettes(body, cams, [np.nan, 0, 0], ViewAgreementConfig())
+
+
+def test_a_minimum_cover_removes_speckle_that_every_view_has(scene):
+    shape, cams, x, body, centre = scene
+    rng = np.random.default_rng(3)
+    speckled = [b | (rng.random(b.shape) < 0.08) for b in body]
+    loose = agreeing_silhouettes(speckled, cams, centre, ViewAgreementConfig())
+    strict = agreeing_silhouettes(speckled, cams, centre, ViewAgreementConfig(min_cover=0.3))
+    for k in range(len(cams)):
+        speck = speckled[k] & ~body[k]
+        assert np.count_nonzero(loose.masks[k] & speck) > 0.3 * speck.sum()  # any pixel votes
+        assert np.count_nonzero(strict.masks[k] & speck) < 0.25 * speck.sum()
+        assert np.count_nonzero(strict.masks[k] & body[k]) > 0.99 * body[k].sum()

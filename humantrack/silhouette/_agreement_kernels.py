@@ -43,10 +43,12 @@ def vote_points(
     sizes: np.ndarray,
     radius_mm: float,
     missing: int,
+    cover: float,
     misses_out: np.ndarray,
 ) -> None:
-    """Count, for every voxel centre of ``points`` (N, 3), the views that see it but show no
-    foreground in its footprint (``radius_mm``: its bounding sphere's radius).
+    """Count, for every voxel centre of ``points`` (N, 3), the views that see it but show too
+    little foreground in its footprint (``radius_mm``: its bounding sphere's radius): fewer
+    pixels than ``cover`` times the footprint's area, and never none.
 
     ``misses_out`` (N,) int8 gets the count when at least two views see the voxel, at least
     two show foreground in its footprint and at most ``missing`` show none; otherwise
@@ -68,7 +70,7 @@ def vote_points(
             seen += 1
             t = tables[k]
             count = t[r1 + 1, c1 + 1] - t[r0, c1 + 1] - t[r1 + 1, c0] + t[r0, c0]
-            if count > 0:
+            if count > 0 and count >= cover * (r1 - r0 + 1) * (c1 - c0 + 1):
                 votes += 1
             else:
                 misses += 1

@@ -10,21 +10,28 @@ the tracker is limited to what the views agree on:
    ``half_height_mm`` vertically around a centre (the last estimate's pelvis, or the point
    nearest the rays through the silhouettes' centroids).
 2. A voxel is *supported* when at least two views see it, at least two show foreground within
-   its footprint, and at most ``missing_views`` of the views that see it show none. The
-   footprint is the box of half size ``fx * r / depth`` around the pixel its centre projects
-   to, r the radius of the voxel's bounding sphere, so a limb thinner than a voxel is not lost
-   between voxel centres. A pixel whose background is unknown (the person never uncovered it,
+   its footprint (at least ``min_cover`` of it, and one pixel), and at most ``missing_views``
+   of the views that see it show none. The footprint is the box of half size
+   ``fx * r / depth`` around the pixel its centre projects to, r the radius of the voxel's
+   bounding sphere, so a limb thinner than a voxel is not lost between voxel centres. A pixel
+   whose background is unknown (the person never uncovered it,
    :mod:`humantrack.silhouette.plate_free`) counts as foreground: it cannot refute the voxel.
-3. Each view keeps the foreground pixels that lie in the footprint of a supported voxel.
+   The grid is searched coarse to fine: voxels of twice the edge first, then the eight
+   children of each coarse voxel that passed.
+3. Each 8-connected blob of a view's silhouette keeps the pixels in the footprints of the
+   supported voxels when at least ``blob_share`` of those pixels are also covered by voxels
+   that *every* view supports; otherwise it keeps only the latter.
 
 Allowing ``missing_views`` (1 by default) keeps the person where one view has lost part of
-them, for example a torso that matches the background in that view. So with three views a
-blob needs two of them, and with four views three; a rig of two views cannot refute anything
+them, for example a torso that matches the background in that view, while the blob rule keeps
+a blob that only two of four views show from passing on the strength of one more view that
+happens to have foreground along the same rays. A rig of two views cannot refute anything
 and is passed unchanged. Voxels of a second person who stands in front of the tracked one in
 some view are supported only if the views agree, which is what a visual hull cannot avoid.
 
-The test is conservative by construction: a pixel is removed only if no point of its ray
-within the grid is seen as foreground by all but ``missing_views`` of the other views.
+With ``min_cover = 0`` the test removes a pixel only if no point of its ray within the grid
+is seen as foreground by the other views as step 2 asks: the tracked person, inside every
+view's silhouette, is kept.
 
 References
 ----------
@@ -69,6 +76,10 @@ class ViewAgreementConfig:
         A blob (8-connected component of a view's silhouette) keeps the pixels backed with
         ``missing_views`` missing when at least this share of them is backed by voxels every
         view agrees on; other blobs keep only the pixels every view agrees on.
+    min_cover : float
+        A view supports a voxel when at least this share of the voxel's footprint is
+        foreground (or unknown); 0: any one pixel. Speckle spread over a view then no longer
+        supports every voxel in front of it.
     """
 
     enabled: bool = True
@@ -77,6 +88,7 @@ class ViewAgreementConfig:
     half_height_mm: float = setting(1400.0, low=100.0, high=20000.0)
     missing_views: int = setting(1, low=0, high=8)
     blob_share: float = setting(0.7, low=0.0, high=1.0)
+    min_cover: float = setting(0.0, low=0.0, high=1.0)
 
     def __post_init__(self) -> None:
         settings.check(self)
@@ -199,12 +211,13 @@ def _voted_voxels(centre, config, params, tables, sizes) -> tuple[np.ndarray, np
     index = np.stack(np.meshgrid(*[np.arange(d // 2) for d in dims], indexing="ij"), -1)
     parents = np.ascontiguousarray(origin + 0.5 * step + 2.0 * step * index.reshape(-1, 3))
     votes = np.empty(len(parents), dtype=np.int8)
-    _k.vote_points(parents, params, tables, sizes, np.sqrt(3.0) * step, missing, votes)
+    _k.vote_points(parents, params, tables, sizes, np.sqrt(3.0) * step, missing, 0.0, votes)
     parents = parents[votes <= missing]
     offsets = 0.5 * step * np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)])
     children = np.ascontiguousarray((parents[:, None, :] + offsets[None]).reshape(-1, 3))
     misses = np.empty(len(children), dtype=np.int8)
-    _k.vote_points(children, params, tables, sizes, 0.5 * np.sqrt(3.0) * step, missing, misses)
+    radius = 0.5 * np.sqrt(3.0) * step
+    _k.vote_points(children, params, tables, sizes, radius, missing, config.min_cover, misses)
     keep = misses <= missing
     return children[keep], misses[keep]
 
