@@ -6,9 +6,9 @@ A standing body is drawn with the tracker's own cone model in the four views of
 :func:`humantrack.camera.humaneva_like_rig`; a second standing body, 1.0 or 1.4 m away, is
 added to two of the views only (every pair). The script prints, per pair and offset, the
 share of the second person's pixels each of the two views keeps after
-:func:`humantrack.silhouette.view_agreement.agreeing_silhouettes` (default settings), and the
-share of the tracked body kept. Synthetic masks, no noise: it measures the geometry of the
-test, not a tracker.
+:func:`humantrack.silhouette.view_agreement.agreeing_silhouettes` (default settings, switched
+on), and the share of the tracked body kept. Synthetic masks, no noise: it measures the
+geometry of the test, not a tracker.
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ def main() -> None:
     x = _standing()
     body = [render_masks(x, shape, c)[0] for c in cams]
     centre = markers(x[None], shape)[0].mean(axis=0)
-    config = ViewAgreementConfig()
+    config = ViewAgreementConfig(enabled=True)
     print(f"{'views':<8} {'offset mm':<14} second person kept   body kept")
     for pair in itertools.combinations(range(len(cams)), 2):
         for dx, dy in ((1000, 0), (-1000, 0), (0, 1000), (1400, 0), (0, 1400)):

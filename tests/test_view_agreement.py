@@ -23,6 +23,11 @@ from humantrack.silhouette.view_agreement import (
 )
 
 
+def _on(**settings) -> ViewAgreementConfig:
+    """The test's settings, switched on (it is off by default)."""
+    return ViewAgreementConfig(enabled=True, **settings)
+
+
 def _standing(dx: float = 0.0) -> np.ndarray:
     x = np.zeros(N_DOF)
     x[dof_index("root_tz")] = 950.0
@@ -76,7 +81,7 @@ def _grid_points(centre, config):
 
 def test_vote_and_footprint_kernels_match_py_func_and_numpy(scene):
     shape, cams, x, body, centre = scene
-    config = ViewAgreementConfig(voxel_mm=120.0, half_width_mm=600.0, half_height_mm=900.0)
+    config = _on(voxel_mm=120.0, half_width_mm=600.0, half_height_mm=900.0)
     pts = _grid_points(centre, config)
     params = np.stack([camera_parameters(c) for c in cams])
     sizes = np.array([[c.height, c.width] for c in cams], dtype=np.int64)
@@ -121,7 +126,7 @@ def test_vote_and_footprint_kernels_match_py_func_and_numpy(scene):
 
 def test_coarse_to_fine_finds_the_voxels_of_the_whole_fine_grid(scene):
     shape, cams, x, body, centre = scene
-    config = ViewAgreementConfig()
+    config = _on()
     params = np.stack([camera_parameters(c) for c in cams])
     sizes = np.array([[c.height, c.width] for c in cams], dtype=np.int64)
     shown = [body[0], body[1] & (np.arange(body[1].shape[1]) < 330), body[2], body[3]]
@@ -149,7 +154,7 @@ def test_the_body_is_kept_and_what_two_views_show_is_removed(scene):
         body[2] | (other[2] & ~body[2]),
         body[3] | (other[3] & ~body[3]),
     ]
-    result = agreeing_silhouettes(shown, cams, centre, ViewAgreementConfig(blob_share=0.7))
+    result = agreeing_silhouettes(shown, cams, centre, _on(blob_share=0.7))
     for k in range(4):
         kept_body = np.count_nonzero(result.masks[k] & body[k]) / np.count_nonzero(body[k])
         assert kept_body > 0.995, k
@@ -163,7 +168,7 @@ def test_the_body_is_kept_and_what_two_views_show_is_removed(scene):
     holed = [b.copy() for b in body]
     rows = np.flatnonzero(holed[0].any(axis=1))
     holed[0][rows[len(rows) // 3] : rows[len(rows) // 2]] = False
-    result = agreeing_silhouettes(holed, cams, centre, ViewAgreementConfig())
+    result = agreeing_silhouettes(holed, cams, centre, _on())
     for k in range(1, 4):
         assert np.array_equal(result.masks[k], body[k]), k
     assert result.removed[1] == np.count_nonzero(shown[1] & ~result.masks[1])
@@ -173,7 +178,7 @@ def test_the_body_is_kept_and_what_two_views_show_is_removed(scene):
 def test_unknown_pixels_support_but_are_not_foreground(scene):
     shape, cams, x, body, centre = scene
     lost = [body[0], np.zeros_like(body[1]), np.zeros_like(body[2]), body[3]]
-    config = ViewAgreementConfig()
+    config = _on()
     # Two of four views lost the person: with one view allowed missing, nothing is supported.
     alone = agreeing_silhouettes(lost, cams, centre, config)
     assert alone.masks[0].sum() < 0.05 * body[0].sum()
@@ -187,24 +192,22 @@ def test_two_views_or_disabled_pass_unchanged_and_bad_sizes_name_the_camera(scen
     shape, cams, x, body, centre = scene
     speck = body[0].copy()
     speck[:10, :10] = True
-    two = agreeing_silhouettes([speck, body[1]], cams[:2], centre, ViewAgreementConfig())
+    two = agreeing_silhouettes([speck, body[1]], cams[:2], centre, _on())
     np.testing.assert_array_equal(two.masks[0], speck)
     off = agreeing_silhouettes([speck, *body[1:]], cams, centre, ViewAgreementConfig(enabled=False))
     np.testing.assert_array_equal(off.masks[0], speck)
     with pytest.raises(InputError, match=cams[1].name):
-        agreeing_silhouettes(
-            [body[0], body[1][:-1], *body[2:]], cams, centre, ViewAgreementConfig()
-        )
+        agreeing_silhouettes([body[0], body[1][:-1], *body[2:]], cams, centre, _on())
     with pytest.raises(InputError, match="not finite"):
-        agreeing_silhouettes(body, cams, [np.nan, 0, 0], ViewAgreementConfig())
+        agreeing_silhouettes(body, cams, [np.nan, 0, 0], _on())
 
 
 def test_a_minimum_cover_removes_speckle_that_every_view_has(scene):
     shape, cams, x, body, centre = scene
     rng = np.random.default_rng(3)
     speckled = [b | (rng.random(b.shape) < 0.08) for b in body]
-    loose = agreeing_silhouettes(speckled, cams, centre, ViewAgreementConfig())
-    strict = agreeing_silhouettes(speckled, cams, centre, ViewAgreementConfig(min_cover=0.3))
+    loose = agreeing_silhouettes(speckled, cams, centre, _on())
+    strict = agreeing_silhouettes(speckled, cams, centre, _on(min_cover=0.3))
     for k in range(len(cams)):
         speck = speckled[k] & ~body[k]
         assert np.count_nonzero(loose.masks[k] & speck) > 0.3 * speck.sum()  # any pixel votes

@@ -64,7 +64,9 @@ class ViewAgreementConfig:
     Attributes
     ----------
     enabled : bool
-        Keep only the foreground the views agree on (off: the silhouettes pass whole).
+        Keep only the foreground the views agree on; off by default (the silhouettes pass
+        whole), since it did not lower the error where it was measured
+        (``docs/results.md``, "The views' agreement").
     voxel_mm : float
         Edge of a voxel of the grid.
     half_width_mm, half_height_mm : float
@@ -82,7 +84,7 @@ class ViewAgreementConfig:
         supports every voxel in front of it.
     """
 
-    enabled: bool = True
+    enabled: bool = False
     voxel_mm: float = setting(40.0, low=5.0, high=500.0)
     half_width_mm: float = setting(1500.0, low=100.0, high=20000.0)
     half_height_mm: float = setting(1400.0, low=100.0, high=20000.0)
