@@ -292,7 +292,7 @@ WINTER_STATURE_RATIOS: dict[str, float] = {
 }
 
 
-def shape_from_stature(stature: float) -> BodyShape:
+def shape_from_stature(stature: float, ratios: dict[str, float] | None = None) -> BodyShape:
     """A body of human proportions standing ``stature`` mm tall at rest, from that alone.
 
     The heights of the ankle, knee, hip and shoulder joints and the arm segments are Winter's
@@ -312,6 +312,10 @@ def shape_from_stature(stature: float) -> BodyShape:
     ----------
     stature : float
         Standing height, mm (head top to floor).
+    ratios : dict of str to float, optional
+        Fractions that replace some of :data:`WINTER_STATURE_RATIOS` (same keys), for a
+        subject whose proportions were measured or fitted
+        (:mod:`humantrack.tracking.length_fit`); the head's top stays at the stature.
 
     Returns
     -------
@@ -320,7 +324,9 @@ def shape_from_stature(stature: float) -> BodyShape:
     Raises
     ------
     InputError
-        When ``stature`` is not a positive finite number.
+        When ``stature`` is not a positive finite number, a key of ``ratios`` is not one of
+        :data:`WINTER_STATURE_RATIOS`, or the heights do not rise ankle < knee < hip <
+        shoulder < stature.
 
     References
     ----------
@@ -331,7 +337,16 @@ def shape_from_stature(stature: float) -> BodyShape:
     h = float(stature)
     if not np.isfinite(h) or h <= 0:
         raise InputError(f"stature: expected a positive height in mm, got {stature!r}")
-    w = WINTER_STATURE_RATIOS
+    w = dict(WINTER_STATURE_RATIOS)
+    unknown = sorted(set(ratios or {}) - set(w))
+    if unknown:
+        raise InputError(f"ratios: unknown {unknown}; expected keys of {sorted(w)}")
+    w.update({k: float(v) for k, v in (ratios or {}).items()})
+    heights = [w["ankle_height"], w["knee_height"], w["hip_height"], w["shoulder_height"], 1.0]
+    if not all(0.0 < a < b for a, b in zip(heights, heights[1:], strict=False)):
+        raise InputError(f"ratios: expected 0 < ankle < knee < hip < shoulder < 1, got {heights}")
+    if min(w.values()) <= 0.0:
+        raise InputError(f"ratios: expected positive fractions, got {w}")
     base = BodyShape()
     base_height = _DEFAULT_REST_HEIGHT
     drop = -base.hip_offset[2] / base_height * h
