@@ -14,7 +14,16 @@ silhouettes, equal fusion, the frames are tracked:
   the facing decided from the hull's motion over frames 0, 3, ..., 12;
 * ``auto_hull`` (with ``--hull``): the same without the height, the body sized by the hull;
 * ``auto_shape`` (with ``--shape``): the automatic start with the sequence's body, as for a
-  measured subject (what the start itself costs, apart from the default body's proportions).
+  measured subject (what the start itself costs, apart from the default body's proportions);
+* ``auto_fit`` (with ``--fit-lengths``): the ``auto`` start tracked over frames
+  0..``--fit-frames``-1, the segment lengths fitted to every ``--fit-every``-th of those
+  frames' silhouettes (:func:`humantrack.tracking.length_fit.fit_lengths`, driven by the
+  silhouettes only, ``--fit-groups``, at 1/``--fit-scale``), then the whole clip tracked again
+  from frame 0 with the fitted body, from frame 0's pose re-annealed with it (with
+  ``--fit-restart``: or from the automatic start run again with the fitted body, whichever of
+  the two costs less on frame 0);
+* ``auto_chosen`` (with ``--fit-lengths``, when ``auto`` runs too): of the ``auto`` and
+  ``auto_fit`` tracks, the one whose estimates cost less on average (eq. 7, every frame).
 
 Each run fits the radii on frame 0. Prints one row per rig and start: the start's own error
 (HumanEva mean marker distance at frame 0, mm), how far its pelvis and yaw are from the
@@ -43,6 +52,9 @@ from humantrack.io.sequence import Sequence
 from humantrack.jobs.studio import synthesize_default
 from humantrack.tracking.apf import APFConfig
 from humantrack.tracking.auto_start import auto_start, hull_heading
+from humantrack.tracking.body_model import BodyTrackingModel
+from humantrack.tracking.length_fit import fit_lengths
+from humantrack.tracking.tracker import BodyTracker, TrackerConfig
 
 try:  # run as a script: pipelines/ is on the path
     from start_common import errors_of, full_silhouettes, track_from, yaw_error_deg
@@ -67,8 +79,10 @@ def run_rig(rig: str, args: argparse.Namespace, apf: APFConfig) -> tuple[list[di
     joints = seq.ground_truth_joints()[1]
     height = args.height or round(rest_height(shape) / 10.0) * 10.0
     frames, starts = [], []
+    runs: dict[str, tuple[np.ndarray, dict]] = {}
 
     def add(mode: str, errors: np.ndarray, extra: dict) -> None:
+        runs[mode] = (errors, extra)
         frames.extend(
             {"rig": rig, "start": mode, "frame": t, "error_mm": float(e)}
             for t, e in enumerate(errors)
@@ -86,34 +100,84 @@ def run_rig(rig: str, args: argparse.Namespace, apf: APFConfig) -> tuple[list[di
     used = [f for f in HEADING_FRAMES if f < len(sils)]
     walking = hull_heading(seq.cameras, used, [sils[f] for f in used])
     modes = ["auto"] * (not args.no_auto) + ["auto_hull"] * args.hull + ["auto_shape"] * args.shape
+    modes += ["auto_fit"] * args.fit_lengths
     for mode in modes:
         t0 = time.perf_counter()
         found = auto_start(
             shape if mode == "auto_shape" else None, seq.cameras, sils[0], scale=args.scale,
             rng=np.random.default_rng([args.seed, 1]),
-            height_mm=height if mode == "auto" else None, walking=walking,
+            height_mm=height if mode in ("auto", "auto_fit") else None, walking=walking,
         )  # fmt: skip
+        body, start, fitted = found.shape, found.state, {}
+        if mode == "auto_fit":
+            body, start, fitted = fit_on_track(seq, sils, found, height, apf, args)
+            if args.fit_restart:  # the automatic start again, with the fitted body
+                again = auto_start(
+                    body, seq.cameras, sils[0], scale=args.scale,
+                    rng=np.random.default_rng([args.seed, 1]), walking=walking,
+                ).state  # fmt: skip
+                model = BodyTrackingModel(fitted["scored_body"], seq.cameras, scale=args.scale)
+                model.set_frame(sils[0])
+                frame0 = -model.log_likelihood(np.stack([start, again]))
+                fitted["restart_kept"] = bool(frame0[1] < frame0[0])
+                start = again if frame0[1] < frame0[0] else start
+            del fitted["scored_body"]
         seconds = time.perf_counter() - t0
-        body = found.shape
-        states = track_from(seq, sils, body, found.state, args.seed, apf, args.scale)
+        costs: list[float] = []
+        states = track_from(seq, sils, body, start, args.seed, apf, args.scale, costs)
         errors = errors_of(states, body, joints)
         add(
             mode,
             errors,
             {
-                "start_error_mm": float(errors_of(found.state, body, joints)[0]),
-                "pelvis_mm": float(np.linalg.norm(found.state[:3] - truth_state[:3])),
-                "yaw_deg": yaw_error_deg(found.state[3], truth_state[3]),
+                "start_error_mm": float(errors_of(start, body, joints)[0]),
+                "pelvis_mm": float(np.linalg.norm(start[:3] - truth_state[:3])),
+                "yaw_deg": yaw_error_deg(start[3], truth_state[3]),
                 "hull_mm": found.hull.height,
                 "stature_mm": found.stature,
                 "facing": found.facing.evidence,
                 "walked_mm": walking.distance_mm,
                 "warnings": len(found.warnings),
                 "seconds": seconds,
+                "cost_mean": float(np.mean(costs)),
+                **fitted,
             },
         )
         print(f"  {found.facing.words()}", flush=True)
+    if "auto" in runs and "auto_fit" in runs:  # the track that explains the frames better
+        chosen = min(("auto", "auto_fit"), key=lambda m: runs[m][1]["cost_mean"])
+        add("auto_chosen", runs[chosen][0], {**runs[chosen][1], "chosen": chosen})
     return frames, starts
+
+
+def fit_on_track(seq, sils, found, height, apf, args) -> tuple:
+    """Track the automatic start over the first frames, fit the lengths to them (``--fit-rounds``
+    times, each round tracking again with the last fitted body); returns the fitted body (radii
+    of the stature: the tracker fits them again), frame 0's re-annealed pose and the fit's
+    numbers for the summary."""
+    config = TrackerConfig(apf=apf, scale=args.scale, fusion="equal")
+    body, start = found.shape, found.state
+    stop = min(args.fit_frames, len(sils))
+    used = list(range(0, stop, args.fit_every))
+    for r in range(args.fit_rounds):
+        tracker = BodyTracker(body, seq.cameras, config, np.random.default_rng(args.seed))
+        tracker.initialise(start)
+        tracked = np.stack([tracker.step(masks).state for masks in sils[:stop]])
+        fit = fit_lengths(
+            tracked[used], height, seq.cameras, [sils[f] for f in used],
+            rng=np.random.default_rng([args.seed, 2, r]), radii=tracker.shape.radii,
+            scale=args.fit_scale, sweeps=args.fit_sweeps, groups=args.fit_groups,
+        )  # fmt: skip
+        body, start = fit.shape.replace(radii=found.shape.radii), fit.states[0]
+        factors = {f"f_{k}": round(v, 4) for k, v in fit.factors.items() if abs(v - 1.0) > 1e-9}
+        print(
+            f"  round {r}: lengths fitted on frames {used}: cost {fit.cost_before:.4f} -> "
+            f"{fit.cost_after:.4f}, {fit.candidates} bodies, factors {factors}",
+            flush=True,
+        )
+    extra = {"fit_cost_before": fit.cost_before, "fit_cost_after": fit.cost_after, **factors}
+    extra["scored_body"] = fit.shape
+    return body, start, extra
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -134,6 +198,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--hull", action="store_true", help="also start without the height")
     parser.add_argument("--shape", action="store_true", help="also start with the true body")
     parser.add_argument("--no-auto", action="store_true", help="no start from the height")
+    parser.add_argument(
+        "--fit-lengths", action="store_true", help="also the start with lengths fitted on a track"
+    )
+    parser.add_argument("--fit-frames", type=int, default=15, help="frames tracked for the fit")
+    parser.add_argument("--fit-every", type=int, default=3, help="every n-th of them is fitted")
+    parser.add_argument("--fit-sweeps", type=int, default=2)
+    parser.add_argument(
+        "--fit-restart", action="store_true", help="after the fit, the automatic start again"
+    )
+    parser.add_argument("--fit-rounds", type=int, default=1, help="track-and-fit rounds")
+    parser.add_argument("--fit-scale", type=int, default=4, help="resolution divisor of the fit")
+    parser.add_argument("--fit-groups", nargs="+", default=None, help="LENGTH_GROUPS to fit")
     args = parser.parse_args(argv)
     if args.calibrations is not None:
         args.calibrations.mkdir(parents=True, exist_ok=True)
@@ -149,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(args.out / "errors.csv", pd.DataFrame(frames).to_csv(index=False))
         atomic_write_text(
-            args.out / "summary.csv", pd.DataFrame(starts).to_csv(index=False, float_format="%.2f")
+            args.out / "summary.csv", pd.DataFrame(starts).to_csv(index=False, float_format="%.4f")
         )
     table = pd.DataFrame(starts)
     print(

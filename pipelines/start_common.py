@@ -39,13 +39,21 @@ def track_from(
     seed: int,
     apf: APFConfig,
     scale: int,
+    costs: list[float] | None = None,
 ) -> np.ndarray:
     """Track full-size ``silhouettes`` (T, K) from ``state`` with ``shape`` (radii fitted on
-    frame 0, equal fusion); returns the states (T, D)."""
+    frame 0, equal fusion); returns the states (T, D). ``costs``, when given, gets each
+    frame's fused cost of the estimate (eq. 7) appended."""
     config = TrackerConfig(apf=apf, scale=scale, fusion="equal")
     tracker = BodyTracker(shape, seq.cameras, config, np.random.default_rng(seed))
     tracker.initialise(state)
-    return np.stack([tracker.step(masks).state for masks in silhouettes])
+    states = []
+    for masks in silhouettes:
+        estimate = tracker.step(masks)
+        states.append(estimate.state)
+        if costs is not None:
+            costs.append(estimate.cost)
+    return np.stack(states)
 
 
 def errors_of(states: np.ndarray, shape: BodyShape, truth_joints: np.ndarray) -> np.ndarray:
