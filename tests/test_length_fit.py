@@ -58,8 +58,8 @@ def test_fit_finds_legs_longer_than_winters(retargeted):
         start, STATURE, cams, masks, np.random.default_rng(0), groups=["legs"], sweeps=2
     )
     assert fit.factors["hip_height"] > 1.03, fit.factors
-    assert fit.factors["hip_height"] == fit.factors["knee_height"]
-    assert fit.cost_after < fit.cost_before
+    assert fit.factors["hip_height"] == pytest.approx(fit.factors["knee_height"])
+    assert fit.cost_after < fit.cost_before  # re-annealing alone gives this: see LengthFit
     assert fit.states.shape == start.shape
     # Only the fractions of the group fitted change.
     assert fit.factors["upper_arm"] == 1.0 and fit.factors["shoulder_height"] == 1.0

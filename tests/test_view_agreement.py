@@ -46,7 +46,7 @@ def scene():
     return shape, cams, x, body, centre
 
 
-def _numpy_vote(pts, cams, masks, radius, missing):
+def _numpy_vote(pts, cams, masks, radius, missing, cover=0.0):
     """Independent reference: every voxel centre through Camera.project, box sums by slicing."""
     seen = np.zeros(len(pts), int)
     votes = np.zeros(len(pts), int)
@@ -60,7 +60,7 @@ def _numpy_vote(pts, cams, masks, radius, missing):
             c, row = int(np.floor(uv[p, 0] + 0.5)), int(np.floor(uv[p, 1] + 0.5))
             box = mask[max(row - r, 0) : row + r + 1, max(c - r, 0) : c + r + 1]
             seen[p] += 1
-            votes[p] += bool(box.any())
+            votes[p] += bool(box.any()) and box.sum() >= cover * box.size
     misses = seen - votes
     ok = (seen >= 2) & (votes >= 2) & (misses <= missing)
     return np.where(ok, misses, missing + 1).astype(np.int8)
@@ -95,6 +95,12 @@ def test_vote_and_footprint_kernels_match_py_func_and_numpy(scene):
     np.testing.assert_array_equal(fast, slow)
     np.testing.assert_array_equal(fast, _numpy_vote(pts, cams, shown, radius, 1))
     assert set(np.unique(fast)) == {0, 1, 2}  # all agree, one view missing, not supported
+    covered = np.zeros_like(fast)
+    K.vote_points(pts, params, tables, sizes, radius, 1, 0.3, covered)
+    K.vote_points.py_func(pts, params, tables, sizes, radius, 1, 0.3, slow)
+    np.testing.assert_array_equal(covered, slow)
+    np.testing.assert_array_equal(covered, _numpy_vote(pts, cams, shown, radius, 1, cover=0.3))
+    assert np.count_nonzero(covered <= 1) < np.count_nonzero(fast <= 1)
 
     kept = pts[fast <= 1]
     planes = (len(cams), tables.shape[1] - 1, tables.shape[2] - 1)
@@ -160,6 +166,9 @@ def test_the_body_is_kept_and_what_two_views_show_is_removed(scene):
         assert kept_body > 0.995, k
         assert not np.any(result.masks[k] & ~shown[k])  # nothing is added
     assert not np.any(result.masks[0] & speck & ~body[0])
+    for k in range(4):
+        assert result.removed[k] == np.count_nonzero(shown[k] & ~result.masks[k])
+    assert result.removed[2] > 500 and result.removed[3] > 500
     for k in (2, 3):
         second = other[k] & ~body[k]
         assert second.sum() > 500
@@ -171,7 +180,6 @@ def test_the_body_is_kept_and_what_two_views_show_is_removed(scene):
     result = agreeing_silhouettes(holed, cams, centre, _on())
     for k in range(1, 4):
         assert np.array_equal(result.masks[k], body[k]), k
-    assert result.removed[1] == np.count_nonzero(shown[1] & ~result.masks[1])
     assert result.supported > 0
 
 
@@ -213,3 +221,74 @@ def test_a_minimum_cover_removes_speckle_that_every_view_has(scene):
         assert np.count_nonzero(loose.masks[k] & speck) > 0.3 * speck.sum()  # any pixel votes
         assert np.count_nonzero(strict.masks[k] & speck) < 0.25 * speck.sum()
         assert np.count_nonzero(strict.masks[k] & body[k]) > 0.99 * body[k].sum()
+
+
+class _Tracker:
+    """What the stage reads of a tracker."""
+
+    def __init__(self, state, shape, trusted):
+        self.last_estimate = state
+        self.shape = shape
+        self.estimate_tracked = trusted
+        self.doubtful_run = 0
+        self.velocity = None
+
+
+def _packet(masks, cams, unknown=None):
+    from humantrack.pipeline.runner import FramePacket
+
+    sils = {c.name: {"improved": m.copy()} for c, m in zip(cams, masks, strict=True)}
+    if unknown is not None:
+        for c, u in zip(cams, unknown, strict=True):
+            sils[c.name]["unknown"] = u
+    return FramePacket(index=0, data={"silhouettes": sils})
+
+
+def test_the_stage_runs_the_agreement_only_when_asked_and_centres_it(scene):
+    from humantrack.pipeline.region_stage import PersonRegionStage, agree_on_frame
+    from humantrack.silhouette.person_region import PersonRegionConfig
+
+    shape, cams, x, body, centre = scene
+    speck = np.zeros_like(body[0])
+    speck[20:60, 30:70] = True
+    shown = [body[0] | speck, *body[1:]]
+    # Off (the default): the silhouettes reach the tracker as before, region off or on.
+    for region in (False, True):
+        stage = PersonRegionStage(
+            _Tracker(x, shape, False), cams, "improved", PersonRegionConfig(enabled=region)
+        )
+        packet = _packet(shown, cams)
+        stage.process(packet)
+        assert np.array_equal(packet.data["silhouettes"][cams[0].name]["improved"], shown[0])
+        assert "agreement_removed" not in packet.data
+    # On, with the region off: the speck goes, trusted estimate or not.
+    config = PersonRegionConfig(enabled=False, agreement=_on())
+    for trusted in (False, True):
+        stage = PersonRegionStage(_Tracker(x, shape, trusted), cams, "improved", config)
+        packet = _packet(shown, cams)
+        stage.process(packet)
+        kept = packet.data["silhouettes"][cams[0].name]["improved"]
+        assert not np.any(kept & speck) and np.array_equal(kept & body[0], body[0])
+        assert packet.data["agreement_removed"][cams[0].name] == speck.sum()
+        assert np.array_equal(packet.data["silhouettes"][cams[0].name]["unlimited"], shown[0])
+    # A wrong estimate 3 m away would centre the grid off the person: it is used only when
+    # trusted, else the rays' meeting point places the grid.
+    far = x.copy()
+    far[dof_index("root_tx")] += 3000.0
+    stage = PersonRegionStage(_Tracker(far, shape, False), cams, "improved", config)
+    packet = _packet(shown, cams)
+    stage.process(packet)
+    assert np.array_equal(packet.data["silhouettes"][cams[1].name]["improved"], body[1])
+    # The unknown masks reach the test: two views lost the person, but there it is unknown.
+    lost = [body[0], np.zeros_like(body[1]), np.zeros_like(body[2]), body[3]]
+    unknown = [np.zeros_like(body[0]), body[1], body[2], np.zeros_like(body[3])]
+    stage = PersonRegionStage(_Tracker(x, shape, True), cams, "improved", config)
+    packet = _packet(lost, cams, unknown)
+    stage.process(packet)
+    assert np.count_nonzero(packet.data["silhouettes"][cams[0].name]["improved"]) > 0.99 * (
+        body[0].sum()
+    )
+    # Fewer than two views showing anything: nothing to place the grid by, nothing changes.
+    alone = [body[0]] + [np.zeros_like(b) for b in body[1:]]
+    masks, removed = agree_on_frame(alone, cams, _on())
+    assert removed == {} and np.array_equal(masks[0], body[0])

@@ -59,11 +59,14 @@ class PersonRegionStage:
     Reads ``silhouettes[cam][kind]`` (from the silhouette stage, with ``unknown`` where the
     background is unknown) and the tracker's ``last_estimate`` and ``velocity`` (the previous
     frame's; a resumed run restores them from its checkpoint, so the results are the same);
-    replaces ``silhouettes[cam][kind]`` by the limited mask, keeps the mask as it was in
-    ``silhouettes[cam]["unlimited"]`` and adds ``person_region``: camera name to (H, W) bool,
-    and ``agreement_removed``: camera name to the foreground pixels the agreement removed.
+    replaces ``silhouettes[cam][kind]`` by the limited mask, keeps the mask as the silhouette
+    stage made it (before the agreement and the region) in ``silhouettes[cam]["unlimited"]``
+    and adds ``person_region`` (camera name to (H, W) bool) when the region was applied, and
+    ``agreement_removed`` (camera name to the foreground pixels the agreement removed) when
+    the agreement ran.
 
-    The agreement's grid is centred on the last estimate's pelvis when the tracker has
+    The agreement's grid is centred on the mean of the last estimate's 15 markers when the
+    tracker has
     confirmed it, else on the point nearest the rays through the silhouettes' centroids
     (:func:`humantrack.tracking.hull.rays_meeting_point`); with fewer than two views showing
     anything, it is skipped.

@@ -7,13 +7,16 @@ hand, lies in the visual hull of every view's silhouette [1]_. So the foreground
 the tracker is limited to what the views agree on:
 
 1. A voxel grid of edge ``voxel_mm`` covers ``half_width_mm`` horizontally and
-   ``half_height_mm`` vertically around a centre (the last estimate's pelvis, or the point
-   nearest the rays through the silhouettes' centroids).
+   ``half_height_mm`` vertically around a centre (the mean of the last estimate's 15
+   markers, or the point nearest the rays through the silhouettes' centroids).
 2. A voxel is *supported* when at least two views see it, at least two show foreground within
    its footprint (at least ``min_cover`` of it, and one pixel), and at most ``missing_views``
    of the views that see it show none. The footprint is the box of half size
-   ``fx * r / depth`` around the pixel its centre projects to, r the radius of the voxel's
-   bounding sphere, so a limb thinner than a voxel is not lost between voxel centres. A pixel
+   ``ceil(fx * r / depth)`` around the pixel its centre projects to, r the radius of the
+   voxel's bounding sphere, so a limb thinner than a voxel is mostly not lost between voxel
+   centres. The box approximates the sphere's image: it ignores the stretch away from the
+   optical axis, the lens distortion and ``fy``, so away from the image centre the sphere's
+   image reaches somewhat beyond the box. A pixel
    whose background is unknown (the person never uncovered it,
    :mod:`humantrack.silhouette.plate_free`) counts as foreground: it cannot refute the voxel.
    The grid is searched coarse to fine: voxels of twice the edge first, then the eight
@@ -29,9 +32,11 @@ happens to have foreground along the same rays. A rig of two views cannot refute
 and is passed unchanged. Voxels of a second person who stands in front of the tracked one in
 some view are supported only if the views agree, which is what a visual hull cannot avoid.
 
-With ``min_cover = 0`` the test removes a pixel only if no point of its ray within the grid
-is seen as foreground by the other views as step 2 asks: the tracked person, inside every
-view's silhouette, is kept.
+What the test keeps of the tracked person: a body that lies inside every view's silhouette
+(and inside the grid) is supported by all views, up to the box's approximation above, and is
+kept with ``min_cover = 0``. Where one view has lost part of the body, the others keep it only
+inside a blob that passes the blob rule; where two views have lost it, it is removed. A voxel
+that only one view sees is never supported.
 
 References
 ----------
@@ -157,7 +162,8 @@ def agreeing_silhouettes(
     Raises
     ------
     InputError
-        When a silhouette's size is not its camera's, or the centre is not finite.
+        When a silhouette's or unknown mask's size is not its camera's, their counts are not
+        the cameras', or the centre is not finite.
     """
     cams = list(cameras)
     masks = [np.asarray(s, dtype=bool) for s in silhouettes]
@@ -172,9 +178,17 @@ def agreeing_silhouettes(
     centre = np.asarray(centre, dtype=np.float64).reshape(3)
     if not np.all(np.isfinite(centre)):
         raise InputError(f"view agreement: the grid's centre {centre} is not finite")
+    unknown = [None] * len(masks) if unknown is None else list(unknown)
+    if len(unknown) != len(cams):
+        raise InputError(f"view agreement: {len(unknown)} unknown masks for {len(cams)} cameras")
+    for cam, extra in zip(cams, unknown, strict=True):
+        if extra is not None and np.shape(extra) != (cam.height, cam.width):
+            raise InputError(
+                f"view agreement: camera {cam.name}: unknown mask {np.shape(extra)[::-1]}, "
+                f"expected the camera's {cam.width}x{cam.height}"
+            )
     if not config.enabled or len(cams) < 3:
         return AgreementResult([m.copy() for m in masks], [0] * len(masks), 0)
-    unknown = [None] * len(masks) if unknown is None else list(unknown)
     params = np.stack([camera_parameters(c) for c in cams])
     sizes = np.array([[c.height, c.width] for c in cams], dtype=np.int64)
     tables = np.zeros((len(cams), sizes[:, 0].max() + 1, sizes[:, 1].max() + 1), dtype=np.int32)
@@ -204,9 +218,10 @@ def _voted_voxels(centre, config, params, tables, sizes) -> tuple[np.ndarray, np
     """The voxels worth keeping and their misses (:func:`_agreement_kernels.vote_points`),
     coarse to fine: the grid is first voted on at twice the voxel edge, and only the eight
     children of a coarse voxel that passed are voted on at the voxel edge. A child's bounding
-    sphere lies inside its parent's, so a child the views support has a parent they support
-    (up to the rounding of the footprints to whole pixels). Returns (M, 3) centres and (M,)
-    int8 misses."""
+    sphere lies inside its parent's, so a child the views support has a parent they support,
+    up to the rounding of the footprints to whole pixels and at the image borders (a parent
+    whose centre falls outside a view while its child's is inside is not seen there).
+    Returns (M, 3) centres and (M,) int8 misses."""
     step = float(config.voxel_mm)
     missing = int(config.missing_views)
     origin, dims = agreement_grid(centre, config)

@@ -82,8 +82,10 @@ class LengthFit:
     states : (F, D) ndarray
         The frames' poses re-annealed with the fitted body.
     cost_before, cost_after : float
-        Mean fused cost (eq. 7) over the frames: of the given poses and body, and of
-        ``states`` with ``shape``.
+        Mean fused cost (eq. 7) over the frames: of the given poses and body as given (not
+        re-annealed), and of ``states`` with ``shape`` (the lowest found after re-annealing,
+        the given poses among the candidates). ``cost_after <= cost_before`` therefore holds
+        even when no length changes; it does not measure what the lengths gained.
     candidates : int
         Bodies scored.
     """
