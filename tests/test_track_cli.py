@@ -194,6 +194,20 @@ def test_track_without_a_first_frame_state_or_joints_starts_automatically(tmp_pa
     assert len(metrics) == FRAMES and (metrics["error_3d_mm"] < 300).all()
 
 
+def test_the_views_agreement_on_filters_the_automatic_start_and_the_track(tmp_path):
+    """``region.agreement.enabled = true``: frame 0's silhouettes (and the heading frames) are
+    limited before the automatic start, the run completes and the log says what was cut."""
+    seq = _without(tmp_path, "groundtruth/states.csv", "groundtruth/shape.toml", "init_joints.csv")
+    out = tmp_path / "o"
+    on = ["--set", "region.agreement.enabled=true"]
+    assert main(["track", str(seq), "--out", str(out), "--no-record", *on, *TINY]) == 0
+    log = (out / "track.log").read_text()
+    assert "frame 0: the views' agreement removed" in log
+    assert "automatic start: pelvis at" in log
+    metrics = pd.read_csv(out / "metrics.csv")
+    assert len(metrics) == FRAMES and (metrics["error_3d_mm"] < 300).all()
+
+
 def test_a_lost_track_restarts_from_the_automatic_start(tmp_path):
     """A first-frame state 1000 mm off the person: frame 0's estimate is lost (lost_frames = 1),
     the tracker restarts there from the automatic start, and the tables and the log say so."""

@@ -207,16 +207,26 @@ def first_masks(
 
 
 def heading_evidence(
-    seq: SequenceFolder, stage: SilhouetteStage, kind: str, first: list[np.ndarray]
+    seq: SequenceFolder,
+    stage: SilhouetteStage,
+    kind: str,
+    first: list[np.ndarray],
+    agreement: ViewAgreementConfig | None = None,
 ) -> WalkingHeading:
     """The hull's motion over the frames of :data:`HEADING_FRAMES` that the sequence has
-    (frame 0's silhouettes ``first`` as given, the others extracted by ``stage``)."""
+    (frame 0's silhouettes ``first`` as given, the others extracted by ``stage`` and, with
+    ``agreement``, limited to what the views agree on as :func:`first_masks` does)."""
     frames = [f for f in HEADING_FRAMES if f < seq.n_frames]
     masks: list[list[np.ndarray]] = [first]
     for packet in sequence_packets(seq, 1, frames[-1] + 1, truth=False):
         if packet.index in frames:
             stage.process(packet)
-            masks.append([packet.data["silhouettes"][c][kind] for c in seq.camera_names])
+            sils = packet.data["silhouettes"]
+            frame = [sils[c][kind] for c in seq.camera_names]
+            if agreement is not None:
+                unknown = [sils[c].get("unknown") for c in seq.camera_names]
+                frame, _ = agree_on_frame(frame, seq.cameras, agreement, unknown)
+            masks.append(frame)
     return hull_heading(seq.cameras, frames, masks)
 
 
@@ -233,7 +243,9 @@ def find_auto(
     rng = np.random.default_rng([config.run.seed, 1])  # apart from the tracker's generator
     walking = None
     if stage is not None and seq.n_frames > 1:
-        walking = heading_evidence(seq, stage, config.run.silhouettes, masks)
+        walking = heading_evidence(
+            seq, stage, config.run.silhouettes, masks, config.region.agreement
+        )
     try:
         found = auto_start(
             choice.shape,
