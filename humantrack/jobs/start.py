@@ -192,12 +192,7 @@ def first_masks(
     grid at the rays' meeting point), as the tracker will see the frames after it."""
     packet = next(iter(sequence_packets(seq, 0, 1)))
     stage.process(packet)
-    sils = packet.data["silhouettes"]
-    masks = [sils[c][kind] for c in seq.camera_names]
-    if agreement is None:
-        return masks
-    unknown = [sils[c].get("unknown") for c in seq.camera_names]
-    masks, removed = agree_on_frame(masks, seq.cameras, agreement, unknown)
+    masks, removed = _frame_masks(packet.data["silhouettes"], seq, kind, agreement)
     if removed:
         log.info(
             "frame 0: the views' agreement removed %s foreground pixels",
@@ -221,13 +216,20 @@ def heading_evidence(
     for packet in sequence_packets(seq, 1, frames[-1] + 1, truth=False):
         if packet.index in frames:
             stage.process(packet)
-            sils = packet.data["silhouettes"]
-            frame = [sils[c][kind] for c in seq.camera_names]
-            if agreement is not None:
-                unknown = [sils[c].get("unknown") for c in seq.camera_names]
-                frame, _ = agree_on_frame(frame, seq.cameras, agreement, unknown)
-            masks.append(frame)
+            masks.append(_frame_masks(packet.data["silhouettes"], seq, kind, agreement)[0])
     return hull_heading(seq.cameras, frames, masks)
+
+
+def _frame_masks(
+    sils: dict, seq: SequenceFolder, kind: str, agreement: ViewAgreementConfig | None
+) -> tuple[list[np.ndarray], dict[str, int]]:
+    """One frame's ``kind`` silhouettes in camera order, limited to what the views agree on
+    when ``agreement`` is given (:func:`agree_on_frame`), and the pixels each camera lost."""
+    masks = [sils[c][kind] for c in seq.camera_names]
+    if agreement is None:
+        return masks, {}
+    unknown = [sils[c].get("unknown") for c in seq.camera_names]
+    return agree_on_frame(masks, seq.cameras, agreement, unknown)
 
 
 def find_auto(

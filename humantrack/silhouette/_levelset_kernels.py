@@ -41,6 +41,23 @@ def _box(table: np.ndarray, r0: int, r1: int, c0: int, c1: int) -> float:
 
 
 @kernel(inline="always")
+def _region_force(
+    a_in: float, s_in: float, s_out: float, a_out: float, i: float, chan_vese: bool
+) -> float:
+    """The region force at a pixel of feature ``i`` from its window's area and feature sum
+    inside (``a_in``, ``s_in``) and outside (``s_out``, ``a_out``) the front: Chan-Vese's
+    ``-(u - v)(2 i - u - v)``, or the mean-separation force ``-(u - v)((i - u)/A_in + (i -
+    v)/A_out)``, u and v the inside and outside means (areas padded by EPS)."""
+    a_in += EPS
+    a_out += EPS
+    u = s_in / a_in
+    v = s_out / a_out
+    if chan_vese:
+        return -(u - v) * (2.0 * i - u - v)
+    return -(u - v) * ((i - u) / a_in + (i - v) / a_out)
+
+
+@kernel(inline="always")
 def _curvature(phi: np.ndarray, r: int, c: int) -> float:
     """kappa = div(grad phi / |grad phi|) from central differences (neighbours clamped)."""
     h, w = phi.shape
@@ -114,15 +131,7 @@ def _band_update(
                 s_in = _box(sum_in, top, bottom, left, right)
                 s_out = _box(sum_all, top, bottom, left, right) - s_in
                 a_out = area - a_in
-                a_in += EPS
-                a_out += EPS
-                u = s_in / a_in
-                v = s_out / a_out
-                i = feature[r, c]
-                if chan_vese:
-                    f = -(u - v) * (2.0 * i - u - v)
-                else:
-                    f = -(u - v) * ((i - u) / a_in + (i - v) / a_out)
+                f = _region_force(a_in, s_in, s_out, a_out, feature[r, c], chan_vese)
                 force[r, c] = f
                 curv[r, c] = _curvature(phi, r, c)
                 band_cols[r, n] = c

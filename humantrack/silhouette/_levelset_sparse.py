@@ -47,6 +47,7 @@ from humantrack.silhouette._levelset_kernels import (
     _box,
     _curvature,
     _integrals,
+    _region_force,
 )
 
 #: Index of each count in ``SparseState.counts``.
@@ -324,15 +325,7 @@ def _sparse_iterate(
                 s_in = _box(sum_in, top, bottom, left, right)
                 s_out = _box(sum_all, top, bottom, left, right) - s_in
                 a_out = float((bottom - top) * (right - left)) - a_in
-            a_in += EPS
-            a_out += EPS
-            u = s_in / a_in
-            v = s_out / a_out
-            i = feature[r, c]
-            if chan_vese:
-                f = -(u - v) * (2.0 * i - u - v)
-            else:
-                f = -(u - v) * ((i - u) / a_in + (i - v) / a_out)
+            f = _region_force(a_in, s_in, s_out, a_out, feature[r, c], chan_vese)
             values[0, k] = f
             values[1, k] = _curvature(phi, r, c)
             f_max = max(f_max, abs(f))

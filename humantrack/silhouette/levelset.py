@@ -294,16 +294,7 @@ def _kernel_arguments(
         redistance.front_cols,
         redistance.front_count,
     )
-    settings = (
-        int(config.radius),
-        float(config.band),
-        float(config.alpha),
-        config.energy == "chan_vese",
-        active,
-        float(far),
-        redistance.window,
-    )
-    return (phi, inside, lo, hi, feat, *scratch, *settings)
+    return (phi, inside, lo, hi, feat, *scratch, *_settings(config, active, far, redistance.window))
 
 
 def _sparse_arguments(
@@ -313,17 +304,22 @@ def _sparse_arguments(
     :func:`_kernel_arguments`): phi, stepped, inside, the feature, the state's arrays
     (:class:`~humantrack.silhouette._levelset_sparse_state.SparseState`) and the settings."""
     state = _sparse_state.SparseState(inside, feat, config.radius, config.band, active, far)
-    settings = (
+    settings = (*_settings(config, active, far, state.window), state.incremental)
+    return (state.phi, state.stepped, inside, feat, *state.arrays(), *settings)
+
+
+def _settings(config: LevelSetConfig, active: np.ndarray, far: float, window: int) -> tuple:
+    """The settings both kernels take last, in order: radius, band, alpha, Chan-Vese or not,
+    the ``active`` box, ``far`` and the re-initialisation window."""
+    return (
         int(config.radius),
         float(config.band),
         float(config.alpha),
         config.energy == "chan_vese",
         active,
         float(far),
-        state.window,
-        state.incremental,
+        window,
     )
-    return (state.phi, state.stepped, inside, feat, *state.arrays(), *settings)
 
 
 def _iterate_reporting(
