@@ -13,7 +13,7 @@ import pytest
 from reliability_helpers import copy_sequence, error_lines, snapshot, track
 
 from humantrack.cli import main
-from humantrack.jobs.track import evaluate_run
+from humantrack.jobs.evaluate import evaluate_run
 
 
 @pytest.fixture(scope="module")

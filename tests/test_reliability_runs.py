@@ -21,7 +21,8 @@ from reliability_helpers import copy_sequence, error_lines, track
 from humantrack.cli import main
 from humantrack.config import load_config, parse_override
 from humantrack.jobs.check import check_sequence
-from humantrack.jobs.track import evaluate_run, run_track
+from humantrack.jobs.evaluate import evaluate_run
+from humantrack.jobs.track import run_track
 
 ROOT = Path(__file__).resolve().parents[1]
 

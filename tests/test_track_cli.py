@@ -203,6 +203,7 @@ def test_the_views_agreement_on_filters_the_automatic_start_and_the_track(tmp_pa
     assert main(["track", str(seq), "--out", str(out), "--no-record", *on, *TINY]) == 0
     log = (out / "track.log").read_text()
     assert "frame 0: the views' agreement removed" in log
+    assert "the views' agreement removed, over the frames tracked:" in log
     assert "automatic start: pelvis at" in log
     metrics = pd.read_csv(out / "metrics.csv")
     assert len(metrics) == FRAMES and (metrics["error_3d_mm"] < 300).all()

@@ -270,6 +270,8 @@ def test_the_stage_runs_the_agreement_only_when_asked_and_centres_it(scene):
         kept = packet.data["silhouettes"][cams[0].name]["improved"]
         assert not np.any(kept & speck) and np.array_equal(kept & body[0], body[0])
         assert packet.data["agreement_removed"][cams[0].name] == speck.sum()
+        scalar = packet.data["scalars"][f"agreement_removed/{cams[0].name}"]
+        assert scalar == float(speck.sum())  # for the recording's time series
         assert np.array_equal(packet.data["silhouettes"][cams[0].name]["unlimited"], shown[0])
     # A wrong estimate 3 m away would centre the grid off the person: it is used only when
     # trusted, else the rays' meeting point places the grid.

@@ -40,7 +40,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate the run folder; print the summary."""
-    from humantrack.jobs.track import evaluate_run
+    from humantrack.jobs.evaluate import evaluate_run
 
     if args.reference is not None:
         from humantrack.jobs.reference import compare_with_reference

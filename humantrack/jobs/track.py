@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import logging
 import time
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -47,13 +46,11 @@ import pandas as pd
 from humantrack import __version__
 from humantrack.body.shape import BodyShape
 from humantrack.config import OutputSettings, TrackConfig, config_to_toml
-from humantrack.errors import InputError, SequenceError
+from humantrack.errors import InputError
 from humantrack.fileio import atomic_write_text
 from humantrack.io import toml_write
 from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.io.sequence import read_shape_toml, write_shape_toml
-from humantrack.io.tables import joint_columns, read_joints_csv
-from humantrack.io.truth_frames import check_truth_frames, frame_rows
 from humantrack.jobs.motion_prior import sequence_motion_prior
 from humantrack.jobs.run_dir import (
     check_out_dir,
@@ -87,15 +84,12 @@ from humantrack.pipeline.stages import (
     PoseErrorStage,
     SilhouetteStage,
     TrackerStage,
-    pose_errors,
     sequence_backgrounds,
     sequence_packets,
 )
 from humantrack.pipeline.tables import (
     JOINT_DECIMALS,
     RunTables,
-    format_row,
-    metrics_columns,
     write_trc,
 )
 from humantrack.progress import LOGGER_NAME, run_logging
@@ -105,7 +99,7 @@ from humantrack.silhouette.calibrate import calibrate_sequence
 from humantrack.silhouette.delta import calibrate_baseline_delta
 from humantrack.tracking.tracker import BodyTracker
 
-__all__ = ["TrackInputs", "TrackResult", "open_track_inputs", "run_track", "evaluate_run"]
+__all__ = ["TrackInputs", "TrackResult", "open_track_inputs", "run_track"]
 
 log = logging.getLogger(LOGGER_NAME)
 
@@ -389,9 +383,17 @@ def _track_frames(
         seq.info.name, seq.cameras, seq.info.fps, n, info={"part_radii": radii, "config": config}
     )
 
+    removed_total: dict[str, int] = {}
+
     def step(packet: FramePacket) -> None:
         err = packet.data.get("scalars", {}).get("error_3d_mm")
         log.debug("frame %d: 3-D error %s mm", packet.index, "-" if err is None else f"{err:.1f}")
+        removed = packet.data.get("agreement_removed")
+        if removed:
+            log.debug("frame %d: the views' agreement removed %s foreground pixels", packet.index,
+                      ", ".join(f"{cam} {lost}" for cam, lost in removed.items()))  # fmt: skip
+            for cam, lost in removed.items():
+                removed_total[cam] = removed_total.get(cam, 0) + int(lost)
         est = packet.data["estimate"]
         if est.lost:
             log.warning(
@@ -410,6 +412,9 @@ def _track_frames(
     ahead = 1 if overlap else 0  # decoding and silhouettes ahead; the region reads the track
     summary = Runner(context, packets, stages, sinks, ahead=ahead).run(on_frame=step)
     timings.update(summary.stage_seconds)
+    if removed_total:
+        log.info("the views' agreement removed, over the frames tracked: %s foreground pixels",
+                 ", ".join(f"{cam} {lost}" for cam, lost in removed_total.items()))  # fmt: skip
     log.info(
         "seconds per step: %s",
         ", ".join(f"{k} {v:.1f}" for k, v in timings.items() if v >= 0.05),
@@ -505,77 +510,3 @@ def _finish(out: Path, seq, config, n: int, fp: str, with_truth: bool) -> float 
         "mean 3-D error %.1f mm (std %.1f) over %d frames", errors.mean(), errors.std(ddof=0), n
     )
     return float(errors.mean())
-
-
-@dataclass(frozen=True)
-class Evaluation:
-    """Errors of a run folder against its sequence's ground truth."""
-
-    table: pd.DataFrame
-    summary: str
-
-
-def evaluate_run(run_dir: str | Path, write: bool = True) -> Evaluation:
-    """Recompute a run's errors from its ``joints.csv`` and the sequence's ground truth.
-
-    With ``write``, ``metrics.csv`` is rewritten (atomically) from the recomputed errors; for a
-    finished run it is byte-identical to the one the run wrote.
-    """
-    run = Path(run_dir)
-    info_path = run / "run.toml"
-    if not info_path.is_file():
-        raise InputError("not a run folder: run.toml is missing", path=info_path)
-    try:
-        info = tomllib.loads(info_path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"not a readable run.toml ({exc})", path=info_path) from None
-    if not isinstance(info.get("sequence"), str) or not info["sequence"]:
-        raise InputError(
-            'expected the tracked sequence folder as a string (sequence = "/path")',
-            path=info_path,
-            field="sequence",
-        )
-    seq = SequenceFolder(info["sequence"], working_size=int(info.get("working_size", 0)))
-    truth = seq.ground_truth_joints()
-    if truth is None:
-        raise SequenceError(
-            "cannot evaluate: the sequence has no ground truth", path=seq.root / "groundtruth"
-        )
-    if not (run / "joints.csv").is_file():
-        raise InputError("not a finished run: joints.csv is missing", path=run / "joints.csv")
-    frames, _ = read_joints_csv(run / "joints.csv")  # checks the table, names bad cells
-    # Parse again with correctly rounded floats: the errors are then those the run measured.
-    header = (run / "joints.csv").open(encoding="utf-8").readline().strip().split(",")
-    cols = [header.index(c) for c in joint_columns()]
-    exact = np.loadtxt(run / "joints.csv", delimiter=",", skiprows=1, usecols=cols, ndmin=2)
-    est = exact.reshape(len(exact), -1, 3)
-    gt_path = seq.root / "groundtruth" / "joints.csv"
-    if len(frames) == 0:
-        raise InputError("no rows: the run tracked no frame", path=run / "joints.csv")
-    check_truth_frames(truth[0], gt_path, seq.n_frames, int(frames.max()) + 1)
-    gt_index = frame_rows(truth[0])
-    missing = [int(f) for f in frames if int(f) not in gt_index]
-    if missing:
-        raise SequenceError(
-            f"no ground-truth joints for frame {missing[0]}",
-            path=seq.root / "groundtruth" / "joints.csv",
-            frame=missing[0],
-        )
-    gt = truth[1][[gt_index[int(f)] for f in frames]]
-    e3, e2 = pose_errors(est, gt, seq.cameras)
-    values = np.column_stack([e3, e2])
-    columns = metrics_columns(seq.camera_names)
-    if write:
-        text = ",".join(["frame", *columns]) + "\n"
-        text += "".join(format_row(f, v, "%.6g") for f, v in zip(frames, values, strict=True))
-        atomic_write_text(run / "metrics.csv", text)
-    table = pd.DataFrame(values, columns=columns)
-    table.insert(0, "frame", frames)
-    lines = [
-        f"{run}: {len(frames)} frames of {info.get('name', seq.info.name)}, "
-        f"method {info.get('method', '?')}, seed {info.get('seed', '?')}",
-        f"3-D error: mean {e3.mean():.1f} mm, std {e3.std():.1f} mm, max {e3.max():.1f} mm",
-        "2-D error (px), mean per view: "
-        + ", ".join(f"{c} {e2[:, k].mean():.2f}" for k, c in enumerate(seq.camera_names)),
-    ]
-    return Evaluation(table, "\n".join(lines))

@@ -62,8 +62,9 @@ class PersonRegionStage:
     replaces ``silhouettes[cam][kind]`` by the limited mask, keeps the mask as the silhouette
     stage made it (before the agreement and the region) in ``silhouettes[cam]["unlimited"]``
     and adds ``person_region`` (camera name to (H, W) bool) when the region was applied, and
-    ``agreement_removed`` (camera name to the foreground pixels the agreement removed) when
-    the agreement ran.
+    ``agreement_removed`` (camera name to the foreground pixels the agreement removed) and
+    ``scalars["agreement_removed/<cam>"]`` (the same counts, for the recording's time series)
+    when the agreement ran.
 
     The agreement's grid is centred on the mean of the last estimate's 15 markers when the
     tracker has
@@ -114,7 +115,11 @@ class PersonRegionStage:
         for cam in self.cameras:
             sils[cam.name]["unlimited"] = sils[cam.name][self.kind]
         if self.config.agreement.enabled:
-            packet.data["agreement_removed"] = self._agree(sils, trusted)
+            removed = self._agree(sils, trusted)
+            packet.data["agreement_removed"] = removed
+            scalars = packet.data.setdefault("scalars", {})
+            for name, lost in removed.items():
+                scalars[f"agreement_removed/{name}"] = float(lost)
         if not self.config.enabled or not trusted:
             return
         regions = person_regions(
