@@ -206,9 +206,8 @@ def test_interrupted_render_leaves_no_finished_sequence(tmp_path, synth_cameras,
         synth(tmp_path, synth_cameras, progress=stop)
     name = clip_folder_name(SYNTH_CLIP, SYNTH_FRAMES)
     assert name == f"{SYNTH_CLIP}-first{SYNTH_FRAMES}"
-    assert not (tmp_path / name / "sequence.toml").exists()
-    assert (tmp_path / f"{name}.partial").is_dir()
-    assert not (tmp_path / f"{name}.partial" / "sequence.toml").exists()
+    assert not (tmp_path / name).exists()
+    assert list(tmp_path.iterdir()) == []  # the interrupted render's own folder is removed
 
 
 def test_a_short_render_keeps_the_whole_clip_in_its_own_folder(tmp_path, synth_cameras, replay):
@@ -218,3 +217,51 @@ def test_a_short_render_keeps_the_whole_clip_in_its_own_folder(tmp_path, synth_c
     assert short == tmp_path / f"{SYNTH_CLIP}-first{SYNTH_FRAMES}"
     assert clip_folder_name(SYNTH_CLIP) == SYNTH_CLIP
     assert not (tmp_path / SYNTH_CLIP).exists()
+
+
+def _finished(folder: Path, key: str, text: str) -> Path:
+    folder.mkdir()
+    (folder / "studio.toml").write_text(f'[synth]\ncache_key = "{key}"\n')
+    (folder / "frame.txt").write_text(text)
+    return folder
+
+
+def test_a_finished_render_replaces_the_cached_one_whole(tmp_path):
+    """The new render takes the old one's place in one rename; nothing of the old is left."""
+    final = _finished(tmp_path / "walk", "old", "old frames")
+    work = _finished(tmp_path / "walk.partial-1", "new", "new frames")
+    assert studio_synth._install(work, final, "new") == final
+    assert (final / "frame.txt").read_text() == "new frames"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["walk"]
+
+
+def _racing(monkeypatch, work: Path, final: Path, their_key: str) -> None:
+    """Path.rename such that another worker installs ``final`` just before ``work`` is moved."""
+    real_rename = Path.rename
+
+    def rename(self, target):
+        if self == work and not final.exists():
+            _finished(final, their_key, "theirs")
+        return real_rename(self, target)
+
+    monkeypatch.setattr(Path, "rename", rename)
+
+
+def test_the_same_render_installed_by_another_process_is_kept(tmp_path, monkeypatch):
+    """Two workers render the same clip: the one that finishes second keeps the first's folder
+    and removes its own."""
+    final = tmp_path / "walk"
+    work = _finished(tmp_path / "walk.partial-2", "same", "mine")
+    _racing(monkeypatch, work, final, "same")
+    assert studio_synth._install(work, final, "same") == final
+    assert (final / "frame.txt").read_text() == "theirs"
+    assert not work.exists()
+
+
+def test_another_render_in_the_way_is_an_error_not_a_mix(tmp_path, monkeypatch):
+    final = tmp_path / "walk"
+    work = _finished(tmp_path / "walk.partial-3", "mine", "mine")
+    _racing(monkeypatch, work, final, "theirs")
+    with pytest.raises(OSError):
+        studio_synth._install(work, final, "mine")
+    assert (final / "frame.txt").read_text() == "theirs" and work.is_dir()

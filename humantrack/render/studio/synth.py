@@ -4,8 +4,10 @@
 ``docs/sequence-format.md``: compressed video per camera, background plates, calibration,
 person and cast-shadow masks per view and frame, the 15 ground-truth markers, the retargeted
 body-model state per frame, the first-frame joints and the studio settings. It writes into a
-``<name>.partial`` folder and renames it when complete, so an interrupted render never leaves a
-sequence that looks finished; a finished sequence with the same settings is reused (a cache).
+folder of its own, ``<name>.partial-<random>``, removed if the render fails or is interrupted,
+and renames it to ``<name>`` when complete: no render leaves a sequence that looks finished, and
+two processes rendering the same clip into one cache (a batch's workers) do not write into each
+other's folder. A finished sequence with the same settings is reused (a cache).
 
 Determinism: one seed gives identical files. The seed drives only the sensor (noise and
 flicker); the geometry, and so every ground-truth file, does not depend on it.
@@ -16,7 +18,9 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+import tempfile
 import tomllib
+import uuid
 import zlib
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -171,15 +175,50 @@ def synthesize_clip(
     truth = retarget(mocap)
     n = mocap.n_frames if max_frames is None else min(int(max_frames), mocap.n_frames)
     stature = estimate_stature(mocap)
+    out_root.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix=f"{final.name}.partial-", dir=out_root))
+    work.chmod(0o755)  # mkdtemp makes it private; the cache may be shared
+    try:
+        _render_into(work, cameras, config, mocap, truth, n, clip, seed, stature, key, progress)
+        return _install(work, final, key)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+
+
+def _install(work: Path, final: Path, key: str) -> Path:
+    """Put the finished ``work`` folder in place of ``final`` and return ``final``.
+
+    A previous ``final`` is first renamed aside, so that ``final`` never holds a mix of two
+    renders. When another process installed the same render first, its folder is kept and
+    ``work`` removed."""
+    old = None
+    if final.exists():
+        old = final.with_name(f"{final.name}.old-{uuid.uuid4().hex[:8]}")
+        try:
+            final.rename(old)
+        except FileNotFoundError:  # another process moved it first
+            old = None
+    try:
+        work.rename(final)
+    except OSError:
+        stamp = final / "studio.toml"
+        if not (stamp.is_file() and _stamped_key(stamp) == key):
+            raise
+        shutil.rmtree(work, ignore_errors=True)  # the same render, installed by another process
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return final
+
+
+def _render_into(
+    work: Path, cameras, config, mocap, truth, n, clip, seed, stature, key, progress
+) -> None:
+    """Write the whole sequence folder into ``work`` (see :func:`synthesize_clip`)."""
     sensor = config.sensor
     blur = max(int(sensor.motion_blur_samples), 1)
     offsets = ((np.arange(blur) + 0.5) / blur - 0.5) * sensor.exposure_fraction
     centre_caps, materials = person_capsules(mocap, stature, config.person.radius_scale)
-
-    work = out_root / f"{final.name}.partial"
-    if work.exists():
-        shutil.rmtree(work)
-    work.mkdir(parents=True)
     write_calibration_toml(work / "calibration.toml", cameras)
     _write_truth(work, truth, n)
     renderer = StudioRenderer(cameras, config)
@@ -199,10 +238,6 @@ def synthesize_clip(
         progress=progress,
     )
     _write_settings(work, config, cameras, clip=clip, seed=seed, n=n, key=key, fps=mocap.rate_hz)
-    if final.exists():
-        shutil.rmtree(final)
-    work.rename(final)
-    return final
 
 
 def _write_truth(work: Path, truth: RetargetResult, n: int) -> None:
