@@ -41,7 +41,9 @@ def main() -> int:
     kind = config.run.silhouettes
     backgrounds = sequence_backgrounds(seq, config.silhouette, log=print)
     backgrounds = calibrate_sequence(seq, backgrounds, config.silhouette)
-    stage = SilhouetteStage(backgrounds, config.silhouette, list(seq.camera_names), None, (kind,))
+    stage = SilhouetteStage(
+        backgrounds, config.silhouette, list(seq.camera_names), None, (kind,), seq.cameras
+    )
     shown = []
     for packet in sequence_packets(seq, frames[0], frames[-1] + 1, truth=False):
         if packet.index in frames:

@@ -179,7 +179,9 @@ def parts_alone(sequence: Path, config: TrackConfig, frames: int) -> dict[str, f
 
     backgrounds = sequence_backgrounds(seq, config.silhouette)
     backgrounds = calibrate_sequence(seq, backgrounds, config.silhouette)
-    stage = SilhouetteStage(backgrounds, config.silhouette, names, None, ("improved",))
+    stage = SilhouetteStage(
+        backgrounds, config.silhouette, names, None, ("improved",), calibrated=seq.cameras
+    )
     masks = []
     t0 = time.perf_counter()
     for k, views in enumerate(images):

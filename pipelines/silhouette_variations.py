@@ -5,8 +5,9 @@ first frames (cached) and score, against the studio's true masks:
 
 - the baseline with its delta tuned from the true shadows (an upper bound) and with the delta
   estimated from the sequence;
-- the improved chain with the parameters estimated per camera from the sequence (the default)
-  and with the fixed values of the paper's reproduction (``--fixed``);
+- the improved chain with the parameters estimated per camera from the sequence and the floor
+  test of shadows (the default), without the floor test (``--without-floor-test``) and with
+  the fixed values of the paper's reproduction (``--fixed``);
 - for eq. 6, the shadow detection and discrimination rates of Prati et al.
 
 python pipelines/silhouette_variations.py --out out/variations --frames 30 --clips walk
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from humantrack.jobs.silhouette_scores import evaluate_sequence
@@ -29,7 +31,7 @@ from humantrack.silhouette.config import SilhouetteConfig
 STAGES = ("baseline", "baseline_est", "eq5", "shadow_free", "improved")
 
 
-def _row(name: str, clip: str, n_cams: int, own, fixed) -> dict:
+def _row(name: str, clip: str, n_cams: int, own, fixed, no_floor=None) -> dict:
     row = {
         "variation": name,
         "clip": clip,
@@ -45,13 +47,20 @@ def _row(name: str, clip: str, n_cams: int, own, fixed) -> dict:
         row["F_fixed"] = fixed.stages["improved"].f_measure
         row["eta_fixed"] = fixed.shadows["eq6"].detection_rate
         row["xi_fixed"] = fixed.shadows["eq6"].discrimination_rate
+    if no_floor is not None:
+        row["F_nofloor"] = no_floor.stages["improved"].f_measure
+        row["eta_nofloor"] = no_floor.shadows["eq6"].detection_rate
+        row["xi_nofloor"] = no_floor.shadows["eq6"].discrimination_rate
     return row
 
 
 def _table(rows: list[dict]) -> str:
     fixed = any("F_fixed" in r for r in rows)
+    no_floor = any("F_nofloor" in r for r in rows)
     head = "| variation | clip | cams | baseline (true delta) | baseline (estimated delta) | "
     head += "improved | eq. 6 eta / xi |"
+    if no_floor:
+        head += " improved, no floor test | eq. 6 eta / xi, no floor test |"
     if fixed:
         head += " improved, fixed | eq. 6 eta / xi, fixed |"
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
@@ -65,6 +74,12 @@ def _table(rows: list[dict]) -> str:
             f"{r['F']['improved']:.3f}",
             f"{r['eta']:.3f} / {r['xi']:.3f}",
         ]
+        if no_floor:
+            cells += [
+                f"{r.get('F_nofloor', float('nan')):.3f}",
+                f"{r.get('eta_nofloor', float('nan')):.3f} / "
+                f"{r.get('xi_nofloor', float('nan')):.3f}",
+            ]
         if fixed:
             cells += [
                 f"{r.get('F_fixed', float('nan')):.3f}",
@@ -84,6 +99,11 @@ def main() -> None:
     ap.add_argument("--clips", nargs="+", default=["walk", "jog", "balance"])
     ap.add_argument("--only", nargs="+", default=None, help="variation names (default all)")
     ap.add_argument("--fixed", action="store_true", help="also score the fixed thresholds")
+    ap.add_argument(
+        "--without-floor-test",
+        action="store_true",
+        help="also score the improved chain without the floor test of shadows",
+    )
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     names = args.only or list(variation_names())
@@ -111,11 +131,14 @@ def main() -> None:
             t1 = time.perf_counter()
             n = args.score_frames
             own = evaluate_sequence(folder, config, max_frames=n, stages=STAGES)
-            fixed = None
+            fixed = no_floor = None
             if args.fixed:
                 fixed = evaluate_sequence(folder, config.fixed(), max_frames=n, stages=STAGES)
+            if args.without_floor_test:
+                off = replace(config, floor=replace(config.floor, enabled=False))
+                no_floor = evaluate_sequence(folder, off, max_frames=n, stages=STAGES)
             t2 = time.perf_counter()
-            row = _row(name, clip, len(cams), own, fixed)
+            row = _row(name, clip, len(cams), own, fixed, no_floor)
             rows.append(row)
             # Re-read before writing, so that runs on other variations at the same time keep
             # their rows.

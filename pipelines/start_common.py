@@ -10,24 +10,25 @@ from humantrack.body.shape import BodyShape
 from humantrack.io.sequence import Sequence
 from humantrack.metrics import pose_error_3d
 from humantrack.pipeline.stages import sequence_backgrounds
-from humantrack.silhouette.chain import improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
+from humantrack.silhouette.floor_shadow import floor_shadow_test, improved_silhouettes
 from humantrack.tracking.apf import APFConfig
 from humantrack.tracking.tracker import BodyTracker, TrackerConfig
 
 
 def full_silhouettes(seq: Sequence, stop: int) -> list[list[np.ndarray]]:
-    """The improved silhouettes (full size, bool) of frames 0..stop-1, (T, K) in camera order."""
+    """The improved silhouettes (full size, bool, with the floor test of shadows) of frames
+    0..stop-1, (T, K) in camera order."""
     config = SilhouetteConfig()
     backgrounds = sequence_backgrounds(seq, config)
+    test = floor_shadow_test(seq.cameras, config)
+    names = seq.camera_names
     out = []
     for frame in seq.frames(0, stop):
-        out.append(
-            [
-                improved_silhouette(frame.images[c], backgrounds[c], config).silhouette
-                for c in seq.camera_names
-            ]
+        views = improved_silhouettes(
+            [frame.images[c] for c in names], [backgrounds[c] for c in names], config, test
         )
+        out.append([v.silhouette for v in views])
     return out
 
 

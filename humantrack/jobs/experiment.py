@@ -55,9 +55,11 @@ from humantrack.pipeline.runner import FramePacket, RunContext
 from humantrack.pipeline.stages import sequence_backgrounds
 from humantrack.record.rerun_sink import RerunSink
 from humantrack.render.rasterize import block_downsample
-from humantrack.silhouette.chain import baseline_silhouette, improved_silhouette
+from humantrack.silhouette.calibrate import calibrate_sequence
+from humantrack.silhouette.chain import baseline_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.silhouette.delta import calibrate_baseline_delta
+from humantrack.silhouette.floor_shadow import floor_shadow_test, improved_silhouettes
 from humantrack.tracking.apf import APFConfig
 from humantrack.tracking.body_model import sigma_from_states
 from humantrack.tracking.motion_prior import MotionPrior
@@ -109,18 +111,30 @@ def clip_silhouettes(
 
     Keys ``"baseline"`` and ``"improved"`` hold (T, K) masks at 1/``scale``;
     ``"baseline_first"`` and ``"improved_first"`` hold frame 0 at full size (one frame), for
-    the radius fit.
+    the radius fit. The baseline's delta is tuned from the true shadows (the HumanEva
+    baseline's). Where ``config.calibration`` asks for the sequence's own parameters, they are
+    estimated (:func:`~humantrack.silhouette.calibrate.calibrate_sequence`), and the floor test
+    of shadows runs when ``config.floor`` enables it, as in ``humantrack track``; the paper's
+    fixed settings (:func:`paper_silhouette_config`) use neither.
     """
     backgrounds = sequence_backgrounds(seq, config)
     deltas = calibrate_baseline_delta(seq, backgrounds)
+    cal = config.calibration
+    if "sequence" in (cal.shadow, cal.levelset):
+        backgrounds = calibrate_sequence(seq, backgrounds, config)
+    floor_test = floor_shadow_test(seq.cameras, config)
+    names = seq.camera_names
     out: dict[str, list[list[np.ndarray]]] = {"baseline": [], "improved": []}
     first: dict[str, list[np.ndarray]] = {"baseline": [], "improved": []}
     for t, frame in enumerate(seq.frames(0, stop)):
         base, imp = [], []
-        for k, cam in enumerate(seq.camera_names):
+        improved = improved_silhouettes(
+            [frame.images[c] for c in names], [backgrounds[c] for c in names], config, floor_test
+        )
+        for k, cam in enumerate(names):
             image, bg = frame.images[cam], backgrounds[cam]
             b = baseline_silhouette(image, bg, config, k, log10_delta=deltas[k]).silhouette
-            i = improved_silhouette(image, bg, config).silhouette
+            i = improved[k].silhouette
             base.append(block_downsample(b, scale))
             imp.append(block_downsample(i, scale))
             if t == 0:

@@ -62,12 +62,12 @@ from humantrack.silhouette.calibrate import calibrate_sequence
 from humantrack.silhouette.chain import (
     ViewBackground,
     baseline_silhouette,
-    improved_silhouette,
     level_set_feature,
 )
 from humantrack.silhouette.cleanup import cleanup
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.silhouette.delta import calibrate_baseline_delta
+from humantrack.silhouette.floor_shadow import floor_shadow_test, improved_silhouettes
 
 __all__ = [
     "STAGES",
@@ -198,9 +198,15 @@ def evaluate_sequence(
     person_in_unknown = {cam: [0, 0] for cam in cams}
     shadow_counts = {s: _ShadowCounts() for s in SHADOW_STAGES}
     timing = {s: 0.0 for s in ("baseline", "improved", "mog2", "knn", "morph_cv")}
+    floor_test = floor_shadow_test(seq.cameras, config)
     for frame in seq.frames(0, n):
         if frame.index % frame_step:
             continue
+        t0 = time.perf_counter()
+        improved = improved_silhouettes(
+            [frame.images[c] for c in cams], [backgrounds[c] for c in cams], config, floor_test
+        )
+        timing["improved"] += time.perf_counter() - t0
         for k, cam in enumerate(cams):
             image = frame.images[cam]
             person = seq.ground_truth_mask(cam, frame.index, "masks")
@@ -213,11 +219,8 @@ def evaluate_sequence(
             person_in_unknown[cam][1] += int(np.count_nonzero(person))
             t0 = time.perf_counter()
             base = baseline_silhouette(image, bg, config, k, log10_delta=deltas[k])
-            t1 = time.perf_counter()
-            imp = improved_silhouette(image, bg, config)
-            t2 = time.perf_counter()
-            timing["baseline"] += t1 - t0
-            timing["improved"] += t2 - t1
+            timing["baseline"] += time.perf_counter() - t0
+            imp = improved[k]
             results = {
                 "baseline": base.silhouette,
                 "baseline_est": baseline_silhouette(image, bg, estimated_cfg, k).silhouette,

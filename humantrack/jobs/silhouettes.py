@@ -173,7 +173,7 @@ def record_silhouettes(
     config = SilhouetteConfig() if config is None else config
     seq = SequenceFolder(sequence_dir)
     backgrounds = calibrate_sequence(seq, sequence_backgrounds(seq, config), config)
-    stage = SilhouetteStage(backgrounds, config, seq.camera_names)
+    stage = SilhouetteStage(backgrounds, config, seq.camera_names, calibrated=seq.cameras)
     Runner(
         RunContext(seq.info.name, seq.cameras, seq.info.fps, seq.n_frames),
         sequence_packets(seq, stop=max_frames),

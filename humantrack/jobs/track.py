@@ -322,7 +322,7 @@ def _track_frames(
     backgrounds = calibrate_sequence(seq, backgrounds, config.silhouette)
     timings["backgrounds"] = time.perf_counter() - t0
     silhouettes = SilhouetteStage(
-        backgrounds, config.silhouette, names, deltas, (config.run.silhouettes,)
+        backgrounds, config.silhouette, names, deltas, (config.run.silhouettes,), seq.cameras
     )
     t0 = time.perf_counter()
     tracker = _start_tracker(inputs, silhouettes, config, checkpoint, out, start, fp)

@@ -21,8 +21,9 @@ from humantrack.metrics import pose_error_2d, pose_error_3d, segmentation_scores
 from humantrack.pipeline.runner import FramePacket
 from humantrack.pipeline.trial_backgrounds import open_other_trials, session_background
 from humantrack.render.rasterize import RING_POINTS, block_downsample, render_labels
-from humantrack.silhouette.chain import ViewBackground, baseline_silhouette, improved_silhouette
+from humantrack.silhouette.chain import ViewBackground, baseline_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
+from humantrack.silhouette.floor_shadow import floor_shadow_test, improved_silhouettes
 from humantrack.silhouette.plate_free import (
     background_without_plates,
     gather_frames,
@@ -248,6 +249,11 @@ class SilhouetteStage:
         log10 delta of the baseline per camera (default: from the config).
     kinds : sequence of {"baseline", "improved"}
         Which chains to run (default both); the entries of the other are left out.
+    calibrated : sequence of Camera, optional
+        The cameras (in ``cameras``' order, at the frames' size). With them, and
+        ``config.floor.enabled`` on a rig of three cameras or more, the improved chain takes
+        from eq. 6's shadow what the other views refute
+        (:mod:`humantrack.silhouette.floor_shadow`).
     """
 
     def __init__(
@@ -257,6 +263,7 @@ class SilhouetteStage:
         cameras: Sequence[str],
         baseline_deltas: Sequence[float] | None = None,
         kinds: Sequence[str] = ("baseline", "improved"),
+        calibrated: Sequence[Camera] | None = None,
     ) -> None:
         unknown = [k for k in kinds if k not in ("baseline", "improved")]
         if unknown or not kinds:
@@ -266,11 +273,22 @@ class SilhouetteStage:
         self.cameras = list(cameras)
         self.deltas = None if baseline_deltas is None else list(baseline_deltas)
         self.kinds = tuple(kinds)
+        self.floor_test = None
+        if calibrated is not None and "improved" in self.kinds:
+            self.floor_test = floor_shadow_test(list(calibrated), config)
 
     def process(self, packet: FramePacket) -> None:
         out = {}
         scalars = packet.data.setdefault("scalars", {})
         truth = packet.data.get("gt_masks", {})
+        improved = None
+        if "improved" in self.kinds:
+            improved = improved_silhouettes(
+                [packet.images[c] for c in self.cameras],
+                [self.backgrounds[c] for c in self.cameras],
+                self.config,
+                self.floor_test,
+            )
         for k, cam in enumerate(self.cameras):
             image = packet.images[cam]
             bg = self.backgrounds[cam]
@@ -279,8 +297,8 @@ class SilhouetteStage:
             if "baseline" in self.kinds:
                 base = baseline_silhouette(image, bg, self.config, k, log10_delta=delta)
                 masks["baseline"] = base.silhouette
-            if "improved" in self.kinds:
-                imp = improved_silhouette(image, bg, self.config)
+            if improved is not None:
+                imp = improved[k]
                 masks |= {
                     "eq5": imp.foreground,
                     "shadow": imp.shadow,

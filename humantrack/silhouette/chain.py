@@ -53,6 +53,9 @@ __all__ = [
     "exposure_normalised",
     "baseline_silhouette",
     "improved_silhouette",
+    "ShadowCandidates",
+    "shadow_candidates",
+    "refine_shadow_free",
     "refine_by_region",
 ]
 
@@ -248,14 +251,55 @@ def improved_silhouette(
         With ``background.calibration`` set, eq. 6 and the level set use that camera's
         estimated parameters (:meth:`ViewBackground.settings`).
     """
+    return refine_shadow_free(shadow_candidates(image, background, config), callback)
+
+
+@dataclass(frozen=True)
+class ShadowCandidates:
+    """The improved chain of one view-frame up to eq. 6 (:func:`shadow_candidates`).
+
+    Attributes
+    ----------
+    image : (H, W, 3) uint8 ndarray
+        The frame at the background's exposure.
+    background : ViewBackground
+    config : SilhouetteConfig
+        With the camera's estimated parameters in place.
+    foreground : (H, W) bool ndarray
+        Eq. 5 without delta.
+    shadow : (H, W) bool ndarray
+        Eq. 6's shadow among ``foreground``; a multi-view test may take pixels back from it
+        before :func:`refine_shadow_free` (:mod:`humantrack.silhouette.floor_shadow`).
+    """
+
+    image: np.ndarray
+    background: ViewBackground
+    config: SilhouetteConfig
+    foreground: np.ndarray
+    shadow: np.ndarray
+
+
+def shadow_candidates(
+    image: np.ndarray, background: ViewBackground, config: SilhouetteConfig
+) -> ShadowCandidates:
+    """The first half of :func:`improved_silhouette`: exposure, eq. 5 and eq. 6 of one view."""
     config = background.settings(config)
     image = exposure_normalised(image, background, config)
     fg = foreground(image, background.model, config.background.log10_delta_improved)
     shadow = shadow_mask_hsv(hsv_of(image), background.mean_hsv, fg, config.shadow)
-    start = cleanup(fg & ~shadow, config.cleanup)
-    feature = level_set_feature(image, background, config.levelset.feature)
+    return ShadowCandidates(image, background, config, fg, shadow)
+
+
+def refine_shadow_free(
+    step: ShadowCandidates, callback: Callable[[int, np.ndarray], None] | None = None
+) -> ImprovedResult:
+    """The second half of :func:`improved_silhouette`: ``foreground & ~shadow`` without small
+    components, the level set, and small components removed again."""
+    config = step.config
+    start = cleanup(step.foreground & ~step.shadow, config.cleanup)
+    feature = level_set_feature(step.image, step.background, config.levelset.feature)
     ls = refine_by_region(feature, start, config, callback=callback)
-    return ImprovedResult(fg, shadow, start, ls, cleanup(ls.mask, config.cleanup))
+    return ImprovedResult(step.foreground, step.shadow, start, ls, cleanup(ls.mask, config.cleanup))
 
 
 def _groups(mask: np.ndarray, pad: int) -> list[tuple[np.ndarray, int, tuple[int, int, int, int]]]:

@@ -31,6 +31,7 @@ __all__ = [
     "FEATURES",
     "BackgroundConfig",
     "ShadowConfig",
+    "FloorShadowConfig",
     "LevelSetConfig",
     "CleanupConfig",
     "CALIBRATION_SOURCES",
@@ -147,6 +148,32 @@ class ShadowConfig:
 
 
 @dataclass(frozen=True)
+class FloorShadowConfig:
+    """The floor test of eq. 6's shadows (:mod:`humantrack.silhouette.floor_shadow`).
+
+    Attributes
+    ----------
+    enabled : bool
+        Apply the test in the improved chain when the views are calibrated (never in the
+        paper's methods 1-3).
+    tolerance : float
+        How far from a floor point's projection another view's foreground may be and still
+        support it, as a share of that view's image height (0.01: 5 px at 490 rows). It absorbs
+        the calibration's error and the shadow's ragged edge in eq. 5.
+    reach_mm : float
+        How far beyond the convex hull of the cameras' floor positions the test applies, mm.
+    edge_px : int
+        Refuted pixels within this many pixels of eq. 5's background stay shadow: at the
+        outline, pixels that mix the person and the floor are darker floor in one view only.
+    """
+
+    enabled: bool = True
+    tolerance: float = setting(0.01, low=0.0, high=0.2)
+    reach_mm: float = setting(0.0, low=0.0, high=20000.0)
+    edge_px: int = setting(1, low=0, high=50)
+
+
+@dataclass(frozen=True)
 class LevelSetConfig:
     """Localized region-based level set (Lankton and Tannenbaum 2008).
 
@@ -255,14 +282,16 @@ class SilhouetteConfig:
 
     background: BackgroundConfig = field(default_factory=BackgroundConfig)
     shadow: ShadowConfig = field(default_factory=ShadowConfig)
+    floor: FloorShadowConfig = field(default_factory=FloorShadowConfig)
     levelset: LevelSetConfig = field(default_factory=LevelSetConfig)
     cleanup: CleanupConfig = field(default_factory=CleanupConfig)
     calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
 
     def fixed(self) -> SilhouetteConfig:
-        """The same settings with every calibrated parameter fixed (the paper's values)."""
+        """The same settings with every calibrated parameter fixed (the paper's values) and
+        without the floor test of shadows, which the paper does not have."""
         fixed = CalibrationConfig(shadow="fixed", levelset="fixed", baseline_delta="fixed")
-        return replace(self, calibration=fixed)
+        return replace(self, calibration=fixed, floor=replace(self.floor, enabled=False))
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """Nested plain dict (for TOML)."""
@@ -276,6 +305,6 @@ class SilhouetteConfig:
 
     @classmethod
     def read(cls, path: str | Path) -> SilhouetteConfig:
-        """Read the ``[background]``, ``[shadow]``, ``[levelset]``, ``[cleanup]`` and
+        """Read the ``[background]``, ``[shadow]``, ``[floor]``, ``[levelset]``, ``[cleanup]`` and
         ``[calibration]`` tables."""
         return settings.read(cls, path)
