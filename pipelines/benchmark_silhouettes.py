@@ -1,9 +1,11 @@
 """Benchmark the silhouette chain per stage at 656 x 490 on this machine, against peers.
 
-Times each stage of the improved chain (eq. 5, eq. 6, component cleanup, level-set feature,
-level set) and the baseline on frames of a studio clip (rendered or taken from the cache), after
-a warm-up, prints median milliseconds per view-frame and view-frames per second and, with
-``--out``, writes the same medians as a CSV (stage, median_ms, view_frames_per_s, samples).
+Times each stage of the improved chain (eq. 5, eq. 6, the floor test of shadows, component
+cleanup, level-set feature, level set) and the baseline on frames of a studio clip (rendered or
+taken from the cache), after a warm-up, prints median milliseconds per view-frame and
+view-frames per second and, with ``--out``, writes the same medians as a CSV (stage,
+median_ms, view_frames_per_s, samples). The floor test judges a frame's views together; its
+time per frame is shared out equally over the views.
 
 In the same run, on the same frames:
 
@@ -50,6 +52,7 @@ from humantrack.silhouette.background import foreground
 from humantrack.silhouette.chain import baseline_silhouette, level_set_feature, refine_by_region
 from humantrack.silhouette.cleanup import cleanup
 from humantrack.silhouette.config import LevelSetConfig, SilhouetteConfig
+from humantrack.silhouette.floor_shadow import floor_shadow_test
 from humantrack.silhouette.shadow import hsv_of, shadow_mask_hsv
 
 STAGES = ("eq5", "eq6", "cleanup", "feature", "levelset", "final cleanup")
@@ -177,14 +180,30 @@ def measure(clip: str, n_frames: int) -> tuple[dict[str, float], int, dict[str, 
     iteration_samples: list[dict[str, float]] = []
     pair: dict[str, float] = {}
     count = 0
+    floor_test = floor_shadow_test(seq.cameras, config)
+    names = seq.camera_names
+    floor_times: list[float] = []
     for rep, frame in enumerate(seq.frames(0, n_frames)):
-        for cam in seq.camera_names:
+        first: dict[str, tuple[float, float, float]] = {}
+        steps = []
+        for cam in names:
             image, bg = frame.images[cam], backgrounds[cam]
-            t = [time.perf_counter()]
+            t0 = time.perf_counter()
             fg = foreground(image, bg.model, config.background.log10_delta_improved)
-            t.append(time.perf_counter())
+            t1 = time.perf_counter()
             shadow = shadow_mask_hsv(hsv_of(image), bg.mean_hsv, fg, config.shadow)
-            t.append(time.perf_counter())
+            first[cam] = (t0, t1, time.perf_counter())
+            steps.append(chain.ShadowCandidates(image, bg, config, fg, shadow))
+        # The floor test of shadows judges all views of the frame at once; its time is shared
+        # out over the views.
+        t0 = time.perf_counter()
+        steps, _ = floor_test.apply(steps)
+        if rep > 0:
+            floor_times += [(time.perf_counter() - t0) / len(names)] * len(names)
+        for cam, step in zip(names, steps, strict=True):
+            image, bg = frame.images[cam], backgrounds[cam]
+            fg, shadow = step.foreground, step.shadow
+            t = [time.perf_counter()]
             start = cleanup(fg & ~shadow, config.cleanup)
             t.append(time.perf_counter())
             feature = level_set_feature(image, bg, config.levelset.feature)
@@ -210,8 +229,10 @@ def measure(clip: str, n_frames: int) -> tuple[dict[str, float], int, dict[str, 
                 if start.any():
                     breakdown(feature, start, config.levelset)  # loads every kernel
                 continue  # warm-up frame
-            for k, key in enumerate(keys[:-2]):
-                times[key].append(t[k + 1] - t[k])
+            t0, t1, t2 = first[cam]  # eq. 5 and eq. 6; the floor test is counted apart
+            spans = [t1 - t0, t2 - t1] + [b - a for a, b in zip(t[:-1], t[1:], strict=True)]
+            for key, span in zip(keys[:-2], spans, strict=True):
+                times[key].append(span)
             for method in levelset.METHODS:
                 times[f"levelset {method}"].append(pair[method])
             if count % PER_ITERATION_EVERY == 0 and start.any():
@@ -220,7 +241,8 @@ def measure(clip: str, n_frames: int) -> tuple[dict[str, float], int, dict[str, 
                 iteration_samples.append(sample)
             count += 1
     med = {k: statistics.median(v) for k, v in times.items()}
-    med["improved chain"] = sum(med[k] for k in STAGES)
+    med["floor test"] = statistics.median(floor_times)
+    med["improved chain"] = sum(med[k] for k in STAGES) + med["floor test"]
     per_it = {k: statistics.median(s[k] for s in iteration_samples) for k in iteration_samples[0]}
     return med, len(times["eq5"]), per_it
 
@@ -237,7 +259,7 @@ def main() -> int:
         f"{cv2.getNumThreads()}; load average {os.getloadavg()[0]:.2f}; clip {args.clip}, "
         f"{samples} view-frames, 656 x 490, medians:"
     )
-    for k in STAGES:
+    for k in (*STAGES[:2], "floor test", *STAGES[2:]):
         print(f"  {k:<14} {1e3 * med[k]:6.2f} ms")
     chain_s = med["improved chain"]
     print(

@@ -121,7 +121,7 @@ def _supported(mask: np.ndarray, radius: int) -> np.ndarray:
 def darker_than_background(step: ShadowCandidates) -> np.ndarray:
     """(H, W) bool: where the frame's brightness V, averaged over 3 x 3 pixels, is at most
     ``epsilon`` (eq. 6's upper bound, the camera's own) times the background's."""
-    v_img = cv2.blur(step.image.max(axis=2).astype(np.float32), (3, 3))  # V of HSV
+    v_img = cv2.blur(cv2.cvtColor(step.image, cv2.COLOR_RGB2HSV)[..., 2].astype(np.float32), (3, 3))
     v_bg = cv2.blur(step.background.mean_hsv[..., 2].astype(np.float32), (3, 3))
     return v_img <= step.config.shadow.epsilon * v_bg
 
