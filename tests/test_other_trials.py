@@ -148,6 +148,33 @@ def test_trial_support_against_a_numpy_count():
     np.testing.assert_allclose(trial_support(frames, gains, candidate, tol), expected)
 
 
+def test_match_counts_kernel_matches_py_func_and_the_numpy_expression():
+    """The kernel counts as ``np.abs(apply_gains(f, g) - candidate).max(axis=2) <= tol`` does
+    in float32, with gains that change levels and a NaN candidate pixel (never a match)."""
+    from humantrack.silhouette import _other_trials_kernels as KT
+    from humantrack.silhouette.exposure import apply_gains, gain_table
+
+    rng = np.random.default_rng(2)
+    frames = rng.integers(0, 256, size=(7, 9, 11, 3), dtype=np.uint8)
+    gains = rng.uniform(0.9, 1.1, (7, 3))
+    gains[0] = 1.0
+    candidate = (frames[3].astype(np.float64) + rng.uniform(-6, 6, (9, 11, 3))).astype(np.float32)
+    candidate[0, 0, 1] = np.nan
+    tol = rng.uniform(2.0, 8.0, (9, 11)).astype(np.float32)
+    expected = np.zeros((9, 11), np.int32)
+    for f, g in zip(frames, gains, strict=True):
+        level = apply_gains(f, g).astype(np.float32)
+        expected += np.abs(level - candidate).max(axis=2) <= tol
+    luts = np.stack([gain_table(g) for g in gains])
+    fast, slow = np.empty((9, 11), np.int32), np.empty((9, 11), np.int32)
+    KT._match_counts(frames, luts, candidate, tol, fast)
+    KT._match_counts.py_func(frames, luts, candidate, tol, slow)
+    np.testing.assert_array_equal(fast, expected)
+    np.testing.assert_array_equal(slow, expected)
+    assert fast[0, 0] == 0
+    np.testing.assert_allclose(trial_support(frames, gains, candidate, tol), expected / 7)
+
+
 def test_combine_trials_rejects_trials_of_another_size(two_trials):
     _, trials, _ = two_trials
     small = dataclasses.replace(trials[1], frames=trials[1].frames[:, :40])

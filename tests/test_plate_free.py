@@ -160,6 +160,65 @@ def test_relabel_kernel_matches_py_func_and_numpy(rng):
     assert (passed[~candidates] == -1).all()
 
 
+@pytest.mark.parametrize("n_rays", [0, 1, 5, 8, 16])
+def test_within_is_the_distance_test(rng, n_rays):
+    """``_within`` answers ``_distance <= tau`` for odd and even ray counts, ties included
+    (tau set to the middle distances themselves and to their average)."""
+    refs = np.empty((K.N_RAYS, K.REFS_PER_RAY, 3))
+    counts = np.zeros(K.N_RAYS, np.int64)
+    work = np.empty(K.N_RAYS)
+    for _ in range(300):
+        refs[:] = rng.integers(0, 60, refs.shape)
+        counts[:] = 0
+        counts[rng.permutation(K.N_RAYS)[:n_rays]] = rng.integers(1, K.REFS_PER_RAY + 1, n_rays)
+        value = rng.integers(0, 60, 3).astype(np.float64)
+        dists = sorted(
+            np.abs(refs[d, : counts[d]] - value).max(axis=1).min()
+            for d in range(K.N_RAYS)
+            if counts[d]
+        )
+        want_distance = float(np.median(dists)) if dists else np.inf
+        assert K._distance(value, refs, counts, work) == want_distance
+        taus = [float(rng.uniform(0, 60)), want_distance if dists else 10.0]
+        if len(dists) >= 2 and len(dists) % 2 == 0:
+            h = len(dists) // 2
+            taus += [dists[h - 1], dists[h], 0.5 * (dists[h - 1] + dists[h]) - 1e-9]
+        for tau in taus:
+            want = want_distance <= tau
+            assert K._within(value, refs, counts, tau, work) == want
+            assert K._within.py_func(value, refs, counts, tau, work) == want
+
+
+def test_relabel_kernel_with_repeated_frames_and_many_candidates(rng):
+    """Frames that repeat the one before (the kernel reuses their test) and more candidates
+    than one block of the parallel loop: the kernel, its py_func and NumPy agree."""
+    s, h, w = 6, 40, 30
+    base = rng.integers(95, 106, (s, h, w, 3), dtype=np.uint8)
+    base[:4, 8:30, 6:24] = rng.integers(180, 240, (4, 22, 18, 3))  # the "person"
+    base[1] = base[0]  # a repeated frame, person included
+    base[5, 10:20] = base[4, 10:20]  # repeated in part
+    medians = np.median(base, axis=0)
+    candidates = np.zeros((h, w), bool)
+    candidates[6:32, 4:26] = True  # 572 candidates: three blocks of 256
+    certain = ~candidates
+    args = (base, candidates, certain, medians, 15.0, 0.95, LIT_SUPPORT)
+
+    def run(fn):
+        outs = (np.empty((h, w, 3), np.float32), np.empty((h, w, 3), np.float32))
+        outs += (np.empty((h, w), np.int32), np.empty((h, w), np.float64))
+        fn(*args, *outs)
+        return outs
+
+    fast, slow = run(K._relabel), run(K._relabel.py_func)
+    for a, b in zip(fast, slow, strict=True):
+        np.testing.assert_array_equal(a, b)
+    new, passed, dist = relabel_reference(base, candidates, certain, medians, 15.0, 0.95)
+    np.testing.assert_allclose(fast[0], new, equal_nan=True)
+    np.testing.assert_array_equal(fast[2], passed)
+    np.testing.assert_allclose(fast[3], dist, equal_nan=True)
+    assert (passed[10:30, 8:22] == 2).all()  # only the 2 frames without the person pass
+
+
 def test_reference_distances_kernel_matches_py_func(rng):
     stack = rng.integers(0, 256, (4, 9, 11, 3), dtype=np.uint8)
     certain = rng.random((9, 11)) < 0.8

@@ -127,3 +127,21 @@ def test_frames_with_full_decodes_each_frame_once_and_reduces_it(tmp_path, data_
     assert [f.full_images for f in same] == [{}, {}]
     np.testing.assert_array_equal(same[0].images["A"], full[0])
     shutil.rmtree(root)
+
+
+def test_to_rgb_gives_the_bytes_of_the_reversed_channels(rng):
+    """cv2.cvtColor (fast) gives what reversing the channel axis and copying gave."""
+    from humantrack.io.frame_source import _to_rgb
+
+    bgr = rng.integers(0, 256, (37, 53, 3), dtype=np.uint8)
+    bgra = rng.integers(0, 256, (37, 53, 4), dtype=np.uint8)
+    grey = rng.integers(0, 256, (37, 53), dtype=np.uint8)
+    for image, want in (
+        (bgr, bgr[:, :, ::-1]),
+        (bgra, bgra[:, :, 2::-1]),
+        (grey, np.repeat(grey[:, :, None], 3, axis=2)),
+        (bgr[:, ::2], bgr[:, ::2, ::-1]),  # not contiguous
+    ):
+        got = _to_rgb(image)
+        assert got.flags.c_contiguous and got.dtype == np.uint8
+        np.testing.assert_array_equal(got, want)

@@ -25,11 +25,16 @@ IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 
 
 def _to_rgb(image: np.ndarray) -> np.ndarray:
+    """OpenCV's BGR (or BGRA, or grey) 8-bit image as a new contiguous RGB one.
+
+    ``cv2.cvtColor`` gives the same bytes as reversing the channel axis and copying, about
+    30 times faster on a 1080 x 1920 frame (0.6 against 21 ms, docs/performance.md).
+    """
     if image.ndim == 2:
         return np.repeat(image[:, :, None], 3, axis=2)
     if image.shape[2] == 4:
-        image = image[:, :, :3]
-    return np.ascontiguousarray(image[:, :, ::-1])
+        return cv2.cvtColor(image, cv2.COLOR_BGRA2RGB)
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
 class FrameSource:

@@ -21,6 +21,9 @@ Two per-pixel estimators over a stack of S sampled frames:
     keeps the samples within ``tau`` of the references, and of those the lit group.
 ``_reference_distances``
     Measures ``tau``: the same distance for samples of known background.
+``_within``
+    The test ``distance <= tau`` of ``_relabel`` without the sort of the rays' distances, and
+    with early exits; the same answer bit for bit (tested against ``_distance``).
 
 Brightness is the largest channel (the V of HSV). The kernels trust their inputs: the wrappers
 check shapes and dtypes and allocate the outputs.
@@ -57,25 +60,36 @@ def _median_sorted(values: np.ndarray, n: int) -> float:
 
 @kernel()
 def _lit_group(
-    stack: np.ndarray, r: int, c: int, keep: np.ndarray, epsilon: float, support: float, work
+    stack: np.ndarray, r: int, c: int, keep: np.ndarray, epsilon: float, support: float, hist
 ) -> int:
     """Drop from ``keep`` the samples darker than ``epsilon`` times the brightness that
     ``max(2, ceil(support n))`` kept samples reach (all of them when fewer are kept); return
-    the number left. ``work`` is scratch of length S."""
+    the number left. ``hist`` is int64 scratch (256,), all zero on entry and on return: that
+    brightness is read off a histogram of the 8-bit brightness levels, not a sort."""
     n = 0
     for t in range(stack.shape[0]):
         if keep[t]:
-            work[n] = max(stack[t, r, c, 0], stack[t, r, c, 1], stack[t, r, c, 2])
             n += 1
     if n == 0 or epsilon <= 0.0:
         return n
     need = min(max(2, int(math.ceil(support * n))), n)
-    work[:n].sort()
-    floor = epsilon * work[n - need]
+    for t in range(stack.shape[0]):
+        if keep[t]:
+            hist[max(stack[t, r, c, 0], stack[t, r, c, 1], stack[t, r, c, 2])] += 1
+    seen = 0
+    level = 255
+    while True:  # the need-th brightest level (the (n - need)-th of the ascending sort)
+        seen += hist[level]
+        if seen >= need:
+            break
+        level -= 1
+    floor = epsilon * float(level)
     left = 0
     for t in range(stack.shape[0]):
         if keep[t]:
-            if max(stack[t, r, c, 0], stack[t, r, c, 1], stack[t, r, c, 2]) < floor:
+            v = max(stack[t, r, c, 0], stack[t, r, c, 1], stack[t, r, c, 2])
+            hist[v] = 0
+            if v < floor:
                 keep[t] = False
             else:
                 left += 1
@@ -83,11 +97,12 @@ def _lit_group(
 
 
 @kernel()
-def _rank_levels(hist: np.ndarray, k1: int, k2: int) -> tuple[float, float]:
-    """The values of ranks k1 <= k2 (0-based, ascending) of the levels counted in ``hist``."""
+def _rank_levels(hist: np.ndarray, k1: int, k2: int, low: int) -> tuple[float, float]:
+    """The values of ranks k1 <= k2 (0-based, ascending) of the levels counted in ``hist``,
+    none of which is below ``low``."""
     seen = 0
     v1 = -1.0
-    for v in range(256):
+    for v in range(low, 256):
         seen += hist[v]
         if v1 < 0.0 and seen > k1:
             v1 = float(v)
@@ -126,20 +141,26 @@ def _median_mad(
 ) -> None:
     """Per channel, median and MAD of the n kept samples of pixel (r, c), written.
 
-    8-bit samples: both are read off a 256-bin histogram (``hist``, int64 scratch), in O(S + 256)
-    instead of two sorts; for even n the median is the mean of the two middle values (NumPy's),
-    and so is the MAD."""
+    8-bit samples: both are read off a 256-bin histogram (``hist``, int64 scratch, all zero on
+    entry and on return; only the bins used are cleared), in O(S + the levels' range) instead
+    of two sorts; for even n the median is the mean of the two middle values (NumPy's), and so
+    is the MAD."""
     k1, k2 = (n - 1) // 2, n // 2
     for ch in range(3):
-        hist[:] = 0
+        low = 255
         for t in range(stack.shape[0]):
             if keep[t]:
-                hist[stack[t, r, c, ch]] += 1
-        a, b = _rank_levels(hist, k1, k2)
+                v = stack[t, r, c, ch]
+                hist[v] += 1
+                low = min(low, v)
+        a, b = _rank_levels(hist, k1, k2, low)
         med = 0.5 * (a + b)
         d1, d2 = _rank_deviations(hist, med, k1, k2)
         medians[r, c, ch] = med
         mads[r, c, ch] = 0.5 * (d1 + d2)
+        for t in range(stack.shape[0]):
+            if keep[t]:
+                hist[stack[t, r, c, ch]] = 0
 
 
 @kernel(parallel=True)
@@ -162,8 +183,7 @@ def _masked_median(
     """
     n_frames, height, width = stack.shape[0], stack.shape[1], stack.shape[2]
     for r in nb.prange(height):
-        work = np.empty(n_frames, dtype=np.float64)
-        hist = np.empty(256, dtype=np.int64)
+        hist = np.zeros(256, dtype=np.int64)
         mine = np.empty(n_frames, dtype=np.bool_)
         for c in range(width):
             n = 0
@@ -177,7 +197,7 @@ def _masked_median(
                     medians[r, c, ch] = np.nan
                     mads[r, c, ch] = np.nan
                 continue
-            left = _lit_group(stack, r, c, mine, epsilon, support, work)
+            left = _lit_group(stack, r, c, mine, epsilon, support, hist)
             _median_mad(stack, r, c, mine, left, hist, medians, mads)
 
 
@@ -271,6 +291,51 @@ def _reference_distances(
             out[r, c] = _distance(value, refs, counts, rays)
 
 
+@kernel()
+def _within(
+    value: np.ndarray, refs: np.ndarray, counts: np.ndarray, tau: float, work: np.ndarray
+) -> bool:
+    """``_distance(value, refs, counts, work) <= tau``, mostly without the distances.
+
+    A ray's distance is at most ``tau`` exactly when one of its references is within ``tau``
+    in every channel, so the rays are only counted, each ray's loop ending at its first such
+    reference and each reference's at its first channel beyond ``tau``. With n rays the
+    median is at most ``tau`` once more than half of them are (odd n: (n + 1) / 2; even n:
+    n / 2 + 1), and above it once fewer than n / 2 can be; the loop over the rays stops as
+    soon as one of the two is certain. Only for even n with exactly n / 2 rays within ``tau``
+    does the average of the two middle distances decide, and :func:`_distance` is asked. The
+    result is the same bit for bit. ``work`` is scratch (N_RAYS,)."""
+    n = 0
+    for d in range(N_RAYS):
+        if counts[d]:
+            n += 1
+    if n == 0:
+        return False
+    need = n // 2 + 1  # rays within tau that make the median pass for sure
+    below = 0
+    left = n
+    for d in range(N_RAYS):
+        if counts[d] == 0:
+            continue
+        left -= 1
+        for i in range(counts[d]):
+            close = True
+            for ch in range(3):
+                if abs(value[ch] - refs[d, i, ch]) > tau:
+                    close = False
+                    break
+            if close:
+                below += 1
+                break
+        if below >= need:
+            return True
+        if below + left < n - n // 2:  # not even the tie of an even n is reachable
+            return False
+    if n % 2 or below != n // 2:
+        return below >= need
+    return _distance(value, refs, counts, work) <= tau
+
+
 @kernel(parallel=True)
 def _relabel(
     stack: np.ndarray,
@@ -293,38 +358,63 @@ def _relabel(
     ``median_distance`` (H, W) float64, the median's own distance to the references;
     ``passed`` (H, W) int32, the number of samples within ``tau``; ``out_medians`` and
     ``out_mads`` (H, W, 3) float32, median and MAD of the lit group of the passing samples (NaN
-    where none passed). Parallel over rows.
+    where none passed). Parallel over the candidates (they gather in a few rows, so a split
+    by rows would leave a thread idle); a sample's test is :func:`_within`, and a sample of
+    the same colour as the frame before it (most of them, in a compressed video of a still
+    room) takes that frame's result.
     """
     n_frames, height, width = stack.shape[0], stack.shape[1], stack.shape[2]
-    for r in nb.prange(height):
-        refs = np.empty((N_RAYS, REFS_PER_RAY, 3))
-        counts = np.empty(N_RAYS, dtype=np.int64)
-        rays = np.empty(N_RAYS)
-        value = np.empty(3)
-        work = np.empty(n_frames, dtype=np.float64)
-        hist = np.empty(256, dtype=np.int64)
-        keep = np.empty(n_frames, dtype=np.bool_)
+    n_candidates = 0
+    for r in range(height):
         for c in range(width):
             passed[r, c] = -1
             median_distance[r, c] = np.nan
             for ch in range(3):
                 out_medians[r, c, ch] = np.nan
                 out_mads[r, c, ch] = np.nan
-            if not candidates[r, c]:
-                continue
+            if candidates[r, c]:
+                n_candidates += 1
+    where = np.empty(n_candidates, dtype=np.int64)
+    k = 0
+    for r in range(height):
+        for c in range(width):
+            if candidates[r, c]:
+                where[k] = r * width + c
+                k += 1
+    # Blocks of candidates, so that each thread's scratch is allocated once per block.
+    block = 256
+    n_blocks = (n_candidates + block - 1) // block
+    for b in nb.prange(n_blocks):
+        refs = np.empty((N_RAYS, REFS_PER_RAY, 3))
+        counts = np.empty(N_RAYS, dtype=np.int64)
+        rays = np.empty(N_RAYS)
+        value = np.empty(3)
+        hist = np.zeros(256, dtype=np.int64)
+        keep = np.empty(n_frames, dtype=np.bool_)
+        for k in range(b * block, min((b + 1) * block, n_candidates)):
+            r = where[k] // width
+            c = where[k] % width
             _ray_references(r, c, certain, medians, 1.0, refs, counts)
             for ch in range(3):
                 value[ch] = medians[r, c, ch]
             median_distance[r, c] = _distance(value, refs, counts, rays)
             n = 0
             for t in range(n_frames):
-                for ch in range(3):
-                    value[ch] = stack[t, r, c, ch]
-                keep[t] = _distance(value, refs, counts, rays) <= tau
+                if (
+                    t > 0
+                    and stack[t, r, c, 0] == stack[t - 1, r, c, 0]
+                    and stack[t, r, c, 1] == stack[t - 1, r, c, 1]
+                    and stack[t, r, c, 2] == stack[t - 1, r, c, 2]
+                ):
+                    keep[t] = keep[t - 1]  # the same colour as the frame before: same test
+                else:
+                    for ch in range(3):
+                        value[ch] = stack[t, r, c, ch]
+                    keep[t] = _within(value, refs, counts, tau, rays)
                 if keep[t]:
                     n += 1
             passed[r, c] = n
             if n == 0:
                 continue
-            left = _lit_group(stack, r, c, keep, epsilon, support, work)
+            left = _lit_group(stack, r, c, keep, epsilon, support, hist)
             _median_mad(stack, r, c, keep, left, hist, out_medians, out_mads)

@@ -23,7 +23,7 @@ import numpy as np
 
 from humantrack.errors import InputError
 
-__all__ = ["CONFIDENT_SIGMAS", "exposure_gains", "apply_gains"]
+__all__ = ["CONFIDENT_SIGMAS", "exposure_gains", "apply_gains", "gain_table"]
 
 #: A pixel within this many standard deviations (every channel) of the gained background is
 #: confidently background in the second pass.
@@ -121,8 +121,25 @@ def apply_gains(image: np.ndarray, gains: np.ndarray) -> np.ndarray:
         raise InputError(f"gains: expected 3 finite numbers > 0, got {gains!r}")
     if np.all(np.abs(1.0 - 1.0 / gains) < 1.0 / 510.0):
         return image
-    lut = np.clip(np.rint(np.arange(256)[:, None] / gains[None, :]), 0, 255).astype(np.uint8)
+    lut = gain_table(gains)
     out = np.empty_like(image)
     for ch in range(3):
         out[..., ch] = lut[image[..., ch], ch]
     return out
+
+
+def gain_table(gains: np.ndarray) -> np.ndarray:
+    """The lookup table of :func:`apply_gains`: ``table[v, ch]`` is level v of channel ch
+    divided by ``gains[ch]``, rounded and clipped to 8 bits.
+
+    Parameters
+    ----------
+    gains : (3,) array_like of float, all > 0 (not checked)
+
+    Returns
+    -------
+    (256, 3) ndarray of uint8
+        The identity where a gain is within ``|1 - 1 / g| < 1 / 510`` of 1.
+    """
+    gains = np.asarray(gains, dtype=np.float64)
+    return np.clip(np.rint(np.arange(256)[:, None] / gains[None, :]), 0, 255).astype(np.uint8)

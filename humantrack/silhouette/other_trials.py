@@ -48,8 +48,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from humantrack.errors import InputError
+from humantrack.silhouette import _other_trials_kernels
 from humantrack.silhouette.background import BackgroundModel
-from humantrack.silhouette.exposure import apply_gains, exposure_gains
+from humantrack.silhouette.exposure import exposure_gains, gain_table
 from humantrack.silhouette.plate_free import PlateFreeBackground
 
 __all__ = ["SUPPORT_SHARE", "MATCH_LEVELS", "TrialFrames", "trial_support", "combine_trials"]
@@ -124,14 +125,30 @@ def trial_support(
     -------
     (H, W) ndarray of float64
         In [0, 1].
+
+    Notes
+    -----
+    Counted by the kernel ``_match_counts`` (:mod:`humantrack.silhouette._other_trials_kernels`)
+    with the frames' :func:`~humantrack.silhouette.exposure.gain_table`, as
+    ``np.abs(apply_gains(frame, g) - candidate).max(axis=2) <= tolerance`` in float32 would.
     """
-    frames = np.asarray(frames)
-    count = np.zeros(candidate.shape[:2], np.int32)
-    ref = np.asarray(candidate, np.float32)
-    tol = np.asarray(tolerance, np.float32)
-    for f, g in zip(frames, np.asarray(gains, np.float64), strict=True):
-        level = apply_gains(f, g).astype(np.float32)
-        count += np.abs(level - ref).max(axis=2) <= tol
+    frames = np.ascontiguousarray(frames)
+    gains = np.asarray(gains, np.float64)
+    if frames.ndim != 4 or frames.shape[3] != 3 or frames.dtype != np.uint8:
+        raise InputError(f"frames: expected uint8 (S, H, W, 3), got {frames.dtype} {frames.shape}")
+    size = frames.shape[1:3]
+    ref = np.ascontiguousarray(candidate, np.float32)
+    tol = np.ascontiguousarray(tolerance, np.float32)
+    if gains.shape != (len(frames), 3) or ref.shape != (*size, 3) or tol.shape != size:
+        raise InputError(
+            f"trial_support: frames {frames.shape}, gains {gains.shape}, candidate {ref.shape} "
+            f"and tolerance {tol.shape} do not agree"
+        )
+    if not (np.all(np.isfinite(gains)) and np.all(gains > 0)):
+        raise InputError("gains: expected finite numbers > 0")
+    luts = np.ascontiguousarray(np.stack([gain_table(g) for g in gains]).reshape(-1, 256, 3))
+    count = np.empty(size, np.int32)
+    _other_trials_kernels._match_counts(frames, luts, ref, tol, count)
     return count / max(len(frames), 1)
 
 
