@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import dataclasses
 import os
 import pstats
 import time
@@ -38,10 +39,16 @@ PHASES = {
     "decoding and reduction (the sampled frames)": ("plate_free.py", "gather_frames", None),
     "median and MAD (kernel, every pass)": ("plate_free.py", "masked_median", None),
     "exposure gains of the frames": ("exposure.py", "exposure_gains", "plate_free_background"),
+    "exposure gains of the frames (one call)": ("exposure.py", "frame_gains", None),
     "frames brought to one exposure": ("exposure.py", "apply_gains", "plate_free_background"),
     "foregrounds (pixels touched, the rounds)": (
         "background.py",
         "foreground",
+        "plate_free_background",
+    ),
+    "foregrounds (one call per pass)": (
+        "background.py",
+        "foreground_frames",
         "plate_free_background",
     ),
     "cleanup of those foregrounds": ("cleanup.py", "cleanup", "plate_free_background"),
@@ -84,6 +91,10 @@ def _compare(path: Path, backgrounds: dict) -> None:
         sa = np.sqrt(bg.model.variances[0].astype(np.float64))
         sb = np.sqrt(ref[f"{cam}/variances"][0].astype(np.float64))
         ua, ub = bg.unknown, ref[f"{cam}/unknown"]
+        same = np.array_equal(bg.model.means, ref[f"{cam}/means"]) and np.array_equal(
+            bg.model.variances, ref[f"{cam}/variances"]
+        )
+        print(f"camera {cam}: means and variances {'identical' if same else 'differ'}")
         print(
             f"camera {cam}: mean differs by > 0.5 level at {100 * (diff > 0.5).mean():.3f}% "
             f"of the pixels, > 8 levels at {100 * (diff > 8).mean():.3f}%, at most "
@@ -101,11 +112,18 @@ def main() -> int:
     parser.add_argument("sequence", type=Path)
     parser.add_argument("--config", type=Path, default=None, help="a run's config.toml")
     parser.add_argument("--working-size", type=int, default=None, help="default: the config's")
+    parser.add_argument(
+        "--frames", type=int, default=None, help="silhouette.background.plate_free_frames"
+    )
     parser.add_argument("--profile", action="store_true", help="the phases, by cProfile")
     parser.add_argument("--save", type=Path, default=None, help="write the backgrounds (.npz)")
     parser.add_argument("--compare", type=Path, default=None, help="an .npz of --save")
     args = parser.parse_args()
     config = load_config(args.config)
+    if args.frames is not None:
+        bc = dataclasses.replace(config.silhouette.background, plate_free_frames=args.frames)
+        sil = dataclasses.replace(config.silhouette, background=bc)
+        config = dataclasses.replace(config, silhouette=sil)
     size = config.run.working_size if args.working_size is None else args.working_size
     seq = Sequence(args.sequence, working_size=size)
     print(f"load average at the start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")

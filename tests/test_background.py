@@ -17,6 +17,7 @@ from humantrack.silhouette.background import (
     background_mean_image,
     fit_background,
     foreground,
+    foreground_frames,
     log_likelihood,
     log_threshold,
     median_background,
@@ -72,6 +73,36 @@ def test_kernel_matches_py_func(rng, k):
     _background_kernels._mixture_log_likelihood(*args, fast)
     _background_kernels._mixture_log_likelihood.py_func(*args, slow)
     np.testing.assert_allclose(fast, slow, rtol=1e-6, atol=1e-5)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_foreground_frames_kernel_is_foreground_frame_by_frame(rng, k):
+    """One launch for a stack gives each frame's ``foreground`` exactly (the float32 rounding
+    of the density and the float32 comparison included), and so does its py_func; both
+    agree with the SciPy reference density against the threshold away from it."""
+    model = random_model(rng, k, 9, 11)
+    frames = np.stack([near_image(rng, model) for _ in range(5)])
+    frames[4] = rng.integers(0, 256, (9, 11, 3), dtype=np.uint8)
+    for log10_delta in (0.0, 30.0, -5.0):
+        want = np.stack([foreground(f, model, log10_delta) for f in frames])
+        got = foreground_frames(frames, model, log10_delta)
+        np.testing.assert_array_equal(got, want)
+        slow = np.empty(frames.shape[:3], bool)
+        _background_kernels._mixture_foreground_frames.py_func(
+            frames,
+            model.means,
+            model.precisions,
+            model.log_norms,
+            np.float32(log_threshold(log10_delta)),
+            slow,
+        )
+        np.testing.assert_array_equal(slow, want)
+        ref = np.stack([log_likelihood_reference(f, model.means, model.variances) for f in frames])
+        clear = np.abs(ref - log_threshold(log10_delta)) > 1e-3
+        np.testing.assert_array_equal(got[clear], (ref < log_threshold(log10_delta))[clear])
+    # frames of another size than the model's
+    with pytest.raises(InputError):
+        foreground_frames(frames[:, :5], model, 0.0)
 
 
 @pytest.mark.parametrize("k", [1, 2, 4])

@@ -290,6 +290,77 @@ def test_still_person_is_left_out_and_the_never_uncovered_pixels_are_unknown(rng
     assert sil[UNCOVERED].mean() > 0.95 and (sil & ~truth[3] & known).sum() < 20
 
 
+def plate_free_reference(frames, config):
+    """Steps 1-4 of ``plate_free_background`` written the plain way, frame by frame: the first
+    median over the whole frames, ``exposure_gains`` per frame, ``foreground`` per frame and
+    round against the whole model."""
+    from humantrack.silhouette.background import foreground
+    from humantrack.silhouette.cleanup import cleanup
+    from humantrack.silhouette.plate_free import _grown, _model, _relabel
+
+    bc, floor = config.background, config.background.min_variance
+    stack, everything = frames, np.ones(frames.shape[:3], bool)
+    medians, mads, _ = masked_median(stack, everything)
+    sigma = np.maximum(1.4826 * mads, np.sqrt(floor))
+    gains = np.array([exposure_gains(f, medians, sigma) for f in stack])
+    stack = np.stack([apply_gains(f, g) for f, g in zip(stack, gains, strict=True)])
+    medians, mads, _ = masked_median(stack, everything)
+    model = _model(medians, mads, floor)
+    delta = bc.log10_delta_improved
+    touched = np.zeros(stack.shape[1:3], bool)
+    for f in stack:
+        touched |= cleanup(foreground(f, model, delta), config.cleanup)
+    margin, epsilon = bc.plate_free_margin, config.shadow.epsilon
+    medians, new_mads, relabelled, unknown, tau = _relabel(stack, medians, touched, margin, epsilon)
+    mads = np.where(np.isnan(new_mads), mads, new_mads)
+    never = np.zeros_like(unknown)
+    for _ in range(bc.plate_free_rounds):
+        current = _model(medians, mads, floor)
+        keep = np.stack(
+            [~_grown(cleanup(foreground(f, current, delta), config.cleanup), margin) for f in stack]
+        )
+        new, new_mads, counts = masked_median(stack, keep)
+        never = counts == 0
+        medians = np.where(never[..., None], medians, new)
+        mads = np.where(never[..., None], mads, new_mads)
+    return _model(medians, mads, floor), unknown | never, gains, relabelled
+
+
+@pytest.mark.parametrize("rounds", [1, 2])
+def test_the_shortcuts_give_the_plain_computation_bit_for_bit(rng, rounds):
+    """The first median on the gains' grid only, the gains of all frames in one call, one
+    foreground launch per pass and the rounds' foregrounds recomputed only where the model
+    changed: the same background, unknown mask, gains and relabelled pixels as the plain
+    computation, exactly (a brighter stretch of frames makes the gains matter)."""
+    frames, _, _ = scene(rng, gain_from=18, gain=1.08)
+    bc = dataclasses.replace(BackgroundConfig(), plate_free_rounds=rounds)
+    config = dataclasses.replace(SilhouetteConfig(), background=bc)
+    got = plate_free_background(frames, config)
+    model, unknown, gains, relabelled = plate_free_reference(frames, config)
+    assert relabelled.any() and (np.ptp(gains, axis=0) > 0.05).all()
+    np.testing.assert_array_equal(got.model.means, model.means)
+    np.testing.assert_array_equal(got.model.variances, model.variances)
+    np.testing.assert_array_equal(got.unknown, unknown)
+    np.testing.assert_array_equal(got.gains, gains)
+    np.testing.assert_array_equal(got.relabelled, relabelled)
+
+
+def test_frame_gains_are_exposure_gains_frame_by_frame(rng):
+    from humantrack.silhouette.exposure import frame_gains, measuring_grid
+
+    frames, _, background = scene(rng, gain_from=10, gain=0.9)
+    mean = background.astype(np.float32)
+    sigma = np.full_like(mean, 2.5)
+    want = np.array([exposure_gains(f, mean, sigma) for f in frames])
+    got = frame_gains(frames, measuring_grid(mean), measuring_grid(sigma))
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(
+        frame_gains(frames, measuring_grid(mean)), [exposure_gains(f, mean) for f in frames]
+    )
+    with pytest.raises(InputError):
+        frame_gains(frames, mean, sigma)  # the full-size mean is not the grid
+
+
 def test_explained_masks_replace_the_chain_in_the_leave_out(rng):
     frames, truth, background = scene(rng)
     got = plate_free_background(frames, SilhouetteConfig(), explained=truth)

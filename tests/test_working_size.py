@@ -145,3 +145,31 @@ def test_to_rgb_gives_the_bytes_of_the_reversed_channels(rng):
         got = _to_rgb(image)
         assert got.flags.c_contiguous and got.dtype == np.uint8
         np.testing.assert_array_equal(got, want)
+
+
+def test_frames_with_a_step_and_frames_at_skip_the_conversion_not_the_frames(
+    tmp_path, data_dir, monkeypatch
+):
+    """Every step-th frame, or the frames at given indices, equal those of the whole stream;
+    the frames between are decoded (grabbed) but not converted to RGB."""
+    from humantrack.io import frame_source
+    from humantrack.io.sequence import Sequence
+
+    root = _video_sequence(tmp_path, data_dir)
+    seq = Sequence(root, working_size=384)
+    every = [f.images["A"] for f in seq.frames()]
+    converted = []
+    to_rgb = frame_source._to_rgb
+    monkeypatch.setattr(frame_source, "_to_rgb", lambda im: converted.append(1) or to_rgb(im))
+    stepped = list(seq.frames(0, None, step=2))
+    assert [f.index for f in stepped] == [0, 2] and len(converted) == 2
+    for f in stepped:
+        np.testing.assert_array_equal(f.images["A"], every[f.index])
+    converted.clear()
+    picked = list(seq.sources["A"].frames_at([1, 2, 7]))
+    assert [i for i, _ in picked] == [1, 2] and len(converted) == 2
+    for i, image in picked:
+        np.testing.assert_array_equal(image, every[i])
+    with pytest.raises(InputError):
+        list(seq.frames(0, None, step=0))
+    shutil.rmtree(root)

@@ -167,18 +167,38 @@ class FrameSource:
         return _to_rgb(image)
 
     def frames(
-        self, start: int = 0, stop: int | None = None, full: bool = False
+        self, start: int = 0, stop: int | None = None, full: bool = False, step: int = 1
     ) -> Iterator[tuple[int, np.ndarray]]:
         """Yield ``(index, rgb)`` for frames ``start`` to ``stop`` (exclusive), one at a time.
 
         Images are (H, W, 3) uint8 at the working size, or with ``full`` at the file's own
-        size.
+        size. With ``step`` > 1 only frames ``start``, ``start + step``, ... are yielded (the
+        others of a video are decoded, as its codec needs, and checked, but neither converted
+        nor reduced).
         """
+        if step < 1:
+            raise InputError(f"frames: expected step >= 1, got {step}")
+        stop = self.n_frames if stop is None else min(stop, self.n_frames)
+        wanted = None if step == 1 else set(range(start, stop, step))
         size = None if full else self.work_size
-        decoded = self._decoded(start, stop)
+        decoded = self._decoded(start, stop, wanted)
         try:
             for i, image in decoded:
                 yield i, self._reduced(image, size)
+        finally:
+            decoded.close()
+
+    def frames_at(self, indices) -> Iterator[tuple[int, np.ndarray]]:
+        """Yield ``(index, rgb)`` at the working size for the frames at ``indices`` (increasing,
+        those past the last frame left out); a video's other frames up to the last index are
+        decoded and checked, but neither converted nor reduced."""
+        wanted = {int(i) for i in indices if 0 <= int(i) < self.n_frames}
+        if not wanted:
+            return
+        decoded = self._decoded(min(wanted), max(wanted) + 1, wanted)
+        try:
+            for i, image in decoded:
+                yield i, self._reduced(image, self.work_size)
         finally:
             decoded.close()
 
@@ -197,14 +217,19 @@ class FrameSource:
         finally:
             decoded.close()
 
-    def _decoded(self, start: int, stop: int | None) -> Iterator[tuple[int, np.ndarray]]:
-        """Frames ``start`` to ``stop`` (exclusive) as decoded and checked, at the file's size."""
+    def _decoded(
+        self, start: int, stop: int | None, wanted: set[int] | None = None
+    ) -> Iterator[tuple[int, np.ndarray]]:
+        """Frames ``start`` to ``stop`` (exclusive) as decoded and checked, at the file's size;
+        with ``wanted``, only those frames (a video's others are grabbed: decoded, position
+        checked, not converted)."""
         if start < 0 or (stop is not None and stop < 0):
             raise InputError(f"frames: expected start, stop >= 0, got {start}, {stop}")
         stop = self.n_frames if stop is None else min(stop, self.n_frames)
         if self.kind == "images":
             for i in range(start, stop):
-                yield i, self._checked(self._read_image(i), i)
+                if wanted is None or i in wanted:
+                    yield i, self._checked(self._read_image(i), i)
             return
         cap = cv2.VideoCapture(str(self.path))
         try:
@@ -212,6 +237,16 @@ class FrameSource:
                 cap.set(cv2.CAP_PROP_POS_FRAMES, start)
             offset_ms = None
             for i in range(start, stop):
+                if wanted is not None and i not in wanted:
+                    if not cap.grab():
+                        raise SequenceError(
+                            f"cannot read frame {i} of {self.n_frames} from the video",
+                            path=self.path,
+                            camera=self.camera,
+                            frame=i,
+                        )
+                    offset_ms = self._check_position(cap, i, offset_ms)
+                    continue
                 ok, image = cap.read()
                 if not ok:
                     raise SequenceError(

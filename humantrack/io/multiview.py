@@ -87,12 +87,26 @@ class ClippedSource:
         """See :meth:`FrameSource.check_readable` (checks the whole underlying source)."""
         self.source.check_readable()
 
-    def frames(self, start: int = 0, stop: int | None = None) -> Iterator[tuple[int, np.ndarray]]:
-        """Yield ``(index, rgb)`` for frames ``start`` to ``stop`` (exclusive), renumbered."""
+    def frames(
+        self, start: int = 0, stop: int | None = None, step: int = 1
+    ) -> Iterator[tuple[int, np.ndarray]]:
+        """Yield ``(index, rgb)`` for frames ``start``, ``start + step``, ... before ``stop``,
+        renumbered (:meth:`FrameSource.frames`)."""
         stop = self.n_frames if stop is None else min(stop, self.n_frames)
         if start >= stop:
             return
-        inner = self.source.frames(self.offset + start, self.offset + stop)
+        inner = self.source.frames(self.offset + start, self.offset + stop, step=step)
+        try:
+            for i, image in inner:
+                yield i - self.offset, image
+        finally:
+            inner.close()
+
+    def frames_at(self, indices) -> Iterator[tuple[int, np.ndarray]]:
+        """:meth:`FrameSource.frames_at`, in this source's numbering."""
+        inner = self.source.frames_at(
+            self.offset + int(i) for i in indices if 0 <= int(i) < self.n_frames
+        )
         try:
             for i, image in inner:
                 yield i - self.offset, image

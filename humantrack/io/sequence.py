@@ -199,14 +199,21 @@ def stream_frames(
     stop: int | None = None,
     full: bool = False,
     with_full: bool = False,
+    step: int = 1,
 ) -> Iterator[MultiViewFrame]:
     """Synchronised frames ``start`` to ``stop`` (exclusive) of one source per camera, streamed;
     every source is closed when the stream ends or is abandoned. With ``full``, the frames at
     the files' own size instead of the working size (sources that have one). With
     ``with_full``, the working-size frames and, in ``full_images``, the full-size frames they
-    were reduced from (:meth:`FrameSource.frame_pairs`: each frame decoded once)."""
+    were reduced from (:meth:`FrameSource.frame_pairs`: each frame decoded once). With
+    ``step`` > 1 (working-size frames only), every ``step``-th frame from ``start``, the
+    others not converted nor reduced (:meth:`FrameSource.frames`)."""
+    if step != 1 and (full or with_full):
+        raise InputError("frames: step applies to the working-size frames only")
     if with_full:
         iters = [sources[c].frame_pairs(start, stop) for c in cameras]
+    elif step != 1:
+        iters = [sources[c].frames(start, stop, step=step) for c in cameras]
     else:
         iters = [
             sources[c].frames(start, stop, full=True) if full else sources[c].frames(start, stop)
@@ -245,9 +252,12 @@ class StreamedViews:
     def camera_names(self) -> tuple[str, ...]:
         return self.info.cameras
 
-    def frames(self, start: int = 0, stop: int | None = None) -> Iterator[MultiViewFrame]:
-        """Stream synchronised frames ``start`` to ``stop`` (exclusive)."""
-        return stream_frames(self.sources, self.camera_names, start, stop)
+    def frames(
+        self, start: int = 0, stop: int | None = None, step: int = 1
+    ) -> Iterator[MultiViewFrame]:
+        """Stream synchronised frames ``start`` to ``stop`` (exclusive); with ``step`` > 1
+        every ``step``-th of them from ``start`` (the others decoded but not converted)."""
+        return stream_frames(self.sources, self.camera_names, start, stop, step=step)
 
 
 class Sequence(StreamedViews):

@@ -19,13 +19,16 @@ from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.io.truth_frames import frame_rows
 from humantrack.metrics import pose_error_2d, pose_error_3d, segmentation_scores
 from humantrack.pipeline.runner import FramePacket
-from humantrack.pipeline.trial_backgrounds import open_other_trials, session_background
+from humantrack.pipeline.trial_backgrounds import (
+    open_other_trials,
+    sampled_frames,
+    session_background,
+)
 from humantrack.render.rasterize import RING_POINTS, block_downsample, render_labels
 from humantrack.silhouette.chain import ViewBackground, baseline_silhouette, improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.silhouette.plate_free import (
     background_without_plates,
-    gather_frames,
     sample_indices,
 )
 from humantrack.tracking.tracker import BodyTracker
@@ -217,7 +220,7 @@ def sequence_backgrounds(
             estimate = session_background(sequence, others, cam, config, progress=progress)
         else:
             indices = sample_indices(sequence.n_frames, config.background)
-            frames = gather_frames((img for _, img in sequence.sources[cam].frames()), indices)
+            frames = sampled_frames(sequence.sources[cam], indices)
             estimate = background_without_plates(
                 frames, config, progress=progress, label=f"background {cam}"
             )

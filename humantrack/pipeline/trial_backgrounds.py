@@ -26,7 +26,7 @@ from humantrack.silhouette.plate_free import (
     sample_indices,
 )
 
-__all__ = ["open_other_trials", "same_rig", "fit_to_size", "session_background"]
+__all__ = ["open_other_trials", "same_rig", "sampled_frames", "fit_to_size", "session_background"]
 
 #: Largest difference in the principal point or focal length, pixels, and in the pose (mm or
 #: rotation-matrix entries), for two trials' cameras to count as one.
@@ -101,6 +101,29 @@ def _check_same_camera(cam: Camera, other: Camera, path: Path) -> None:
         )
 
 
+def sampled_frames(source, indices: np.ndarray) -> np.ndarray:
+    """The frames of one camera at ``indices``, stacked (:func:`gather_frames`'s result).
+
+    The source's other frames are decoded but neither converted nor reduced
+    (``FrameSource.frames_at``), so sampling 100 of 242 frames costs less than reading all.
+
+    Parameters
+    ----------
+    source : FrameSource or ClippedSource
+        One camera of a sequence (``sequence.sources[camera]``).
+    indices : (S,) array of int, increasing
+        :func:`~humantrack.silhouette.plate_free.sample_indices`.
+
+    Returns
+    -------
+    (S', H, W, 3) ndarray of uint8
+        S' <= S: indices past the source's end are missing.
+    """
+    indices = np.asarray(indices)
+    chosen = (img for _, img in source.frames_at(indices))
+    return gather_frames(chosen, np.arange(len(indices)))
+
+
 def fit_to_size(frames: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     """Frames brought to another (width, height) by cropping or padding on the right and bottom.
 
@@ -160,7 +183,7 @@ def session_background(
     trials = []
     for i, seq in enumerate([sequence, *others]):
         indices = sample_indices(seq.n_frames, config.background)
-        frames = gather_frames((img for _, img in seq.sources[camera].frames()), indices)
+        frames = sampled_frames(seq.sources[camera], indices)
         frames, padded = fit_to_size(frames, size)
         label = f"background {camera}" + ("" if i == 0 else f" ({seq.root.name})")
         estimate = background_without_plates(frames, config, progress=progress, label=label)

@@ -58,6 +58,7 @@ __all__ = [
     "log_likelihood",
     "log_threshold",
     "foreground",
+    "foreground_frames",
     "background_mean_image",
 ]
 
@@ -390,6 +391,48 @@ def foreground(image: np.ndarray, model: BackgroundModel, log10_delta: float) ->
     """
     threshold = log_threshold(log10_delta)
     return log_likelihood(image, model) < threshold
+
+
+def foreground_frames(frames: np.ndarray, model: BackgroundModel, log10_delta: float) -> np.ndarray:
+    """:func:`foreground` of every frame of a stack, in one kernel launch.
+
+    Parameters
+    ----------
+    frames : (S, H, W, 3) ndarray of uint8
+        RGB frames of the model's camera.
+    model : BackgroundModel
+    log10_delta : float
+
+    Returns
+    -------
+    (S, H, W) ndarray of bool
+        ``out[t]`` equals ``foreground(frames[t], model, log10_delta)``.
+
+    Raises
+    ------
+    InputError
+        If ``frames`` is not (S, H, W, 3) uint8 of the model's size.
+
+    References
+    ----------
+    Liu et al., section 2.2, eq. 5.
+    """
+    arr = np.asarray(frames)
+    if arr.ndim != 4 or arr.shape[1:] != (*model.size, 3) or arr.dtype != np.uint8:
+        raise InputError(
+            f"frames: expected uint8 (S, {model.size[0]}, {model.size[1]}, 3) like the "
+            f"background model, got {arr.dtype} {arr.shape}"
+        )
+    out = np.empty(arr.shape[:3], dtype=bool)
+    _background_kernels._mixture_foreground_frames(
+        np.ascontiguousarray(arr),
+        model.means,
+        model.precisions,
+        model.log_norms,
+        np.float32(log_threshold(log10_delta)),
+        out,
+    )
+    return out
 
 
 def background_mean_image(model: BackgroundModel) -> np.ndarray:

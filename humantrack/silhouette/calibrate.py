@@ -56,7 +56,7 @@ import numpy as np
 from humantrack.camera import Camera
 from humantrack.errors import InputError
 from humantrack.io.sequence import Sequence as SequenceFolder
-from humantrack.silhouette.background import BackgroundModel, foreground, log_likelihood
+from humantrack.silhouette.background import BackgroundModel, log_likelihood, log_threshold
 from humantrack.silhouette.chain import ViewBackground
 from humantrack.silhouette.config import (
     LevelSetConfig,
@@ -371,13 +371,15 @@ def calibrate_views(
     for frame in frames:
         images = [frame[n] for n in names]
         delta = config.background.log10_delta_improved
-        masks = [foreground(frame[n], models[n], delta) for n in names]
+        # eq. 5's foreground is exactly ``log_likelihood < log_threshold``: one density each.
+        densities = [log_likelihood(frame[n], models[n]) for n in names]
+        masks = [d < log_threshold(delta) for d in densities]
         mean_list = [means[n] for n in names]
         for k, n in enumerate(names):
             hit = floor_consistent(k, cameras, images, mean_list, masks, floors[k], cal.tolerance)
             hsv_i = hsv_of(images[k])
             r, ds, dh = hsv_changes(hsv_i, hsv_b[n], hit)
-            logp = log_likelihood(images[k], models[n])[hit]
+            logp = densities[k][hit]
             dark = r < 1.0
             parts[n].append(ShadowSamples(r[dark], ds[dark], dh[dark], logp[dark]))
             blobs[n].append((images[k], hsv_i, masks[k]))
@@ -442,7 +444,7 @@ def calibrate_sequence(
     if (cal.shadow, cal.levelset, cal.baseline_delta) == ("fixed", "fixed", "fixed"):
         return dict(backgrounds)
     stop = min(cal.frames, seq.n_frames)
-    frames = (f.images for f in seq.frames(0, stop) if f.index % cal.step == 0)
+    frames = (f.images for f in seq.frames(0, stop, step=cal.step))
     names = seq.camera_names
     found = calibrate_views(
         seq.cameras,

@@ -23,7 +23,14 @@ import numpy as np
 
 from humantrack.errors import InputError
 
-__all__ = ["CONFIDENT_SIGMAS", "exposure_gains", "apply_gains", "gain_table"]
+__all__ = [
+    "CONFIDENT_SIGMAS",
+    "exposure_gains",
+    "frame_gains",
+    "measuring_grid",
+    "apply_gains",
+    "gain_table",
+]
 
 #: A pixel within this many standard deviations (every channel) of the gained background is
 #: confidently background in the second pass.
@@ -79,15 +86,80 @@ def exposure_gains(
     image = _check("image", image, None, 3)
     size = image.shape[:2]
     mean = _check("mean", mean, size, 3)
-    s = _STRIDE
-    img = image[::s, ::s].astype(np.float64)
-    ref = np.asarray(mean, dtype=np.float64)[::s, ::s]
+    if sigma is not None:
+        sigma = measuring_grid(_check("sigma", sigma, size, 3))
+    if valid is not None:
+        valid = measuring_grid(_check("valid", valid, size, 2))
+    ref, dev, known = _reference_grid(measuring_grid(mean), sigma, valid)
+    return _grid_gains(measuring_grid(image), ref, dev, known)
+
+
+def measuring_grid(arr: np.ndarray) -> np.ndarray:
+    """The pixels the gains are measured on: every ``_STRIDE``-th row and column of ``arr``.
+
+    Parameters
+    ----------
+    arr : (H, W, ...) ndarray
+
+    Returns
+    -------
+    (ceil(H / 3), ceil(W / 3), ...) ndarray
+        A view.
+    """
+    return np.asarray(arr)[::_STRIDE, ::_STRIDE]
+
+
+def frame_gains(
+    frames: np.ndarray, mean_grid: np.ndarray, sigma_grid: np.ndarray | None = None
+) -> np.ndarray:
+    """:func:`exposure_gains` of every frame of a stack against one background, the
+    background's part of the work done once.
+
+    Parameters
+    ----------
+    frames : (S, H, W, 3) ndarray of uint8
+    mean_grid, sigma_grid : (h, w, 3) ndarray
+        The background mean and (optionally) standard deviation on the
+        :func:`measuring_grid` of the frames (only those pixels are ever read, so a caller
+        may compute them there alone).
+
+    Returns
+    -------
+    (S, 3) ndarray of float64
+        Row t equals ``exposure_gains(frames[t], mean, sigma)`` for any full-size ``mean`` and
+        ``sigma`` whose measuring grids are ``mean_grid`` and ``sigma_grid``.
+    """
+    frames = np.asarray(frames)
+    if frames.ndim != 4 or frames.shape[3] != 3:
+        raise InputError(f"frames: expected an array (S, H, W, 3), got shape {frames.shape}")
+    grid = measuring_grid(frames[0]).shape[:2]
+    mean_grid = _check("mean_grid", mean_grid, grid, 3)
+    if sigma_grid is not None:
+        sigma_grid = _check("sigma_grid", sigma_grid, grid, 3)
+    ref, dev, known = _reference_grid(mean_grid, sigma_grid, None)
+    return np.array([_grid_gains(measuring_grid(f), ref, dev, known) for f in frames])
+
+
+def _reference_grid(
+    mean: np.ndarray, sigma: np.ndarray | None, valid: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(ref, dev, known), all given and returned on the measuring grid: float64 mean,
+    deviation (sigma clipped at 1, or 2 levels), the usable background levels (and
+    ``valid``)."""
+    ref = np.asarray(mean, dtype=np.float64)
     dev = np.full_like(ref, 2.0)
     if sigma is not None:
-        dev = np.maximum(np.asarray(_check("sigma", sigma, size, 3), np.float64)[::s, ::s], 1.0)
-    usable = (ref >= _LEVELS[0]) & (ref <= _LEVELS[1]) & (img > 0) & (img < 255)
+        dev = np.maximum(np.asarray(sigma, np.float64), 1.0)
+    known = (ref >= _LEVELS[0]) & (ref <= _LEVELS[1])
     if valid is not None:
-        usable &= np.asarray(_check("valid", valid, size, 2), bool)[::s, ::s, None]
+        known &= np.asarray(valid, bool)[..., None]
+    return ref, dev, known
+
+
+def _grid_gains(image: np.ndarray, ref: np.ndarray, dev: np.ndarray, known: np.ndarray):
+    """The two passes of :func:`exposure_gains` on the measuring grid (image uint8)."""
+    img = image.astype(np.float64)
+    usable = known & (img > 0) & (img < 255)
     gains = np.ones(3)
     for ch in range(3):
         use = usable[..., ch]

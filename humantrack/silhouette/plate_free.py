@@ -71,13 +71,13 @@ from humantrack.silhouette import _plate_free_kernels
 from humantrack.silhouette.background import (
     MAD_TO_SIGMA,
     BackgroundModel,
-    foreground,
+    foreground_frames,
     median_background,
 )
 from humantrack.silhouette.chain import ViewBackground
 from humantrack.silhouette.cleanup import cleanup
 from humantrack.silhouette.config import WITHOUT_PLATES, BackgroundConfig, SilhouetteConfig
-from humantrack.silhouette.exposure import apply_gains, exposure_gains
+from humantrack.silhouette.exposure import apply_gains, frame_gains, measuring_grid
 
 __all__ = [
     "METHODS",
@@ -395,24 +395,28 @@ def plate_free_background(
             progress(label, done, total)
 
     everything = np.ones(stack.shape[:3], bool)
-    medians, mads, _ = masked_median(stack, everything)
     gains = np.ones((n_frames, 3))
     if bc.normalise_exposure:
-        sigma = np.maximum(MAD_TO_SIGMA * mads, np.sqrt(floor))
+        # The gains read the first median only on their measuring grid: it is taken there.
+        grid = np.stack([measuring_grid(f) for f in stack])
+        grid_medians, grid_mads, _ = masked_median(grid, np.ones(grid.shape[:3], bool))
+        sigma = np.maximum(MAD_TO_SIGMA * grid_mads, np.sqrt(floor))
+        gains = frame_gains(stack, grid_medians, sigma)
         normalised = np.empty_like(stack)
         for t, f in enumerate(stack):
-            gains[t] = exposure_gains(f, medians, sigma)
             normalised[t] = apply_gains(f, gains[t])
             step()
         stack = normalised
-        medians, mads, _ = masked_median(stack, everything)
     else:
         done += n_frames
+    medians, mads, _ = masked_median(stack, everything)
     model = _model(medians, mads, floor)
     delta = bc.log10_delta_improved
     touched = np.zeros(stack.shape[1:3], bool)
-    for f in stack:
-        touched |= cleanup(foreground(f, model, delta), config.cleanup)
+    # Every frame's eq. 5 foreground in one launch, kept for the rounds.
+    raw = foreground_frames(stack, model, delta)
+    for fg in raw:
+        touched |= cleanup(fg, config.cleanup)
         step()
     medians, new_mads, relabelled, unknown, tau = _relabel(stack, medians, touched, margin, epsilon)
     step()
@@ -422,21 +426,35 @@ def plate_free_background(
     round_epsilon = 0.0 if explained is None else epsilon
     left_out = []
     never = np.zeros_like(unknown)
+    changed = relabelled  # the pixels whose model differs from the one ``raw`` was taken with
     for _ in range(rounds):
         current = _model(medians, mads, floor)
         keep = np.empty(stack.shape[:3], bool)
-        for t, f in enumerate(stack):
-            if explained is not None:
-                out = explained[t]
-            else:
-                out = cleanup(foreground(f, current, delta), config.cleanup)
+        at = np.nonzero(changed)
+        if explained is None and at[0].size:
+            # eq. 5 again only where the model changed, as S images of 1 x n pixels (the
+            # same kernel, pixel by pixel, so the masks equal a pass over the whole frames).
+            part = BackgroundModel(
+                current.means[:, at[0], at[1]][:, None],
+                current.variances[:, at[0], at[1]][:, None],
+                current.source,
+            )
+            raw[:, at[0], at[1]] = foreground_frames(stack[:, at[0], at[1]][:, None], part, delta)[
+                :, 0
+            ]
+        for t in range(n_frames):
+            out = explained[t] if explained is not None else cleanup(raw[t], config.cleanup)
             keep[t] = ~_grown(out, margin)
             step()
         left_out.append(float(1.0 - keep.mean()))
         new, new_mads, counts = masked_median(stack, keep, round_epsilon)
         never = counts == 0
+        old = medians, mads
         medians = np.where(never[..., None], medians, new)
         mads = np.where(never[..., None], mads, new_mads)
+        # ``raw`` now holds this round's foregrounds; the next round's model differs from this
+        # one where a median or MAD changed.
+        changed = ((medians != old[0]) | (mads != old[1])).any(axis=2)
     return PlateFreeBackground(
         model=_model(medians, mads, floor),
         unknown=unknown | never,
