@@ -14,6 +14,9 @@ two differ, per camera.
         --save out/bg.npz --profile
     python pipelines/benchmark_backgrounds.py /path/to/sequence --config run/config.toml \
         --compare out/bg.npz
+    python pipelines/benchmark_backgrounds.py /path/to/studio/balance --ignore-plates
+
+Without ``--config`` the settings are the defaults of ``humantrack track``.
 """
 
 from __future__ import annotations
@@ -91,10 +94,12 @@ def _compare(path: Path, backgrounds: dict) -> None:
         sa = np.sqrt(bg.model.variances[0].astype(np.float64))
         sb = np.sqrt(ref[f"{cam}/variances"][0].astype(np.float64))
         ua, ub = bg.unknown, ref[f"{cam}/unknown"]
-        same = np.array_equal(bg.model.means, ref[f"{cam}/means"]) and np.array_equal(
-            bg.model.variances, ref[f"{cam}/variances"]
+        same = (
+            np.array_equal(bg.model.means, ref[f"{cam}/means"])
+            and np.array_equal(bg.model.variances, ref[f"{cam}/variances"])
+            and np.array_equal(bg.unknown, ref[f"{cam}/unknown"])
         )
-        print(f"camera {cam}: means and variances {'identical' if same else 'differ'}")
+        print(f"camera {cam}: means, variances and unknown {'identical' if same else 'differ'}")
         print(
             f"camera {cam}: mean differs by > 0.5 level at {100 * (diff > 0.5).mean():.3f}% "
             f"of the pixels, > 8 levels at {100 * (diff > 8).mean():.3f}%, at most "
@@ -114,6 +119,9 @@ def main() -> int:
     parser.add_argument("--working-size", type=int, default=None, help="default: the config's")
     parser.add_argument(
         "--frames", type=int, default=None, help="silhouette.background.plate_free_frames"
+    )
+    parser.add_argument(
+        "--ignore-plates", action="store_true", help="estimate without the plates (studio)"
     )
     parser.add_argument("--profile", action="store_true", help="the phases, by cProfile")
     parser.add_argument("--save", type=Path, default=None, help="write the backgrounds (.npz)")
@@ -137,7 +145,8 @@ def main() -> int:
     t0 = time.perf_counter()
     if profiler is not None:
         profiler.enable()
-    backgrounds = sequence_backgrounds(seq, config.silhouette, log=log)
+    plates = not args.ignore_plates
+    backgrounds = sequence_backgrounds(seq, config.silhouette, log=log, plates=plates)
     t1 = time.perf_counter()
     backgrounds = calibrate_sequence(seq, backgrounds, config.silhouette)
     t2 = time.perf_counter()

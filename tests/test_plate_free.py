@@ -219,6 +219,37 @@ def test_relabel_kernel_with_repeated_frames_and_many_candidates(rng):
     assert (passed[10:30, 8:22] == 2).all()  # only the 2 frames without the person pass
 
 
+@pytest.mark.parametrize("size", [(9, 11), (40, 23)])
+def test_table_references_are_the_rays_from_one_pixel_out(rng, size):
+    """The offset table gives every pixel the references ``_ray_references`` finds from
+    1 pixel out, and the NumPy walk of the rays (kernel and py_func)."""
+    h, w = size
+    certain = rng.random((h, w)) < 0.3
+    colours = rng.uniform(0, 255, (h, w, 3))
+    table = K._ray_table(h, w)
+    np.testing.assert_array_equal(table, K._ray_table.py_func(h, w))
+    shape = (K.N_RAYS, K.REFS_PER_RAY, 3)
+    for r in range(h):
+        for c in range(w):
+            a, ca = np.full(shape, np.nan), np.zeros(K.N_RAYS, np.int64)
+            b, cb = np.full(shape, np.nan), np.zeros(K.N_RAYS, np.int64)
+            K._ray_references(r, c, certain, colours, 1.0, a, ca)
+            K._table_references(r, c, certain, colours, table, b, cb)
+            np.testing.assert_array_equal(ca, cb)
+            for d in range(K.N_RAYS):
+                np.testing.assert_array_equal(a[d, : ca[d]], b[d, : cb[d]])
+            rays = ray_refs_reference(r, c, certain, colours, 1.0)
+            assert [len(x) for x in rays] == [n for n in cb if n]
+            np.testing.assert_array_equal(
+                np.concatenate(rays or [np.empty((0, 3))]),
+                np.concatenate([b[d, : cb[d]] for d in range(K.N_RAYS)]),
+            )
+    b, cb = np.empty(shape), np.empty(K.N_RAYS, np.int64)
+    K._table_references.py_func(3, 4, certain, colours, table, b, cb)
+    K._ray_references(3, 4, certain, colours, 1.0, a, ca)
+    np.testing.assert_array_equal(ca, cb)
+
+
 def test_reference_distances_kernel_matches_py_func(rng):
     stack = rng.integers(0, 256, (4, 9, 11, 3), dtype=np.uint8)
     certain = rng.random((9, 11)) < 0.8

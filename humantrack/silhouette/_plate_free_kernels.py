@@ -238,6 +238,52 @@ def _ray_references(
 
 
 @kernel()
+def _ray_table(height: int, width: int) -> np.ndarray:
+    """(N_RAYS, n, 2) int64: the (row, column) offset of step s = 1, 2, ..., n of each ray from
+    its pixel, ``floor(s dy + 0.5)`` and ``floor(s dx + 0.5)``, with n enough steps for any ray
+    to leave an image of ``height`` x ``width`` (one pixel per step). For an integer pixel r,
+    ``floor(r + s dy + 0.5) = r + floor(s dy + 0.5)``: the positions of ``_ray_references``
+    from 1 pixel out, without its arithmetic per step."""
+    n = int(math.sqrt(height * height + width * width)) + 3
+    table = np.empty((N_RAYS, n, 2), dtype=np.int64)
+    for d in range(N_RAYS):
+        dx, dy = RAY_STEPS[d, 0], RAY_STEPS[d, 1]
+        for k in range(n):
+            s = 1.0 + k
+            table[d, k, 0] = int(math.floor(s * dy + 0.5))
+            table[d, k, 1] = int(math.floor(s * dx + 0.5))
+    return table
+
+
+@kernel()
+def _table_references(
+    r: int,
+    c: int,
+    certain: np.ndarray,
+    colours: np.ndarray,
+    table: np.ndarray,
+    out: np.ndarray,
+    counts: np.ndarray,
+) -> None:
+    """``_ray_references(r, c, certain, colours, 1.0, out, counts)`` read off ``_ray_table``."""
+    height, width = certain.shape
+    for d in range(N_RAYS):
+        taken = 0
+        for k in range(table.shape[1]):
+            rr = r + table[d, k, 0]
+            cc = c + table[d, k, 1]
+            if rr < 0 or cc < 0 or rr >= height or cc >= width:
+                break
+            if certain[rr, cc] and (rr != r or cc != c):
+                for ch in range(3):
+                    out[d, taken, ch] = colours[rr, cc, ch]
+                taken += 1
+                if taken == REFS_PER_RAY:
+                    break
+        counts[d] = taken
+
+
+@kernel()
 def _distance(value: np.ndarray, refs: np.ndarray, counts: np.ndarray, work: np.ndarray) -> float:
     """Median over the rays with references of the smallest largest-channel difference between
     ``value`` (3,) and the ray's references; inf without references. ``work`` is scratch
@@ -381,6 +427,7 @@ def _relabel(
             if candidates[r, c]:
                 where[k] = r * width + c
                 k += 1
+    table = _ray_table(height, width)
     # Blocks of candidates, so that each thread's scratch is allocated once per block.
     block = 256
     n_blocks = (n_candidates + block - 1) // block
@@ -394,7 +441,7 @@ def _relabel(
         for k in range(b * block, min((b + 1) * block, n_candidates)):
             r = where[k] // width
             c = where[k] % width
-            _ray_references(r, c, certain, medians, 1.0, refs, counts)
+            _table_references(r, c, certain, medians, table, refs, counts)
             for ch in range(3):
                 value[ch] = medians[r, c, ch]
             median_distance[r, c] = _distance(value, refs, counts, rays)

@@ -260,6 +260,24 @@ def masked_median(
     return medians, mads, counts
 
 
+def _masked_median_where_left_out(
+    stack: np.ndarray, keep: np.ndarray, plain: tuple[np.ndarray, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``masked_median(stack, keep)``, computed only at the pixels some frame is left out at.
+
+    Where ``keep`` holds every frame the result is ``plain``, the (medians, MADs) of every
+    frame; the other pixels go through the kernel as one 1 x n image (per pixel the same
+    computation), so the result is the same bit for bit.
+    """
+    at = np.nonzero(~keep.all(axis=0))
+    medians, mads = plain[0].copy(), plain[1].copy()
+    counts = np.full(keep.shape[1:], keep.shape[0], np.int32)
+    if at[0].size:
+        part = masked_median(stack[:, at[0], at[1]][:, None], keep[:, at[0], at[1]][:, None])
+        medians[at], mads[at], counts[at] = part[0][0], part[1][0], part[2][0]
+    return medians, mads, counts
+
+
 def _model(medians: np.ndarray, mads: np.ndarray, floor: float) -> BackgroundModel:
     var = np.maximum((MAD_TO_SIGMA * mads.astype(np.float64)) ** 2, floor)
     return BackgroundModel(
@@ -410,6 +428,7 @@ def plate_free_background(
     else:
         done += n_frames
     medians, mads, _ = masked_median(stack, everything)
+    plain = medians, mads  # the median of every frame: a round's where it keeps every frame
     model = _model(medians, mads, floor)
     delta = bc.log10_delta_improved
     touched = np.zeros(stack.shape[1:3], bool)
@@ -447,7 +466,10 @@ def plate_free_background(
             keep[t] = ~_grown(out, margin)
             step()
         left_out.append(float(1.0 - keep.mean()))
-        new, new_mads, counts = masked_median(stack, keep, round_epsilon)
+        if round_epsilon == 0.0:
+            new, new_mads, counts = _masked_median_where_left_out(stack, keep, plain)
+        else:
+            new, new_mads, counts = masked_median(stack, keep, round_epsilon)
         never = counts == 0
         old = medians, mads
         medians = np.where(never[..., None], medians, new)
