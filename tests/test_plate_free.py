@@ -160,6 +160,96 @@ def test_relabel_kernel_matches_py_func_and_numpy(rng):
     assert (passed[~candidates] == -1).all()
 
 
+@pytest.mark.parametrize("n_rays", [0, 1, 5, 8, 16])
+def test_within_is_the_distance_test(rng, n_rays):
+    """``_within`` answers ``_distance <= tau`` for odd and even ray counts, ties included
+    (tau set to the middle distances themselves and to their average)."""
+    refs = np.empty((K.N_RAYS, K.REFS_PER_RAY, 3))
+    counts = np.zeros(K.N_RAYS, np.int64)
+    work = np.empty(K.N_RAYS)
+    for _ in range(300):
+        refs[:] = rng.integers(0, 60, refs.shape)
+        counts[:] = 0
+        counts[rng.permutation(K.N_RAYS)[:n_rays]] = rng.integers(1, K.REFS_PER_RAY + 1, n_rays)
+        value = rng.integers(0, 60, 3).astype(np.float64)
+        dists = sorted(
+            np.abs(refs[d, : counts[d]] - value).max(axis=1).min()
+            for d in range(K.N_RAYS)
+            if counts[d]
+        )
+        want_distance = float(np.median(dists)) if dists else np.inf
+        assert K._distance(value, refs, counts, work) == want_distance
+        taus = [float(rng.uniform(0, 60)), want_distance if dists else 10.0]
+        if len(dists) >= 2 and len(dists) % 2 == 0:
+            h = len(dists) // 2
+            taus += [dists[h - 1], dists[h], 0.5 * (dists[h - 1] + dists[h]) - 1e-9]
+        for tau in taus:
+            want = want_distance <= tau
+            assert K._within(value, refs, counts, tau, work) == want
+            assert K._within.py_func(value, refs, counts, tau, work) == want
+
+
+def test_relabel_kernel_with_repeated_frames_and_many_candidates(rng):
+    """Frames that repeat the one before (the kernel reuses their test) and more candidates
+    than one block of the parallel loop: the kernel, its py_func and NumPy agree."""
+    s, h, w = 6, 40, 30
+    base = rng.integers(95, 106, (s, h, w, 3), dtype=np.uint8)
+    base[:4, 8:30, 6:24] = rng.integers(180, 240, (4, 22, 18, 3))  # the "person"
+    base[1] = base[0]  # a repeated frame, person included
+    base[5, 10:20] = base[4, 10:20]  # repeated in part
+    medians = np.median(base, axis=0)
+    candidates = np.zeros((h, w), bool)
+    candidates[6:32, 4:26] = True  # 572 candidates: three blocks of 256
+    certain = ~candidates
+    args = (base, candidates, certain, medians, 15.0, 0.95, LIT_SUPPORT)
+
+    def run(fn):
+        outs = (np.empty((h, w, 3), np.float32), np.empty((h, w, 3), np.float32))
+        outs += (np.empty((h, w), np.int32), np.empty((h, w), np.float64))
+        fn(*args, *outs)
+        return outs
+
+    fast, slow = run(K._relabel), run(K._relabel.py_func)
+    for a, b in zip(fast, slow, strict=True):
+        np.testing.assert_array_equal(a, b)
+    new, passed, dist = relabel_reference(base, candidates, certain, medians, 15.0, 0.95)
+    np.testing.assert_allclose(fast[0], new, equal_nan=True)
+    np.testing.assert_array_equal(fast[2], passed)
+    np.testing.assert_allclose(fast[3], dist, equal_nan=True)
+    assert (passed[10:30, 8:22] == 2).all()  # only the 2 frames without the person pass
+
+
+@pytest.mark.parametrize("size", [(9, 11), (40, 23)])
+def test_table_references_are_the_rays_from_one_pixel_out(rng, size):
+    """The offset table gives every pixel the references ``_ray_references`` finds from
+    1 pixel out, and the NumPy walk of the rays (kernel and py_func)."""
+    h, w = size
+    certain = rng.random((h, w)) < 0.3
+    colours = rng.uniform(0, 255, (h, w, 3))
+    table = K._ray_table(h, w)
+    np.testing.assert_array_equal(table, K._ray_table.py_func(h, w))
+    shape = (K.N_RAYS, K.REFS_PER_RAY, 3)
+    for r in range(h):
+        for c in range(w):
+            a, ca = np.full(shape, np.nan), np.zeros(K.N_RAYS, np.int64)
+            b, cb = np.full(shape, np.nan), np.zeros(K.N_RAYS, np.int64)
+            K._ray_references(r, c, certain, colours, 1.0, a, ca)
+            K._table_references(r, c, certain, colours, table, b, cb)
+            np.testing.assert_array_equal(ca, cb)
+            for d in range(K.N_RAYS):
+                np.testing.assert_array_equal(a[d, : ca[d]], b[d, : cb[d]])
+            rays = ray_refs_reference(r, c, certain, colours, 1.0)
+            assert [len(x) for x in rays] == [n for n in cb if n]
+            np.testing.assert_array_equal(
+                np.concatenate(rays or [np.empty((0, 3))]),
+                np.concatenate([b[d, : cb[d]] for d in range(K.N_RAYS)]),
+            )
+    b, cb = np.empty(shape), np.empty(K.N_RAYS, np.int64)
+    K._table_references.py_func(3, 4, certain, colours, table, b, cb)
+    K._ray_references(3, 4, certain, colours, 1.0, a, ca)
+    np.testing.assert_array_equal(ca, cb)
+
+
 def test_reference_distances_kernel_matches_py_func(rng):
     stack = rng.integers(0, 256, (4, 9, 11, 3), dtype=np.uint8)
     certain = rng.random((9, 11)) < 0.8
@@ -229,6 +319,77 @@ def test_still_person_is_left_out_and_the_never_uncovered_pixels_are_unknown(rng
     view = got.view()
     sil = improved_silhouette(frames[3], view, config).silhouette
     assert sil[UNCOVERED].mean() > 0.95 and (sil & ~truth[3] & known).sum() < 20
+
+
+def plate_free_reference(frames, config):
+    """Steps 1-4 of ``plate_free_background`` written the plain way, frame by frame: the first
+    median over the whole frames, ``exposure_gains`` per frame, ``foreground`` per frame and
+    round against the whole model."""
+    from humantrack.silhouette.background import foreground
+    from humantrack.silhouette.cleanup import cleanup
+    from humantrack.silhouette.plate_free import _grown, _model, _relabel
+
+    bc, floor = config.background, config.background.min_variance
+    stack, everything = frames, np.ones(frames.shape[:3], bool)
+    medians, mads, _ = masked_median(stack, everything)
+    sigma = np.maximum(1.4826 * mads, np.sqrt(floor))
+    gains = np.array([exposure_gains(f, medians, sigma) for f in stack])
+    stack = np.stack([apply_gains(f, g) for f, g in zip(stack, gains, strict=True)])
+    medians, mads, _ = masked_median(stack, everything)
+    model = _model(medians, mads, floor)
+    delta = bc.log10_delta_improved
+    touched = np.zeros(stack.shape[1:3], bool)
+    for f in stack:
+        touched |= cleanup(foreground(f, model, delta), config.cleanup)
+    margin, epsilon = bc.plate_free_margin, config.shadow.epsilon
+    medians, new_mads, relabelled, unknown, tau = _relabel(stack, medians, touched, margin, epsilon)
+    mads = np.where(np.isnan(new_mads), mads, new_mads)
+    never = np.zeros_like(unknown)
+    for _ in range(bc.plate_free_rounds):
+        current = _model(medians, mads, floor)
+        keep = np.stack(
+            [~_grown(cleanup(foreground(f, current, delta), config.cleanup), margin) for f in stack]
+        )
+        new, new_mads, counts = masked_median(stack, keep)
+        never = counts == 0
+        medians = np.where(never[..., None], medians, new)
+        mads = np.where(never[..., None], mads, new_mads)
+    return _model(medians, mads, floor), unknown | never, gains, relabelled
+
+
+@pytest.mark.parametrize("rounds", [1, 2])
+def test_the_shortcuts_give_the_plain_computation_bit_for_bit(rng, rounds):
+    """The first median on the gains' grid only, the gains of all frames in one call, one
+    foreground launch per pass and the rounds' foregrounds recomputed only where the model
+    changed: the same background, unknown mask, gains and relabelled pixels as the plain
+    computation, exactly (a brighter stretch of frames makes the gains matter)."""
+    frames, _, _ = scene(rng, gain_from=18, gain=1.08)
+    bc = dataclasses.replace(BackgroundConfig(), plate_free_rounds=rounds)
+    config = dataclasses.replace(SilhouetteConfig(), background=bc)
+    got = plate_free_background(frames, config)
+    model, unknown, gains, relabelled = plate_free_reference(frames, config)
+    assert relabelled.any() and (np.ptp(gains, axis=0) > 0.05).all()
+    np.testing.assert_array_equal(got.model.means, model.means)
+    np.testing.assert_array_equal(got.model.variances, model.variances)
+    np.testing.assert_array_equal(got.unknown, unknown)
+    np.testing.assert_array_equal(got.gains, gains)
+    np.testing.assert_array_equal(got.relabelled, relabelled)
+
+
+def test_frame_gains_are_exposure_gains_frame_by_frame(rng):
+    from humantrack.silhouette.exposure import frame_gains, measuring_grid
+
+    frames, _, background = scene(rng, gain_from=10, gain=0.9)
+    mean = background.astype(np.float32)
+    sigma = np.full_like(mean, 2.5)
+    want = np.array([exposure_gains(f, mean, sigma) for f in frames])
+    got = frame_gains(frames, measuring_grid(mean), measuring_grid(sigma))
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(
+        frame_gains(frames, measuring_grid(mean)), [exposure_gains(f, mean) for f in frames]
+    )
+    with pytest.raises(InputError):
+        frame_gains(frames, mean, sigma)  # the full-size mean is not the grid
 
 
 def test_explained_masks_replace_the_chain_in_the_leave_out(rng):
