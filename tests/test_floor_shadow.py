@@ -15,6 +15,7 @@ from humantrack.silhouette.config import FloorShadowConfig, SilhouetteConfig
 from humantrack.silhouette.floor_shadow import (
     FloorShadowTest,
     floor_in_rig,
+    floor_lookups,
     floor_shadow_test,
     improved_silhouettes,
     inside_floor,
@@ -83,18 +84,18 @@ def test_a_cast_shadow_is_kept_and_the_persons_shaded_cloth_is_taken_back(rig):
     shadows[0] = on_floor | cloth
     config = FloorShadowConfig(tolerance=0.02, edge_px=1)
     test = FloorShadowTest(rig, config)
-    refuted = refuted_shadows(shadows, fgs, rig, test.floors, config)
+    refuted = refuted_shadows(shadows, fgs, test.lookups, config)
     inner = cv2.erode(fgs[0].view(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
     assert (refuted[0] & cloth).sum() >= 0.9 * (cloth & inner).sum() > 0
     assert not np.any(refuted[0] & ~inner)  # the outline's pixels stay shadow
     assert (refuted[0] & on_floor).sum() <= 0.02 * on_floor.sum()
-    every = refuted_shadows(shadows, fgs, rig, test.floors, replace(config, edge_px=0))
+    every = refuted_shadows(shadows, fgs, test.lookups, replace(config, edge_px=0))
     assert np.any(every[0] & cloth & ~inner)  # without the rule the outline is judged too
     assert not any(r.any() for r in refuted[1:])  # no shadow there to judge
     # Outside the rig's floor nothing is judged: a hull elsewhere refutes nothing.
     away = rig_floor(rig) + 50000.0
     floors = [floor_in_rig(floor_points(c), away) for c in rig]
-    assert not refuted_shadows(shadows, fgs, rig, floors, config)[0].any()
+    assert not refuted_shadows(shadows, fgs, floor_lookups(rig, floors), config)[0].any()
 
 
 def test_the_chain_without_the_floor_test_is_each_views_chain(rig, monkeypatch):
@@ -136,7 +137,29 @@ def test_a_faint_shadow_seen_darker_elsewhere_is_kept(rig):
     fgs = [on_floor[0]] + [np.zeros_like(m) for m in on_floor[1:]]
     shadows = [on_floor[0]] + [np.zeros_like(m) for m in on_floor[1:]]
     config = FloorShadowConfig(tolerance=0.0, edge_px=0)
-    floors = FloorShadowTest(rig, config).floors
-    assert refuted_shadows(shadows, fgs, rig, floors, config)[0].sum() >= 0.9 * on_floor[0].sum()
-    darker = refuted_shadows(shadows, fgs, rig, floors, config, on_floor)
+    lookups = FloorShadowTest(rig, config).lookups
+    assert refuted_shadows(shadows, fgs, lookups, config)[0].sum() >= 0.9 * on_floor[0].sum()
+    darker = refuted_shadows(shadows, fgs, lookups, config, on_floor)
     assert darker[0].sum() <= 0.05 * on_floor[0].sum()
+
+
+def test_the_lookups_are_the_floor_points_projected(rig):
+    """floor_lookups against Camera.project of the same floor points, pixel by pixel."""
+    floors = [floor_in_rig(floor_points(c), rig_floor(rig)) for c in rig]
+    lookups = floor_lookups(rig, floors)
+    assert lookups[0][0] is None and lookups[0][1].shape == floors[0].shape[:2]
+    rng = np.random.default_rng(0)
+    h, w = floors[0].shape[:2]
+    rows, cols = rng.integers(0, h, 300), rng.integers(0, w, 300)
+    for j in (1, 2, 3):
+        cam = rig[j]
+        for r, c in zip(rows, cols, strict=True):
+            point = floors[0][r, c]
+            got = lookups[0][j][r, c]
+            if not np.isfinite(point[0]):
+                assert got == -1
+                continue
+            uv, depth = cam.project(point[None], return_depth=True)
+            u, v = int(np.round(uv[0, 0])), int(np.round(uv[0, 1]))
+            inside = depth[0] > 0 and 0 <= u < cam.width and 0 <= v < cam.height
+            assert got == (v * cam.width + u if inside else -1)

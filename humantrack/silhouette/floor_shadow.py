@@ -56,6 +56,8 @@ __all__ = [
     "floor_in_rig",
     "refuted_shadows",
     "darker_than_background",
+    "background_brightness",
+    "floor_lookups",
     "floor_shadow_test",
     "improved_silhouettes",
 ]
@@ -118,12 +120,55 @@ def _supported(mask: np.ndarray, radius: int) -> np.ndarray:
     return cv2.dilate(mask.view(np.uint8), disc).astype(bool)
 
 
-def darker_than_background(step: ShadowCandidates) -> np.ndarray:
+def darker_than_background(
+    step: ShadowCandidates, background_v: np.ndarray | None = None
+) -> np.ndarray:
     """(H, W) bool: where the frame's brightness V, averaged over 3 x 3 pixels, is at most
-    ``epsilon`` (eq. 6's upper bound, the camera's own) times the background's."""
+    ``epsilon`` (eq. 6's upper bound, the camera's own) times the background's.
+    ``background_v`` is :func:`background_brightness` of the step's background, when known."""
     v_img = cv2.blur(cv2.cvtColor(step.image, cv2.COLOR_RGB2HSV)[..., 2].astype(np.float32), (3, 3))
-    v_bg = cv2.blur(step.background.mean_hsv[..., 2].astype(np.float32), (3, 3))
-    return v_img <= step.config.shadow.epsilon * v_bg
+    if background_v is None:
+        background_v = background_brightness(step.background)
+    return v_img <= np.float32(step.config.shadow.epsilon) * background_v
+
+
+def background_brightness(background: ViewBackground) -> np.ndarray:
+    """The background's brightness V averaged over 3 x 3 pixels, (H, W) float32."""
+    return cv2.blur(background.mean_hsv[..., 2].astype(np.float32), (3, 3))
+
+
+def floor_lookups(
+    cameras: Sequence[Camera], floors: Sequence[np.ndarray]
+) -> list[list[np.ndarray | None]]:
+    """Where each view's floor points land in every other view.
+
+    Returns ``lookups[k][j]``: (H_k, W_k) int32, the flat index ``row * W_j + col`` of the
+    pixel of view j that sees the floor point of view k's pixel (nearest pixel centre), or -1
+    where that point is NaN in ``floors[k]``, behind camera j or outside its image; None for
+    ``j == k``. The floor points do not move, so the projections are made once per rig.
+    """
+    out: list[list[np.ndarray | None]] = []
+    for k, floor in enumerate(floors):
+        h, w = floor.shape[:2]
+        pts = floor.reshape(-1, 3)
+        testable = np.isfinite(pts[:, 0])
+        safe = np.where(testable[:, None], pts, 0.0)
+        row: list[np.ndarray | None] = []
+        for j, cam in enumerate(cameras):
+            if j == k:
+                row.append(None)
+                continue
+            uv, depth = cam.project(safe, return_depth=True)
+            with np.errstate(invalid="ignore"):
+                u = np.round(uv[:, 0])
+                v = np.round(uv[:, 1])
+            wj, hj = cam.size
+            seen = testable & (depth > 0) & (u >= 0) & (v >= 0) & (u <= wj - 1) & (v <= hj - 1)
+            flat = np.full(pts.shape[0], -1, dtype=np.int32)
+            flat[seen] = (v[seen] * wj + u[seen]).astype(np.int32)
+            row.append(flat.reshape(h, w))
+        out.append(row)
+    return out
 
 
 def _interior(foreground: np.ndarray, edge_px: int) -> np.ndarray:
@@ -139,8 +184,7 @@ def _interior(foreground: np.ndarray, edge_px: int) -> np.ndarray:
 def refuted_shadows(
     shadows: Sequence[np.ndarray],
     foregrounds: Sequence[np.ndarray],
-    cameras: Sequence[Camera],
-    floors: Sequence[np.ndarray],
+    lookups: Sequence[Sequence[np.ndarray | None]],
     config: FloorShadowConfig,
     darkened: Sequence[np.ndarray] | None = None,
 ) -> list[np.ndarray]:
@@ -152,11 +196,8 @@ def refuted_shadows(
         Eq. 6's shadow per view, one frame.
     foregrounds : sequence of (H_k, W_k) bool ndarray
         Eq. 5's foreground per view (person and shadow).
-    cameras : sequence of Camera
-        At the masks' size.
-    floors : sequence of (H_k, W_k, 3) float64 ndarray
-        Each view's floor points where the test may judge, NaN elsewhere
-        (:func:`floor_in_rig` of :func:`humantrack.silhouette.calibrate.floor_points`).
+    lookups : nested sequence of (H_k, W_k) int32 ndarray
+        :func:`floor_lookups` of the rig (for the floor points of :func:`floor_in_rig`).
     config : FloorShadowConfig
     darkened : sequence of (H_k, W_k) bool ndarray, optional
         Per view, the pixels darker than the background as eq. 6's brightness bound allows
@@ -169,10 +210,12 @@ def refuted_shadows(
         Per view, the shadow pixels that more views refute than support. A view's
         ``shadows & ~refuted`` is its shadow after the test.
     """
-    grown = [
-        _supported(fg, int(round(config.tolerance * cam.height)))
-        for fg, cam in zip(foregrounds, cameras, strict=True)
-    ]
+    support_maps = []
+    for j, fg in enumerate(foregrounds):
+        grown = _supported(fg, int(round(config.tolerance * fg.shape[0])))
+        if darkened is not None:
+            grown = grown | darkened[j]
+        support_maps.append(grown.ravel())
     out = []
     for k, shadow in enumerate(shadows):
         refuted = np.zeros(shadow.shape, dtype=bool)
@@ -180,34 +223,23 @@ def refuted_shadows(
         if rows.size == 0:
             out.append(refuted)
             continue
-        pts = floors[k][rows, cols]
-        testable = np.isfinite(pts[:, 0])
-        support = np.zeros(rows.size, dtype=np.int64)
-        against = np.zeros(rows.size, dtype=np.int64)
-        safe = np.where(testable[:, None], pts, 0.0)
-        for j, cam in enumerate(cameras):
-            if j == k:
+        votes = np.zeros(rows.size, dtype=np.int64)  # views against minus views for
+        for j, lookup in enumerate(lookups[k]):
+            if lookup is None:
                 continue
-            uv, depth = cam.project(safe, return_depth=True)
-            with np.errstate(invalid="ignore"):
-                u = np.round(uv[:, 0])
-                v = np.round(uv[:, 1])
-            w, h = cam.size
-            seen = testable & (depth > 0) & (u >= 0) & (v >= 0) & (u <= w - 1) & (v <= h - 1)
-            vi, ui = v[seen].astype(np.int64), u[seen].astype(np.int64)
-            hit = grown[j][vi, ui]
-            if darkened is not None:
-                hit |= darkened[j][vi, ui]
-            support[seen] += hit
-            against[seen] += ~hit
-        take = against > support
+            at = lookup[rows, cols]
+            seen = at >= 0
+            hit = support_maps[j][at[seen]]
+            votes[seen] += np.where(hit, -1, 1)
+        take = votes > 0
         refuted[rows[take], cols[take]] = True
         out.append(refuted & _interior(foregrounds[k], config.edge_px))
     return out
 
 
 class FloorShadowTest:
-    """The floor test for one rig: each view's testable floor points computed once.
+    """The floor test for one rig: where each view's floor points land in the other views
+    (:func:`floor_lookups`) is computed once, and each background's brightness once.
 
     Parameters
     ----------
@@ -220,20 +252,29 @@ class FloorShadowTest:
         self.cameras = list(cameras)
         self.config = config
         hull = rig_floor(self.cameras)
-        self.floors = [floor_in_rig(floor_points(c), hull, config.reach_mm) for c in cameras]
+        floors = [floor_in_rig(floor_points(c), hull, config.reach_mm) for c in cameras]
+        self.lookups = floor_lookups(self.cameras, floors)
+        self._background_v: dict[int, tuple[ViewBackground, np.ndarray]] = {}
+
+    def _brightness(self, background: ViewBackground) -> np.ndarray:
+        kept = self._background_v.get(id(background))
+        if kept is None or kept[0] is not background:
+            kept = (background, background_brightness(background))
+            self._background_v[id(background)] = kept
+        return kept[1]
 
     def apply(
         self, steps: Sequence[ShadowCandidates]
     ) -> tuple[list[ShadowCandidates], list[np.ndarray]]:
         """One frame's views (in camera order) with the refuted pixels taken out of their
         shadow, and those pixels per view ((H, W) bool)."""
+        darkened = [darker_than_background(s, self._brightness(s.background)) for s in steps]
         refuted = refuted_shadows(
             [s.shadow for s in steps],
             [s.foreground for s in steps],
-            self.cameras,
-            self.floors,
+            self.lookups,
             self.config,
-            [darker_than_background(s) for s in steps],
+            darkened,
         )
         kept = [replace(s, shadow=s.shadow & ~r) for s, r in zip(steps, refuted, strict=True)]
         return kept, refuted
