@@ -71,6 +71,7 @@ __all__ = [
     "ShadowSamples",
     "ViewCalibration",
     "floor_points",
+    "pixels_seeing",
     "floor_consistent",
     "hsv_changes",
     "estimate_shadow_config",
@@ -168,6 +169,39 @@ def floor_points(camera: Camera) -> np.ndarray:
     return out
 
 
+def pixels_seeing(
+    camera: Camera, points: np.ndarray, valid: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The nearest pixel of ``camera`` that sees each world point.
+
+    Parameters
+    ----------
+    camera : Camera
+    points : (N, 3) float64 ndarray
+        World points, mm (rows where ``valid`` is False are not read).
+    valid : (N,) bool ndarray
+
+    Returns
+    -------
+    cols, rows : (N,) int64 ndarray
+        The pixel nearest each point's projection (0 where not seen).
+    seen : (N,) bool ndarray
+        Valid, in front of the camera and inside its image.
+    """
+    safe = np.where(valid[:, None], points, 0.0)
+    uv, depth = camera.project(safe, return_depth=True)
+    with np.errstate(invalid="ignore"):
+        u = np.round(uv[:, 0])
+        v = np.round(uv[:, 1])
+    w, h = camera.size
+    seen = valid & (depth > 0) & (u >= 0) & (v >= 0) & (u <= w - 1) & (v <= h - 1)
+    cols = np.zeros(len(points), dtype=np.int64)
+    rows = np.zeros(len(points), dtype=np.int64)
+    cols[seen] = u[seen].astype(np.int64)
+    rows[seen] = v[seen].astype(np.int64)
+    return cols, rows, seen
+
+
 def _ratios(image: np.ndarray, mean_rgb: np.ndarray) -> np.ndarray:
     """(..., 3) per-channel ratio frame / background (background levels below 1 count as 1)."""
     return image.astype(np.float64) / np.maximum(mean_rgb.astype(np.float64), 1.0)
@@ -213,17 +247,11 @@ def floor_consistent(
     own = _ratios(images[index][rows, cols], means[index][rows, cols])
     seen = np.zeros(rows.size, dtype=np.int64)
     agree = np.zeros(rows.size, dtype=np.int64)
-    safe = np.where(valid[:, None], pts, 0.0)
     for k, cam in enumerate(cameras):
         if k == index:
             continue
-        uv, depth = cam.project(safe, return_depth=True)
-        with np.errstate(invalid="ignore"):
-            u = np.round(uv[:, 0])
-            v = np.round(uv[:, 1])
-        w, h = cam.size
-        inside = valid & (depth > 0) & (u >= 0) & (v >= 0) & (u <= w - 1) & (v <= h - 1)
-        ui, vi = u[inside].astype(np.int64), v[inside].astype(np.int64)
+        cols_k, rows_k, inside = pixels_seeing(cam, pts, valid)
+        ui, vi = cols_k[inside], rows_k[inside]
         other = _ratios(images[k][vi, ui], means[k][vi, ui])
         same = masks[k][vi, ui] & (np.abs(other - own[inside]).max(axis=1) <= tolerance)
         seen[inside] += 1

@@ -38,7 +38,7 @@ import cv2
 import numpy as np
 
 from humantrack.camera import Camera
-from humantrack.silhouette.calibrate import floor_points
+from humantrack.silhouette.calibrate import floor_points, pixels_seeing
 from humantrack.silhouette.chain import (
     ImprovedResult,
     ShadowCandidates,
@@ -152,20 +152,14 @@ def floor_lookups(
         h, w = floor.shape[:2]
         pts = floor.reshape(-1, 3)
         testable = np.isfinite(pts[:, 0])
-        safe = np.where(testable[:, None], pts, 0.0)
         row: list[np.ndarray | None] = []
         for j, cam in enumerate(cameras):
             if j == k:
                 row.append(None)
                 continue
-            uv, depth = cam.project(safe, return_depth=True)
-            with np.errstate(invalid="ignore"):
-                u = np.round(uv[:, 0])
-                v = np.round(uv[:, 1])
-            wj, hj = cam.size
-            seen = testable & (depth > 0) & (u >= 0) & (v >= 0) & (u <= wj - 1) & (v <= hj - 1)
+            cols, rows, seen = pixels_seeing(cam, pts, testable)
             flat = np.full(pts.shape[0], -1, dtype=np.int32)
-            flat[seen] = (v[seen] * wj + u[seen]).astype(np.int32)
+            flat[seen] = (rows[seen] * cam.width + cols[seen]).astype(np.int32)
             row.append(flat.reshape(h, w))
         out.append(row)
     return out
