@@ -239,26 +239,25 @@ class FrameSource:
             for i in range(start, stop):
                 if wanted is not None and i not in wanted:
                     if not cap.grab():
-                        raise SequenceError(
-                            f"cannot read frame {i} of {self.n_frames} from the video",
-                            path=self.path,
-                            camera=self.camera,
-                            frame=i,
-                        )
+                        raise self._unreadable(i)
                     offset_ms = self._check_position(cap, i, offset_ms)
                     continue
                 ok, image = cap.read()
                 if not ok:
-                    raise SequenceError(
-                        f"cannot read frame {i} of {self.n_frames} from the video",
-                        path=self.path,
-                        camera=self.camera,
-                        frame=i,
-                    )
+                    raise self._unreadable(i)
                 offset_ms = self._check_position(cap, i, offset_ms)
                 yield i, self._checked(_to_rgb(image), i)
         finally:
             cap.release()
+
+    def _unreadable(self, index: int) -> SequenceError:
+        """The error for frame ``index``, which the video did not give."""
+        return SequenceError(
+            f"cannot read frame {index} of {self.n_frames} from the video",
+            path=self.path,
+            camera=self.camera,
+            frame=index,
+        )
 
     def _check_position(self, cap: cv2.VideoCapture, index: int, offset_ms: float | None) -> float:
         """Check that the frame just decoded is frame ``index``: the decoder's frame position
