@@ -65,6 +65,13 @@ VARIANTS: dict[str, SearchConfig] = {
         _OFF, partitions="chains", torso_layers=3, limb_layers=2, refine_iterations=10
     ),
     "method4": METHOD4_SEARCH,
+    "method4+step1": replace(METHOD4_SEARCH, refine_step=1.0),
+    "method4+pattern": replace(METHOD4_SEARCH, pattern_moves=True),
+    "method4+counter": replace(METHOD4_SEARCH, counter_rotations=True),
+    "method4+chains": replace(METHOD4_SEARCH, partitions="chains", torso_layers=3, limb_layers=2),
+    "method4+partitions": replace(
+        METHOD4_SEARCH, partitions="torso_limbs", torso_layers=3, limb_layers=2
+    ),
     "all": replace(
         METHOD4_SEARCH,
         partitions="torso_limbs",
@@ -124,7 +131,9 @@ def search_ablation(
     Parameters
     ----------
     out_dir : str or Path
-        Where ``ablation.csv`` is written; the masks are kept beside it, in
+        Where ``ablation.csv`` (one row per run) and ``frames.csv`` (one row per run and
+        frame: 3-D error, the estimate's and the truth's fused cost, whether a limb is on the
+        wrong side, and each marker's error) are written; the masks are kept beside it, in
         ``../ablation-masks/<clip>/``, for the next runs.
     variants : sequence of str
         Keys of :data:`VARIANTS`.
@@ -155,7 +164,7 @@ def search_ablation(
         raise InputError(f"unknown {bad}; expected some of {list(CMU_CLIPS)}", field="clips")
     apf = APFConfig() if apf is None else apf
     folders = synthesize_default(studio_root, clips=clips, record=False)
-    rows = []
+    rows, frame_rows = [], []
     for clip, folder in zip(clips, folders, strict=True):
         seq = SequenceFolder(folder)
         cache = Path(out_dir).parent / "ablation-masks" / clip
@@ -164,7 +173,8 @@ def search_ablation(
         shape = seq.ground_truth_shape()
         truth_states = seq.ground_truth_states()[1][: len(sils)]
         truth = seq.ground_truth_joints()[1][: len(sils)]
-        truth_cost = float(_cost(seq, shape, sils, truth_states, scale).mean())
+        truth_costs = _cost(seq, shape, sils, truth_states, scale)
+        truth_cost = float(truth_costs.mean())
         for name in variants:
             search = VARIANTS[name]
             for seed in seeds:
@@ -175,7 +185,18 @@ def search_ablation(
                 )  # fmt: skip
                 seconds = (time.perf_counter() - t0) / len(states)
                 est = markers(states, shape)
-                per_marker = np.linalg.norm(est - truth, axis=2).mean(axis=0)
+                marker_errors = np.linalg.norm(est - truth, axis=2)
+                per_marker = marker_errors.mean(axis=0)
+                frame_cost = _cost(seq, shape, sils, states, scale)
+                swaps = limb_swaps(est, truth)
+                for t in range(len(states)):
+                    frame_rows.append(
+                        {"clip": clip, "variant": name, "seed": seed, "frame": t,
+                         "error_mm": float(errors[t]), "cost": float(frame_cost[t]),
+                         "truth_cost": float(truth_costs[t]), "swapped": bool(swaps.frames[t]),
+                         **{f"{m}_mm": float(v) for m, v in zip(MARKER_NAMES, marker_errors[t],
+                                                               strict=True)}}
+                    )  # fmt: skip
                 row = {
                     "clip": clip,
                     "variant": name,
@@ -183,8 +204,8 @@ def search_ablation(
                     "seed": seed,
                     "frames": len(states),
                     "mean_mm": float(errors.mean()),
-                    "swap_share": limb_swaps(est, truth).share,
-                    "cost": float(_cost(seq, shape, sils, states, scale).mean()),
+                    "swap_share": swaps.share,
+                    "cost": float(frame_cost.mean()),
                     "truth_cost": truth_cost,
                     "s_per_frame": seconds,
                 }
@@ -199,5 +220,9 @@ def search_ablation(
                 table = pd.DataFrame(rows)
                 atomic_write_text(
                     Path(out_dir) / "ablation.csv", table.to_csv(index=False, float_format="%.4f")
+                )
+                atomic_write_text(
+                    Path(out_dir) / "frames.csv",
+                    pd.DataFrame(frame_rows).to_csv(index=False, float_format="%.4f"),
                 )
     return pd.DataFrame(rows)
