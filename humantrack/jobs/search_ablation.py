@@ -66,12 +66,12 @@ VARIANTS: dict[str, SearchConfig] = {
     ),
     "method4": METHOD4_SEARCH,
     "method4+step1": replace(METHOD4_SEARCH, refine_step=1.0),
-    "method4+pattern": replace(METHOD4_SEARCH, pattern_moves=True),
-    "method4+counter": replace(METHOD4_SEARCH, counter_rotations=True),
     "method4+chains": replace(METHOD4_SEARCH, partitions="chains", torso_layers=3, limb_layers=2),
     "method4+partitions": replace(
         METHOD4_SEARCH, partitions="torso_limbs", torso_layers=3, limb_layers=2
     ),
+    "method4+chains1": replace(METHOD4_SEARCH, partitions="chains", torso_layers=1, limb_layers=1),
+    "method4+layers11": replace(METHOD4_SEARCH, torso_layers=11),
     "all": replace(
         METHOD4_SEARCH,
         partitions="torso_limbs",
@@ -112,6 +112,27 @@ def _cost(seq, shape, masks, states, scale: int) -> np.ndarray:
         prepared = prepare_silhouettes(seq.cameras, masks[t], scale)
         out.append(fuse_equal(view_costs(state[None], shape, seq.cameras, prepared, scale))[0])
     return np.array(out)
+
+
+def _frame_rows(
+    key: dict[str, object],
+    errors: np.ndarray,
+    cost: np.ndarray,
+    truth_cost: np.ndarray,
+    swapped: np.ndarray,
+    marker_errors: np.ndarray,
+) -> list[dict[str, object]]:
+    """One row per frame of a run: ``key``'s columns, then the 3-D error (T,), the fused cost of
+    the estimate and of the truth (T,), whether a limb is on the wrong side (T,) and each
+    marker's error (T, 15) as ``<marker>_mm``."""
+    rows = []
+    for t in range(len(errors)):
+        row = {**key, "frame": t, "error_mm": float(errors[t]), "cost": float(cost[t])}
+        row.update({"truth_cost": float(truth_cost[t]), "swapped": bool(swapped[t])})
+        pairs = zip(MARKER_NAMES, marker_errors[t], strict=True)
+        row.update({f"{m}_mm": float(v) for m, v in pairs})
+        rows.append(row)
+    return rows
 
 
 def search_ablation(
@@ -189,14 +210,10 @@ def search_ablation(
                 per_marker = marker_errors.mean(axis=0)
                 frame_cost = _cost(seq, shape, sils, states, scale)
                 swaps = limb_swaps(est, truth)
-                for t in range(len(states)):
-                    frame_rows.append(
-                        {"clip": clip, "variant": name, "seed": seed, "frame": t,
-                         "error_mm": float(errors[t]), "cost": float(frame_cost[t]),
-                         "truth_cost": float(truth_costs[t]), "swapped": bool(swaps.frames[t]),
-                         **{f"{m}_mm": float(v) for m, v in zip(MARKER_NAMES, marker_errors[t],
-                                                               strict=True)}}
-                    )  # fmt: skip
+                key = {"clip": clip, "variant": name, "seed": seed}
+                frame_rows += _frame_rows(
+                    key, errors, frame_cost, truth_costs, swaps.frames, marker_errors
+                )
                 row = {
                     "clip": clip,
                     "variant": name,

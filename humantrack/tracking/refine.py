@@ -6,11 +6,7 @@ interacting simulated annealing with a local optimisation on the same energy;
 :func:`refine_state` does it without gradients, as a batched coordinate pattern search (Hooke
 and Jeeves' exploratory moves): every round scores ``x +- step_d e_d`` for every entry d in one
 batch, then the best of three moves (the best single entry, the best entry of each partition
-together, every improving entry together); a round without gain halves the steps. Two more
-kinds of move are switches: Hooke and Jeeves' pattern move (``pattern_moves``: the last round's
-change, once and twice), and steps along given directions (``directions``, such as the
-counter-rotations of :mod:`humantrack.tracking.counter_rotation`, which cross the valleys that
-coordinate steps only zigzag along).
+together, every improving entry together); a round without gain halves the steps.
 
 A silhouette cannot tell a left leg from a right one. Once the legs have crossed over in the
 estimate, no small step undoes it. ``swap_moves`` adds the estimate with the two legs' angles
@@ -27,7 +23,7 @@ References
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -85,8 +81,6 @@ def refine_state(
     iterations: int,
     groups: Sequence[np.ndarray],
     swap_moves: bool = False,
-    pattern_moves: bool = False,
-    directions: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> np.ndarray:
     """Lower the cost ``-log p(y|x)`` from the best of ``starts`` by a pattern search.
 
@@ -105,17 +99,6 @@ def refine_state(
         Partitions of the entries: one of the moves combines the best step of each.
     swap_moves : bool
         Also consider :func:`swapped_states` of the best start, first.
-    pattern_moves : bool
-        Hooke and Jeeves' pattern move: after a round that lowered the cost by the change
-        ``m``, the next round's batch also holds ``x + m`` and ``x + 2 m`` (two more states).
-        When one of them is the round's best it is taken, and its change is the next ``m``:
-        along a valley the move keeps its direction and can double every round, where the
-        exploratory steps alone reach at most ``iterations`` steps of each entry.
-    directions : callable, optional
-        ``directions(x) -> (rows (V, D), lead (V,) int)``: more search directions at ``x``
-        (for example :func:`~humantrack.tracking.counter_rotation.counter_rotations`). Each
-        round also scores ``x +- steps[lead_v] * rows_v`` (2 V more states) and takes the
-        best of them when it is the round's best move.
 
     Returns
     -------
@@ -143,56 +126,40 @@ def refine_state(
         if np.min(sc) < c:
             x, c = np.clip(swaps[int(np.argmin(sc))], lower, upper), float(np.min(sc))
     dims = np.flatnonzero(step > 0)
-    last = np.zeros_like(x)  # the last round's accepted change (pattern moves)
     for _ in range(iterations):
         if dims.size == 0:
             break
-        n = 2 * dims.size
-        trial = np.repeat(x[None], n, axis=0)
+        trial = np.repeat(x[None], 2 * dims.size, axis=0)
         trial[np.arange(dims.size), dims] += step[dims]
         trial[dims.size + np.arange(dims.size), dims] -= step[dims]
-        extra = []
-        if pattern_moves and np.any(last != 0):
-            extra.append(x + last[None] * np.array([[1.0], [2.0]]))
-        if directions is not None:
-            rows, lead = directions(x)
-            moves = step[lead][:, None] * rows
-            extra += [x + moves, x - moves]
-        if extra:
-            trial = np.concatenate([trial, *extra])
         np.clip(trial, lower, upper, out=trial)
         tc = _cost(model, trial)
-        extra_x, extra_c = trial[n:], tc[n:]
-        trial, tc = trial[:n], tc[:n]
         plus, minus = tc[: dims.size], tc[dims.size :]
         best_dir = np.where(plus <= minus, 1.0, -1.0)
         best_cost = np.minimum(plus, minus)
         gain = c - best_cost
-        options = []
-        if np.any(gain > 0):
-            move = np.zeros_like(x)
-            move[dims] = best_dir * step[dims]
-            single = trial[int(np.argmin(tc))]
-            per_group = x.copy()
-            improving = x.copy()
-            gain_of = dict(zip(dims.tolist(), gain.tolist(), strict=True))
-            for index in groups:
-                members = [d for d in index.tolist() if d in gain_of and gain_of[d] > 0]
-                if members:
-                    top = max(members, key=gain_of.__getitem__)
-                    per_group[top] += move[top]
-                    improving[members] += move[members]
-            combos = np.clip(np.stack([per_group, improving]), lower, upper)
-            cc = _cost(model, combos)
-            options = [(float(np.min(tc)), single), (float(cc[0]), combos[0])]
-            options.append((float(cc[1]), combos[1]))
-        if extra_c.size:
-            options.append((float(np.min(extra_c)), extra_x[int(np.argmin(extra_c))]))
-        best_c, best_x = min(options, key=lambda o: o[0]) if options else (np.inf, x)
+        if not np.any(gain > 0):
+            step *= 0.5
+            continue
+        move = np.zeros_like(x)
+        move[dims] = best_dir * step[dims]
+        single = trial[int(np.argmin(tc))]
+        per_group = x.copy()
+        improving = x.copy()
+        gain_of = dict(zip(dims.tolist(), gain.tolist(), strict=True))
+        for index in groups:
+            members = [d for d in index.tolist() if d in gain_of and gain_of[d] > 0]
+            if members:
+                top = max(members, key=gain_of.__getitem__)
+                per_group[top] += move[top]
+                improving[members] += move[members]
+        combos = np.clip(np.stack([per_group, improving]), lower, upper)
+        cc = _cost(model, combos)
+        options = [(float(np.min(tc)), single), (float(cc[0]), combos[0])]
+        options.append((float(cc[1]), combos[1]))
+        best_c, best_x = min(options, key=lambda o: o[0])
         if best_c < c:
-            last = best_x - x
             x, c = best_x.copy(), best_c
         else:
             step *= 0.5
-            last[:] = 0.0
     return x

@@ -55,7 +55,6 @@ from humantrack.tracking.apf import (
     find_beta,
     systematic_resample,
 )
-from humantrack.tracking.counter_rotation import counter_rotations
 from humantrack.tracking.motion_prior import MotionPrior
 from humantrack.tracking.refine import refine_state
 
@@ -131,13 +130,6 @@ class SearchConfig:
     swap_moves : bool
         The refinement also tries the estimate with the left and right legs' (and arms')
         angles exchanged.
-    pattern_moves : bool
-        The refinement also makes Hooke and Jeeves' pattern moves (it continues, and can
-        double, the last round's change; :func:`~humantrack.tracking.refine.refine_state`).
-    counter_rotations : bool
-        The refinement also steps along the counter-rotations of the pelvis and the torso
-        (:func:`~humantrack.tracking.counter_rotation.counter_rotations`): one of them turns,
-        its children keep their orientation in the world.
     recentre : bool
         After a refinement, shift the bottom layer by the refinement's change (within the
         limits), so the next frame starts around the refined estimate.
@@ -151,8 +143,6 @@ class SearchConfig:
     refine_iterations: int = setting(0, low=0, high=100)
     refine_step: float = setting(0.5, above=0.0, high=5.0)
     swap_moves: bool = False
-    pattern_moves: bool = False
-    counter_rotations: bool = False
     recentre: bool = True
 
     @property
@@ -268,8 +258,6 @@ class SearchFilter:
                 srch.refine_iterations,
                 self.groups,
                 swap_moves=srch.swap_moves,
-                pattern_moves=srch.pattern_moves,
-                directions=counter_rotations if srch.counter_rotations else None,
             )
             if srch.recentre:
                 particles = np.clip(particles + (refined - estimate), lower, upper)
