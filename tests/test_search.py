@@ -197,3 +197,26 @@ def test_the_bundled_step_moments_match_the_motion_capture():
             # 1.17.1: up to 4.7e-7 relative, 1.9e-10 absolute), so they are compared to 1e-6.
             np.testing.assert_allclose(data[clip], moment, rtol=1e-6, atol=1e-9)
             assert int(data[f"{clip}_steps"]) == steps
+
+
+def test_expanding_steps_reach_a_far_optimum_in_fewer_rounds():
+    rng = np.random.default_rng(5)
+    target = _target(rng)
+    sigma = default_sigma()
+    model = Quadratic(target, sigma)
+    start = np.clip(target + 2.0 * sigma, model.lower, model.upper)  # far, against small steps
+
+    def cost(x):
+        return -model.log_likelihood(x[None])[0]
+
+    groups = partition_index("chains")
+    fixed = refine_state(model, start[None], 0.05 * sigma, 12, groups)
+    grown = refine_state(model, start[None], 0.05 * sigma, 12, groups, expand=2.0)
+    assert cost(grown) <= cost(start) and cost(fixed) <= cost(start)
+    assert cost(grown) < 0.1 * cost(fixed), (cost(fixed), cost(grown))
+    # expand=1 is the refinement without growth, bit for bit
+    np.testing.assert_array_equal(
+        refine_state(model, start[None], 0.05 * sigma, 12, groups, expand=1.0), fixed
+    )
+    with pytest.raises(InputError, match="expand"):
+        refine_state(model, start[None], sigma, 1, groups, expand=0.5)

@@ -19,6 +19,8 @@ References
    motion capture: a multi-layer framework", IJCV 87, 2010.
 .. [2] R. Hooke and T. A. Jeeves, "'Direct search' solution of numerical and statistical
    problems", Journal of the ACM 8(2), 1961.
+.. [3] V. Torczon, "On the convergence of pattern search algorithms", SIAM Journal on
+   Optimization 7(1), 1997.
 """
 
 from __future__ import annotations
@@ -81,6 +83,7 @@ def refine_state(
     iterations: int,
     groups: Sequence[np.ndarray],
     swap_moves: bool = False,
+    expand: float = 1.0,
 ) -> np.ndarray:
     """Lower the cost ``-log p(y|x)`` from the best of ``starts`` by a pattern search.
 
@@ -99,6 +102,10 @@ def refine_state(
         Partitions of the entries: one of the moves combines the best step of each.
     swap_moves : bool
         Also consider :func:`swapped_states` of the best start, first.
+    expand : float
+        Every step is multiplied by ``expand`` (>= 1) after a round that lowered the cost, as
+        a generalised pattern search may coarsen its mesh after a success (Torczon). With 2, a
+        success undoes one halving; 1 keeps the steps until a round fails.
 
     Returns
     -------
@@ -116,6 +123,8 @@ def refine_state(
         )
     if not np.all(np.isfinite(step) & (step >= 0)):
         raise InputError("steps: expected finite values >= 0")
+    if not (np.isfinite(expand) and expand >= 1.0):
+        raise InputError(f"expand: expected a finite factor >= 1, found {expand}")
     x0 = np.clip(x0, lower, upper)
     costs = _cost(model, x0)
     x = x0[int(np.argmin(costs))].copy()
@@ -160,6 +169,7 @@ def refine_state(
         best_c, best_x = min(options, key=lambda o: o[0])
         if best_c < c:
             x, c = best_x.copy(), best_c
+            step *= expand
         else:
             step *= 0.5
     return x

@@ -127,6 +127,9 @@ class SearchConfig:
         Rounds of the local refinement of the estimate after the last layer (0: none).
     refine_step : float
         First step of the refinement, in units of each entry's diffusion standard deviation.
+    refine_expand : float
+        The refinement's steps grow by this factor after a round that lowered the cost (1: they
+        only shrink; :func:`~humantrack.tracking.refine.refine_state`).
     swap_moves : bool
         The refinement also tries the estimate with the left and right legs' (and arms')
         angles exchanged.
@@ -142,6 +145,7 @@ class SearchConfig:
     prior: str = setting("sigma", choices=("sigma", "mocap"))
     refine_iterations: int = setting(0, low=0, high=100)
     refine_step: float = setting(0.5, above=0.0, high=5.0)
+    refine_expand: float = setting(1.0, low=1.0, high=4.0)
     swap_moves: bool = False
     recentre: bool = True
 
@@ -258,6 +262,7 @@ class SearchFilter:
                 srch.refine_iterations,
                 self.groups,
                 swap_moves=srch.swap_moves,
+                expand=srch.refine_expand,
             )
             if srch.recentre:
                 particles = np.clip(particles + (refined - estimate), lower, upper)
