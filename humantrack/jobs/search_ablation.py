@@ -66,6 +66,7 @@ VARIANTS: dict[str, SearchConfig] = {
     ),
     "method4": METHOD4_SEARCH,
     "method4+step1": replace(METHOD4_SEARCH, refine_step=1.0),
+    "method4+expand2": replace(METHOD4_SEARCH, refine_expand=2.0),
     "method4+chains": replace(METHOD4_SEARCH, partitions="chains", torso_layers=3, limb_layers=2),
     "method4+partitions": replace(
         METHOD4_SEARCH, partitions="torso_limbs", torso_layers=3, limb_layers=2
