@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 
 from humantrack.camera import humaneva_like_rig
+from humantrack.pipeline.runner import FramePacket
+from humantrack.pipeline.stages import SilhouetteStage
 from humantrack.silhouette.calibrate import floor_points
 from humantrack.silhouette.chain import ViewBackground, improved_silhouette
 from humantrack.silhouette.config import FloorShadowConfig, SilhouetteConfig
@@ -163,3 +165,34 @@ def test_the_lookups_are_the_floor_points_projected(rig):
             u, v = int(np.round(uv[0, 0])), int(np.round(uv[0, 1]))
             inside = depth[0] > 0 and 0 <= u < cam.width and 0 <= v < cam.height
             assert got == (v * cam.width + u if inside else -1)
+
+
+def test_the_silhouette_stage_reports_what_the_floor_test_took_back(rig):
+    """With calibrated cameras the stage's masks carry ``floor_refuted`` and its count goes to
+    the scalars (for the recording); without them neither appears and the chain is as before."""
+    rng = np.random.default_rng(5)
+    h, w = rig[0].height, rig[0].width
+    config = SilhouetteConfig()
+    plates = [rng.integers(60, 200, (h, w, 3), dtype=np.uint8) for _ in range(6)]
+    bg = ViewBackground.from_plates(plates, config)
+    names = [c.name for c in rig]
+    images = {}
+    for name in names:
+        img = plates[0].copy()
+        img[40:90, 60:100] = (img[40:90, 60:100] * 0.6).astype(np.uint8)  # darker: eq. 6 shadow
+        images[name] = img
+    with_test = SilhouetteStage({n: bg for n in names}, config, names, None, ("improved",), rig)
+    packet = FramePacket(index=0, images=images)
+    with_test.process(packet)
+    for name in names:
+        masks = packet.data["silhouettes"][name]
+        count = packet.data["scalars"][f"floor_refuted/{name}"]
+        assert count == masks["floor_refuted"].sum()
+        assert not np.any(masks["floor_refuted"] & masks["shadow"])
+    plain = SilhouetteStage({n: bg for n in names}, config, names, None, ("improved",))
+    other = FramePacket(index=0, images=images)
+    plain.process(other)
+    assert "floor_refuted" not in other.data["silhouettes"][names[0]]
+    assert not any(k.startswith("floor_refuted") for k in other.data["scalars"])
+    want = improved_silhouette(images[names[0]], bg, config).silhouette
+    assert np.array_equal(other.data["silhouettes"][names[0]]["improved"], want)

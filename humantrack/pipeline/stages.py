@@ -25,9 +25,14 @@ from humantrack.pipeline.trial_backgrounds import (
     session_background,
 )
 from humantrack.render.rasterize import RING_POINTS, block_downsample, render_labels
-from humantrack.silhouette.chain import ViewBackground, baseline_silhouette
+from humantrack.silhouette.chain import (
+    ViewBackground,
+    baseline_silhouette,
+    refine_shadow_free,
+    shadow_candidates,
+)
 from humantrack.silhouette.config import SilhouetteConfig
-from humantrack.silhouette.floor_shadow import floor_shadow_test, improved_silhouettes
+from humantrack.silhouette.floor_shadow import floor_shadow_test
 from humantrack.silhouette.plate_free import (
     background_without_plates,
     sample_indices,
@@ -256,7 +261,8 @@ class SilhouetteStage:
         The cameras (in ``cameras``' order, at the frames' size). With them, and
         ``config.floor.enabled`` on a rig of three cameras or more, the improved chain takes
         from eq. 6's shadow what the other views refute
-        (:mod:`humantrack.silhouette.floor_shadow`).
+        (:mod:`humantrack.silhouette.floor_shadow`); the masks then include ``floor_refuted``
+        (the pixels taken back) and ``scalars["floor_refuted/<cam>"]`` counts them.
     """
 
     def __init__(
@@ -284,14 +290,15 @@ class SilhouetteStage:
         out = {}
         scalars = packet.data.setdefault("scalars", {})
         truth = packet.data.get("gt_masks", {})
-        improved = None
+        improved = refuted = None
         if "improved" in self.kinds:
-            improved = improved_silhouettes(
-                [packet.images[c] for c in self.cameras],
-                [self.backgrounds[c] for c in self.cameras],
-                self.config,
-                self.floor_test,
-            )
+            steps = [
+                shadow_candidates(packet.images[c], self.backgrounds[c], self.config)
+                for c in self.cameras
+            ]
+            if self.floor_test is not None:
+                steps, refuted = self.floor_test.apply(steps)
+            improved = [refine_shadow_free(step) for step in steps]
         for k, cam in enumerate(self.cameras):
             image = packet.images[cam]
             bg = self.backgrounds[cam]
@@ -309,6 +316,9 @@ class SilhouetteStage:
                     "improved": imp.silhouette,
                     "contours": imp.levelset.contours,
                 }
+            if refuted is not None:
+                masks["floor_refuted"] = refuted[k]
+                scalars[f"floor_refuted/{cam}"] = float(np.count_nonzero(refuted[k]))
             if bg.unknown is not None:
                 masks["unknown"] = bg.unknown
             if cam in truth:
