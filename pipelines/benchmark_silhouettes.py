@@ -191,9 +191,10 @@ def measure(clip: str, n_frames: int) -> tuple[dict[str, float], int, dict[str, 
             t0 = time.perf_counter()
             fg = foreground(image, bg.model, config.background.log10_delta_improved)
             t1 = time.perf_counter()
-            shadow = shadow_mask_hsv(hsv_of(image), bg.mean_hsv, fg, config.shadow)
+            hsv = hsv_of(image)
+            shadow = shadow_mask_hsv(hsv, bg.mean_hsv, fg, config.shadow)
             first[cam] = (t0, t1, time.perf_counter())
-            steps.append(chain.ShadowCandidates(image, bg, config, fg, shadow))
+            steps.append(chain.ShadowCandidates(image, bg, config, fg, shadow, hsv))
         # The floor test of shadows judges all views of the frame at once; its time is shared
         # out over the views.
         t0 = time.perf_counter()

@@ -25,14 +25,9 @@ from humantrack.pipeline.trial_backgrounds import (
     session_background,
 )
 from humantrack.render.rasterize import RING_POINTS, block_downsample, render_labels
-from humantrack.silhouette.chain import (
-    ViewBackground,
-    baseline_silhouette,
-    refine_shadow_free,
-    shadow_candidates,
-)
+from humantrack.silhouette.chain import ViewBackground, baseline_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
-from humantrack.silhouette.floor_shadow import floor_shadow_test
+from humantrack.silhouette.floor_shadow import floor_shadow_test, improved_with_refuted
 from humantrack.silhouette.plate_free import (
     background_without_plates,
     sample_indices,
@@ -292,13 +287,12 @@ class SilhouetteStage:
         truth = packet.data.get("gt_masks", {})
         improved = refuted = None
         if "improved" in self.kinds:
-            steps = [
-                shadow_candidates(packet.images[c], self.backgrounds[c], self.config)
-                for c in self.cameras
-            ]
-            if self.floor_test is not None:
-                steps, refuted = self.floor_test.apply(steps)
-            improved = [refine_shadow_free(step) for step in steps]
+            improved, refuted = improved_with_refuted(
+                [packet.images[c] for c in self.cameras],
+                [self.backgrounds[c] for c in self.cameras],
+                self.config,
+                self.floor_test,
+            )
         for k, cam in enumerate(self.cameras):
             image = packet.images[cam]
             bg = self.backgrounds[cam]

@@ -270,6 +270,8 @@ class ShadowCandidates:
     shadow : (H, W) bool ndarray
         Eq. 6's shadow among ``foreground``; a multi-view test may take pixels back from it
         before :func:`refine_shadow_free` (:mod:`humantrack.silhouette.floor_shadow`).
+    hsv : (H, W, 3) uint8 ndarray
+        ``image`` in OpenCV 8-bit HSV, as eq. 6 read it.
     """
 
     image: np.ndarray
@@ -277,6 +279,7 @@ class ShadowCandidates:
     config: SilhouetteConfig
     foreground: np.ndarray
     shadow: np.ndarray
+    hsv: np.ndarray
 
 
 def shadow_candidates(
@@ -286,8 +289,9 @@ def shadow_candidates(
     config = background.settings(config)
     image = exposure_normalised(image, background, config)
     fg = foreground(image, background.model, config.background.log10_delta_improved)
-    shadow = shadow_mask_hsv(hsv_of(image), background.mean_hsv, fg, config.shadow)
-    return ShadowCandidates(image, background, config, fg, shadow)
+    hsv = hsv_of(image)
+    shadow = shadow_mask_hsv(hsv, background.mean_hsv, fg, config.shadow)
+    return ShadowCandidates(image, background, config, fg, shadow, hsv)
 
 
 def refine_shadow_free(

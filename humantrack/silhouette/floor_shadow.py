@@ -56,10 +56,10 @@ __all__ = [
     "floor_in_rig",
     "refuted_shadows",
     "darker_than_background",
-    "background_brightness",
     "floor_lookups",
     "floor_shadow_test",
     "improved_silhouettes",
+    "improved_with_refuted",
 ]
 
 
@@ -120,21 +120,13 @@ def _supported(mask: np.ndarray, radius: int) -> np.ndarray:
     return cv2.dilate(mask.view(np.uint8), disc).astype(bool)
 
 
-def darker_than_background(
-    step: ShadowCandidates, background_v: np.ndarray | None = None
-) -> np.ndarray:
-    """(H, W) bool: where the frame's brightness V, averaged over 3 x 3 pixels, is at most
-    ``epsilon`` (eq. 6's upper bound, the camera's own) times the background's.
-    ``background_v`` is :func:`background_brightness` of the step's background, when known."""
-    v_img = cv2.blur(cv2.cvtColor(step.image, cv2.COLOR_RGB2HSV)[..., 2].astype(np.float32), (3, 3))
-    if background_v is None:
-        background_v = background_brightness(step.background)
-    return v_img <= np.float32(step.config.shadow.epsilon) * background_v
-
-
-def background_brightness(background: ViewBackground) -> np.ndarray:
-    """The background's brightness V averaged over 3 x 3 pixels, (H, W) float32."""
-    return cv2.blur(background.mean_hsv[..., 2].astype(np.float32), (3, 3))
+def darker_than_background(step: ShadowCandidates) -> np.ndarray:
+    """(H, W) bool: where the frame's brightness V (of the HSV eq. 6 read), averaged over 3 x 3
+    pixels, is at most ``epsilon`` (eq. 6's upper bound, the camera's own) times the
+    background's, averaged alike."""
+    v_img = cv2.blur(step.hsv[..., 2].astype(np.float32), (3, 3))
+    v_bg = cv2.blur(step.background.mean_hsv[..., 2].astype(np.float32), (3, 3))
+    return v_img <= np.float32(step.config.shadow.epsilon) * v_bg
 
 
 def floor_lookups(
@@ -233,7 +225,7 @@ def refuted_shadows(
 
 class FloorShadowTest:
     """The floor test for one rig: where each view's floor points land in the other views
-    (:func:`floor_lookups`) is computed once, and each background's brightness once.
+    (:func:`floor_lookups`) is computed once.
 
     Parameters
     ----------
@@ -248,21 +240,13 @@ class FloorShadowTest:
         hull = rig_floor(self.cameras)
         floors = [floor_in_rig(floor_points(c), hull, config.reach_mm) for c in cameras]
         self.lookups = floor_lookups(self.cameras, floors)
-        self._background_v: dict[int, tuple[ViewBackground, np.ndarray]] = {}
-
-    def _brightness(self, background: ViewBackground) -> np.ndarray:
-        kept = self._background_v.get(id(background))
-        if kept is None or kept[0] is not background:
-            kept = (background, background_brightness(background))
-            self._background_v[id(background)] = kept
-        return kept[1]
 
     def apply(
         self, steps: Sequence[ShadowCandidates]
     ) -> tuple[list[ShadowCandidates], list[np.ndarray]]:
         """One frame's views (in camera order) with the refuted pixels taken out of their
         shadow, and those pixels per view ((H, W) bool)."""
-        darkened = [darker_than_background(s, self._brightness(s.background)) for s in steps]
+        darkened = [darker_than_background(s) for s in steps]
         refuted = refuted_shadows(
             [s.shadow for s in steps],
             [s.foreground for s in steps],
@@ -284,16 +268,28 @@ def floor_shadow_test(
     return FloorShadowTest(cameras, config.floor)
 
 
+def improved_with_refuted(
+    images: Sequence[np.ndarray],
+    backgrounds: Sequence[ViewBackground],
+    config: SilhouetteConfig,
+    floor_test: FloorShadowTest | None = None,
+) -> tuple[list[ImprovedResult], list[np.ndarray] | None]:
+    """The improved chain of one frame's views (camera order), with the floor test between
+    eq. 6 and the level set when ``floor_test`` is given; without it, each view's
+    :func:`~humantrack.silhouette.chain.improved_silhouette`, bit for bit. Also returns the
+    pixels the test took back per view ((H, W) bool), None without a test."""
+    steps = [shadow_candidates(im, bg, config) for im, bg in zip(images, backgrounds, strict=True)]
+    refuted = None
+    if floor_test is not None:
+        steps, refuted = floor_test.apply(steps)
+    return [refine_shadow_free(step) for step in steps], refuted
+
+
 def improved_silhouettes(
     images: Sequence[np.ndarray],
     backgrounds: Sequence[ViewBackground],
     config: SilhouetteConfig,
     floor_test: FloorShadowTest | None = None,
 ) -> list[ImprovedResult]:
-    """The improved chain of one frame's views (camera order), with the floor test between
-    eq. 6 and the level set when ``floor_test`` is given; without it, each view's
-    :func:`~humantrack.silhouette.chain.improved_silhouette`, bit for bit."""
-    steps = [shadow_candidates(im, bg, config) for im, bg in zip(images, backgrounds, strict=True)]
-    if floor_test is not None:
-        steps, _ = floor_test.apply(steps)
-    return [refine_shadow_free(step) for step in steps]
+    """:func:`improved_with_refuted` without the refuted pixels."""
+    return improved_with_refuted(images, backgrounds, config, floor_test)[0]
