@@ -33,7 +33,7 @@ def test_fit_recovers_radii_the_silhouettes_were_drawn_with(retargeted):
 
 def test_fit_stays_within_the_factor_limits_on_silhouettes_far_too_wide(retargeted):
     """Silhouettes drawn 3x as wide as the body: unlimited, the torso's factor passes 2; with
-    the default limits every factor ends at 2.0 or less."""
+    the default limits every factor ends at 1.5 or less."""
     clip = retargeted["walk"]
     cams = humaneva_like_rig()
     state = clip.states[10]
@@ -42,8 +42,8 @@ def test_fit_stays_within_the_factor_limits_on_silhouettes_far_too_wide(retarget
     loose = fit_radii(state, clip.shape, cams, [masks], scale=4, limits=(0.1, 10.0))
     assert loose.factors["torso"] > 2.0
     fit = fit_radii(state, clip.shape, cams, [masks], scale=4)
-    assert FACTOR_LIMITS == (0.5, 2.0)
-    assert max(fit.factors.values()) <= 2.0 + 1e-9 and min(fit.factors.values()) >= 0.5
+    assert FACTOR_LIMITS == (0.75, 1.5)
+    assert max(fit.factors.values()) <= 1.5 + 1e-9 and min(fit.factors.values()) >= 0.75
 
 
 def test_fit_checks_its_inputs(retargeted):

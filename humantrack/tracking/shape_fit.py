@@ -40,11 +40,16 @@ from humantrack.render.rasterize import RING_POINTS
 
 __all__ = ["RADIUS_GROUPS", "ShapeFit", "fit_radii"]
 
-#: The range a fitted radius factor stays in, against the stature-ratio radii. On the default
-#: studio the fit ends at 0.92-1.40 (walk, frame 0), and the widest studio variation draws a body
-#: 1.2 times as wide; a factor past 2 has only been seen where the silhouettes were too wide
-#: (a real capture without plates, 2026-12-22: 2.1-3.0).
-FACTOR_LIMITS = (0.5, 2.0)
+#: The range a fitted radius factor stays in, against the stature-ratio radii: the widths a
+#: person of that stature can have. At a fixed stature a body's volume, so its mass and body-mass
+#: index, grows with the square of a common radius factor: from the stature-ratio body's
+#: average build, 0.75 is a body-mass index about 0.56 times as high and 1.5 one 2.25 times as
+#: high, the extremes of living adults (about 12 and 50 for an average of 22). On the default
+#: studio the fit ends at 0.92-1.47 (frame 0 of the walk and the balance); the widest variation
+#: draws a body 1.2 times as wide. A factor past 1.5 has only been seen where the silhouettes
+#: held more than the person (a real capture without plates: 2.1-3.0 unbounded; 1.5-2.0 for
+#: most groups within the earlier limits of 0.5-2.0, whose fit widened the torso to 650 mm).
+FACTOR_LIMITS = (0.75, 1.5)
 #: Groups of parts sharing one radius factor (left and right together).
 RADIUS_GROUPS: dict[str, tuple[str, ...]] = {
     "pelvis": ("pelvis",),
