@@ -19,7 +19,12 @@ from humantrack.jobs.silhouette_scores import STAGES, evaluate_sequence
 from humantrack.jobs.silhouettes import bundled_video, silhouettes_of_video
 from humantrack.metrics import segmentation_scores
 from humantrack.pipeline.runner import RunContext, Runner
-from humantrack.pipeline.stages import SilhouetteStage, sequence_backgrounds, sequence_packets
+from humantrack.pipeline.stages import (
+    SilhouetteStage,
+    calibrated_backgrounds,
+    sequence_backgrounds,
+    sequence_packets,
+)
 from humantrack.record.rerun_sink import RerunSink
 from humantrack.render.studio import synthesize_clip
 from humantrack.silhouette.background import foreground
@@ -64,6 +69,20 @@ def test_improved_chain_stages_are_consistent_and_find_the_person(small_sequence
             assert segmentation_scores(imp.silhouette, person).f_measure > 0.7
             base = baseline_silhouette(frame.images[cam], backgrounds[cam], config, 0, 0.0)
             np.testing.assert_array_equal(base.foreground, imp.foreground)  # same delta, same eq. 5
+
+
+def test_calibrated_backgrounds_attach_the_sequence_parameters_only_when_asked(small_sequence):
+    seq = small_sequence
+    config = SilhouetteConfig()  # track's default: shadow and level set from the sequence
+    found = calibrated_backgrounds(seq, config)
+    plain = sequence_backgrounds(seq, config)
+    assert list(found) == list(seq.camera_names)
+    for cam in seq.camera_names:
+        assert plain[cam].calibration is None
+        assert found[cam].calibration is not None
+        np.testing.assert_array_equal(found[cam].mean_rgb, plain[cam].mean_rgb)
+    for cam, bg in calibrated_backgrounds(seq, config.fixed()).items():
+        assert bg.calibration is None, cam
 
 
 def test_evaluation_scores_every_stage_and_peer(small_sequence):

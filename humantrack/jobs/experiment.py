@@ -52,10 +52,9 @@ from humantrack.jobs.studio import synthesize_default
 from humantrack.metrics import pose_error_3d
 from humantrack.pipeline.executor import Cell, CellOutcome, Executor, SerialExecutor
 from humantrack.pipeline.runner import FramePacket, RunContext
-from humantrack.pipeline.stages import sequence_backgrounds
+from humantrack.pipeline.stages import calibrated_backgrounds
 from humantrack.record.rerun_sink import RerunSink
 from humantrack.render.rasterize import block_downsample
-from humantrack.silhouette.calibrate import calibrate_sequence
 from humantrack.silhouette.chain import baseline_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.silhouette.delta import calibrate_baseline_delta
@@ -113,15 +112,12 @@ def clip_silhouettes(
     ``"baseline_first"`` and ``"improved_first"`` hold frame 0 at full size (one frame), for
     the radius fit. The baseline's delta is tuned from the true shadows (the HumanEva
     baseline's). Where ``config.calibration`` asks for the sequence's own parameters, they are
-    estimated (:func:`~humantrack.silhouette.calibrate.calibrate_sequence`), and the floor test
+    estimated (:func:`~humantrack.pipeline.stages.calibrated_backgrounds`), and the floor test
     of shadows runs when ``config.floor`` enables it, as in ``humantrack track``; the paper's
     fixed settings (:func:`paper_silhouette_config`) use neither.
     """
-    backgrounds = sequence_backgrounds(seq, config)
+    backgrounds = calibrated_backgrounds(seq, config)
     deltas = calibrate_baseline_delta(seq, backgrounds)
-    cal = config.calibration
-    if "sequence" in (cal.shadow, cal.levelset):
-        backgrounds = calibrate_sequence(seq, backgrounds, config)
     floor_test = floor_shadow_test(seq.cameras, config)
     names = seq.camera_names
     out: dict[str, list[list[np.ndarray]]] = {"baseline": [], "improved": []}

@@ -24,9 +24,8 @@ from humantrack.io.sequence import Sequence as SequenceFolder
 from humantrack.jobs.silhouette_scores import SHADOW_STAGES, STAGES, ClipScores, evaluate_sequence
 from humantrack.jobs.studio import synthesize_default
 from humantrack.pipeline.runner import RunContext, Runner
-from humantrack.pipeline.stages import SilhouetteStage, sequence_backgrounds, sequence_packets
+from humantrack.pipeline.stages import SilhouetteStage, calibrated_backgrounds, sequence_packets
 from humantrack.record.rerun_sink import RerunSink
-from humantrack.silhouette.calibrate import calibrate_sequence
 from humantrack.silhouette.chain import ViewBackground, improved_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.silhouette.plate_free import (
@@ -172,7 +171,7 @@ def record_silhouettes(
     and (with ground truth) the per-stage F-measure as time series."""
     config = SilhouetteConfig() if config is None else config
     seq = SequenceFolder(sequence_dir)
-    backgrounds = calibrate_sequence(seq, sequence_backgrounds(seq, config), config)
+    backgrounds = calibrated_backgrounds(seq, config)
     stage = SilhouetteStage(backgrounds, config, seq.camera_names, calibrated=seq.cameras)
     Runner(
         RunContext(seq.info.name, seq.cameras, seq.info.fps, seq.n_frames),

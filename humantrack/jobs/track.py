@@ -84,7 +84,7 @@ from humantrack.pipeline.stages import (
     PoseErrorStage,
     SilhouetteStage,
     TrackerStage,
-    sequence_backgrounds,
+    calibrated_backgrounds,
     sequence_packets,
 )
 from humantrack.pipeline.tables import (
@@ -95,7 +95,6 @@ from humantrack.pipeline.tables import (
 from humantrack.progress import LOGGER_NAME, run_logging
 from humantrack.record.rerun_sink import TRACK_SERIES, RerunSink
 from humantrack.record.run_folder import RunFolderSink
-from humantrack.silhouette.calibrate import calibrate_sequence
 from humantrack.silhouette.delta import calibrate_baseline_delta
 from humantrack.tracking.tracker import BodyTracker
 
@@ -317,9 +316,8 @@ def _track_frames(
     for cam, (full, work) in seq.working_sizes().items():
         log.info("camera %s: frames %dx%d, working size %dx%d", cam, *full, *work)
     t0 = time.perf_counter()
-    backgrounds = sequence_backgrounds(seq, config.silhouette, log=log.info, progress=progress)
+    backgrounds = calibrated_backgrounds(seq, config.silhouette, log=log.info, progress=progress)
     deltas = _baseline_deltas(seq, config, backgrounds)
-    backgrounds = calibrate_sequence(seq, backgrounds, config.silhouette)
     timings["backgrounds"] = time.perf_counter() - t0
     silhouettes = SilhouetteStage(
         backgrounds, config.silhouette, names, deltas, (config.run.silhouettes,), seq.cameras

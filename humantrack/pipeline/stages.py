@@ -25,6 +25,7 @@ from humantrack.pipeline.trial_backgrounds import (
     session_background,
 )
 from humantrack.render.rasterize import RING_POINTS, block_downsample, render_labels
+from humantrack.silhouette.calibrate import calibrate_sequence
 from humantrack.silhouette.chain import ViewBackground, baseline_silhouette
 from humantrack.silhouette.config import SilhouetteConfig
 from humantrack.silhouette.floor_shadow import floor_shadow_test, improved_with_refuted
@@ -44,6 +45,7 @@ __all__ = [
     "LayerSnapshot",
     "pose_errors",
     "sequence_backgrounds",
+    "calibrated_backgrounds",
     "ground_truth_packets",
     "sequence_packets",
 ]
@@ -230,6 +232,34 @@ def sequence_backgrounds(
             log(f"camera {cam}: {why}; {estimate.summary()}")
         out[cam] = estimate.view()
     return out
+
+
+def calibrated_backgrounds(
+    sequence: SequenceFolder,
+    config: SilhouetteConfig,
+    log: Callable[[str], None] | None = None,
+    *,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> dict[str, ViewBackground]:
+    """The backgrounds ``humantrack track``'s silhouette stage works with: one per camera
+    (:func:`sequence_backgrounds`, from the plates or the frames), each with the sequence's own
+    shadow and level-set parameters attached where ``config.calibration`` asks for them
+    (:func:`~humantrack.silhouette.calibrate.calibrate_sequence`; with every parameter fixed,
+    the backgrounds as they are).
+
+    Parameters
+    ----------
+    sequence : Sequence
+    config : SilhouetteConfig
+    log, progress : callable, optional
+        As for :func:`sequence_backgrounds`.
+
+    Returns
+    -------
+    dict of camera name to ViewBackground
+    """
+    backgrounds = sequence_backgrounds(sequence, config, log=log, progress=progress)
+    return calibrate_sequence(sequence, backgrounds, config)
 
 
 class SilhouetteStage:
