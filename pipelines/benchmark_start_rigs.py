@@ -13,7 +13,8 @@ prior, the refinement; ``--method`` for another, ``--set KEY=VALUE`` for any set
 ``--layers`` x ``--particles`` at 1/``--scale``, ``--seed`` and ``--frames`` as its command
 line sets them:
 
-* ``truth``: ``run.start = "truth"``, frame 0's ground-truth state, with the sequence's body;
+* ``truth`` (unless ``--no-truth``): ``run.start = "truth"``, frame 0's ground-truth state,
+  with the sequence's body;
 * ``auto``: ``run.start = "auto"`` as a lab without motion capture runs it: the sequence
   without ``groundtruth/shape.toml`` (linked under ``--out``/sequences/) and
   ``subject.height_mm`` set (``--height``, default the sequence body's standing height rounded
@@ -133,10 +134,11 @@ def run_rig(rig: str, args: argparse.Namespace) -> tuple[list[dict], list[dict]]
             "yaw_deg": yaw_error_deg(state[3], truth_state[3]),
         }
 
-    t0 = time.perf_counter()
-    truth = track_run(folder, runs_dir / f"{rig}-truth", settings("run.start=truth"))
-    add("truth", truth.errors, {"start_error_mm": 0.0, "lost": truth.lost,
-        "restarted": truth.restarted, "seconds": time.perf_counter() - t0})  # fmt: skip
+    if not args.no_truth:
+        t0 = time.perf_counter()
+        truth = track_run(folder, runs_dir / f"{rig}-truth", settings("run.start=truth"))
+        add("truth", truth.errors, {"start_error_mm": 0.0, "lost": truth.lost,
+            "restarted": truth.restarted, "seconds": time.perf_counter() - t0})  # fmt: skip
     jobs = {  # mode -> (sequence folder, the start's settings)
         "auto": (lab, ["run.start=auto", f"subject.height_mm={height}"]),
         "auto_hull": (lab, ["run.start=auto"]),
@@ -273,6 +275,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--shape", action="store_true", help="also start with the true body")
     parser.add_argument("--no-auto", action="store_true", help="no start from the height")
     parser.add_argument(
+        "--no-truth", action="store_true", help="no start from the truth (no ratios printed)"
+    )
+    parser.add_argument(
         "--fit-lengths", action="store_true", help="also the start with lengths fitted on a track"
     )
     parser.add_argument("--fit-frames", type=int, default=15, help="frames tracked for the fit")
@@ -309,7 +314,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     counts = ("lost", "restarted")
     for rig, rows in table.groupby("rig", sort=False):
-        truth_mean = float(rows[rows.start == "truth"].mean_mm.iloc[0])
+        truth = rows[rows.start == "truth"].mean_mm
+        truth_mean = float(truth.iloc[0]) if len(truth) else float("nan")
         for _, r in rows.iterrows():
             auto = r.start != "truth"
             print(
