@@ -32,6 +32,11 @@ line sets them:
   from frame 0 with the fitted body, from frame 0's pose re-annealed with it (with
   ``--fit-restart``: or from the automatic start run again with the fitted body, whichever of
   the two costs less on frame 0);
+* ``auto_refit`` (with ``--fit-track``): the lengths fitted as for ``auto_fit`` (over frames
+  0..``--fit-frames``-1, the first track in process), then ``humantrack track`` with
+  ``run.start = "auto"`` on the sequence with the fitted body as its
+  ``groundtruth/shape.toml`` (linked under ``--out``/sequences/): the automatic start again
+  with that body, and track's own tracking;
 * ``auto_chosen`` (with ``--fit-lengths``, when ``auto`` runs too): of the ``auto`` and
   ``auto_fit`` tracks, the one whose estimates cost less on average (the fused cost, every
 frame).
@@ -61,7 +66,7 @@ from humantrack.camera.calibration_io import write_calibration_toml
 from humantrack.camera.rig import BENCHMARK_RIGS, benchmark_rig
 from humantrack.config import METHODS, TrackConfig
 from humantrack.fileio import atomic_write_text
-from humantrack.io.sequence import Sequence
+from humantrack.io.sequence import Sequence, write_shape_toml
 from humantrack.jobs.studio import synthesize_default
 from humantrack.tracking.auto_start import auto_start, hull_heading
 from humantrack.tracking.body_model import BodyTrackingModel
@@ -168,6 +173,29 @@ def run_rig(rig: str, args: argparse.Namespace) -> tuple[list[dict], list[dict]]
         print(f"  {run.start['facing']}", flush=True)
     if args.fit_lengths:
         add("auto_fit", *auto_fit(seq, height, settings(), args, start_numbers, joints))
+    if args.fit_track:  # the lengths fitted, then track's own automatic start with that body
+        t0 = time.perf_counter()
+        sils = full_silhouettes(seq, args.fit_frames, settings().silhouette)
+        found = first_start(seq, sils, height, args)[0]
+        body, _, fitted = fit_on_track(seq, sils, found, height, settings(), args)
+        del fitted["scored_body"]
+        fitted_dir = without_body(folder, args.out / "sequences" / f"{rig}-fitted-seed{args.seed}")
+        write_shape_toml(fitted_dir / "groundtruth" / "shape.toml", body)
+        run = track_run(fitted_dir, runs_dir / f"{rig}-auto_refit", settings("run.start=auto"))
+        add(
+            "auto_refit",
+            run.errors,
+            {
+                **start_numbers(run.start_state, body),
+                "hull_mm": run.start["hull_height_mm"],
+                "facing": run.start["facing_evidence"],
+                "lost": run.lost,
+                "restarted": run.restarted,
+                "seconds": time.perf_counter() - t0,
+                "cost_mean": float(np.mean(run.costs)),
+                **fitted,
+            },
+        )
     if "auto" in runs and "auto_fit" in runs:  # the track that explains the frames better
         chosen = min(("auto", "auto_fit"), key=lambda m: runs[m][1]["cost_mean"])
         add("auto_chosen", runs[chosen][0], {**runs[chosen][1], "chosen": chosen})
@@ -180,17 +208,7 @@ def auto_fit(seq, height, config, args, start_numbers, joints) -> tuple[np.ndarr
     start, and the track with the fitted body; returns the errors and the summary's numbers."""
     t0 = time.perf_counter()
     sils = full_silhouettes(seq, args.frames, config.silhouette)
-    used = [f for f in HEADING_FRAMES if f < len(sils)]
-    walking = hull_heading(seq.cameras, used, [sils[f] for f in used])
-    found = auto_start(
-        None,
-        seq.cameras,
-        sils[0],
-        scale=args.scale,
-        rng=np.random.default_rng([args.seed, 1]),
-        height_mm=height,
-        walking=walking,
-    )
+    found, walking = first_start(seq, sils, height, args)
     body, start, fitted = fit_on_track(seq, sils, found, height, config, args)
     if args.fit_restart:  # the automatic start again, with the fitted body
         again = auto_start(
@@ -218,6 +236,18 @@ def auto_fit(seq, height, config, args, start_numbers, joints) -> tuple[np.ndarr
         **fitted,
     }
     return errors, extra
+
+
+def first_start(seq, sils, height, args) -> tuple:
+    """The automatic start from the height on frame 0 of ``sils``, in process, facing the hull's
+    walking direction over :data:`HEADING_FRAMES`; returns it and that direction."""
+    used = [f for f in HEADING_FRAMES if f < len(sils)]
+    walking = hull_heading(seq.cameras, used, [sils[f] for f in used])
+    found = auto_start(
+        None, seq.cameras, sils[0], scale=args.scale, rng=np.random.default_rng([args.seed, 1]),
+        height_mm=height, walking=walking,
+    )  # fmt: skip
+    return found, walking
 
 
 def fit_on_track(seq, sils, found, height, config, args) -> tuple:
@@ -279,6 +309,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--fit-lengths", action="store_true", help="also the start with lengths fitted on a track"
+    )
+    parser.add_argument(
+        "--fit-track",
+        action="store_true",
+        help="also the lengths fitted on a track, then track's automatic start with that body",
     )
     parser.add_argument("--fit-frames", type=int, default=15, help="frames tracked for the fit")
     parser.add_argument("--fit-every", type=int, default=3, help="every n-th of them is fitted")
