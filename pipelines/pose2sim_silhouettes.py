@@ -1,25 +1,25 @@
-"""Figure: the improved chain's silhouettes on a real capture without background plates.
-
-Reads the four videos of a Pose2Sim trial folder (``<folder>/balancing/videos/cam*.mp4`` in the
-Pose2Sim demo session; any folder with a ``videos/`` sub-folder of that trial works), reduces the
-frames by ``--scale`` (``cv2.INTER_AREA``; the silhouette chain needs no calibration, so no
-intrinsics are involved), estimates each camera's background from its own frames with the
-plate-free masked median (:mod:`humantrack.silhouette.plate_free`) and runs the improved chain
-on the chosen frames. The figure has one row per camera and, per frame, the frame beside its
-silhouette: white the silhouette, red the pixels whose background is unknown (never uncovered
-by the person in the frames used). Prints, per camera, what the background estimate did.
+"""Figure: the silhouettes ``humantrack track`` works with on a real capture without plates.
 
     python pipelines/pose2sim_silhouettes.py /path/to/pose2sim-demo --other-trials static \\
-        --out docs/images/pose2sim-silhouettes.png
+        [--frames 0,50,99] [--work out/pose2sim-silhouettes] [--set KEY=VALUE ...] \\
+        [--out docs/images/pose2sim-silhouettes.png]
 
-With ``--other-trials``, each camera's background combines the plate-free backgrounds of the
-trial and of the other trials (:mod:`humantrack.silhouette.other_trials`).
+Converts the trial of a Pose2Sim session (``humantrack convert``, into ``--work``), reads it at
+the track job's working size (``run.working_size``) and builds the silhouettes exactly as the
+track job's silhouette stage does: the plate-free background of each camera (with the other
+trials' help given by ``--other-trials``, ``silhouette.background.other_trials``), the
+sequence's own shadow and level-set parameters, and the floor test of shadows across the
+calibrated views. The figure has one row per camera and, per frame shown, the frame beside its
+silhouette: white the silhouette, red the pixels whose background is unknown (never uncovered
+by the person). Prints each camera's share of foreground per frame shown.
+
+Pose2Sim: Pagnon, Domalain and Reveret, "Pose2Sim: An open-source Python package for
+multiview markerless kinematics", Journal of Open Source Software, 2022.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 from pathlib import Path
 
@@ -28,39 +28,22 @@ import numpy as np
 from PIL import Image
 
 from humantrack._jit import tune_openmp
-from humantrack.jobs.silhouettes import read_video
-from humantrack.pipeline.trial_backgrounds import fit_to_size
-from humantrack.progress import Progress
-from humantrack.silhouette.chain import improved_silhouette
-from humantrack.silhouette.config import SilhouetteConfig
-from humantrack.silhouette.other_trials import TrialFrames, combine_trials
-from humantrack.silhouette.plate_free import background_without_plates, sample_indices
+from humantrack.config import load_config, parse_override
+from humantrack.io.convert import convert
+from humantrack.jobs.track import open_track_inputs
+from humantrack.pipeline.runner import FramePacket
+from humantrack.pipeline.stages import SilhouetteStage, calibrated_backgrounds
 
 #: Colour (RGB) of the unknown pixels in the mask panels.
 UNKNOWN_RGB = (220, 40, 40)
 
 
-def videos_of(folder: Path, trial: str) -> list[Path]:
-    """The trial's videos in sorted order (as Pose2Sim pairs them with its cameras)."""
-    for where in (folder / trial / "videos", folder / "videos"):
-        found = sorted(p for p in where.glob("*") if p.suffix.lower() in (".mp4", ".avi", ".mov"))
-        if found:
-            return found
-    raise SystemExit(f"{folder}: no videos in {trial}/videos/ or videos/")
-
-
-def reduced(frames: list[np.ndarray], scale: float) -> np.ndarray:
-    """(T, h, w, 3) uint8: every frame resized by ``scale`` with area averaging."""
-    h, w = frames[0].shape[:2]
-    size = (max(int(round(w * scale)), 1), max(int(round(h * scale)), 1))
-    return np.stack([cv2.resize(f, size, interpolation=cv2.INTER_AREA) for f in frames])
-
-
-def panel(frame: np.ndarray, mask: np.ndarray, unknown: np.ndarray) -> np.ndarray:
+def panel(frame: np.ndarray, mask: np.ndarray, unknown: np.ndarray | None) -> np.ndarray:
     """The frame beside its silhouette (white) with the unknown pixels (red)."""
     right = np.zeros_like(frame)
     right[mask] = 255
-    right[unknown] = UNKNOWN_RGB
+    if unknown is not None:
+        right[unknown] = UNKNOWN_RGB
     gap = np.full((frame.shape[0], 4, 3), 255, np.uint8)
     return np.concatenate([frame, gap, right], axis=1)
 
@@ -71,63 +54,65 @@ def label(image: np.ndarray, text: str) -> np.ndarray:
     return out
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("folder", type=Path, help="Pose2Sim session or trial folder")
-    parser.add_argument("--trial", default="balancing", help="trial sub-folder (default balancing)")
-    parser.add_argument("--frames", default="0,50,99", help="frames shown (default 0,50,99)")
-    parser.add_argument("--scale", type=float, default=0.25, help="frame reduction (default 1/4)")
-    parser.add_argument(
-        "--display-scale", type=float, default=0.75, help="figure reduction (default 0.75)"
-    )
-    parser.add_argument("--out", type=Path, default=Path("docs/images/pose2sim-silhouettes.png"))
-    parser.add_argument(
+def _args() -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("session", type=Path, help="the Pose2Sim session folder")
+    p.add_argument("--trial", default="balancing", help="trial sub-folder (default balancing)")
+    p.add_argument("--frames", default="0,50,99", help="frames shown (default 0,50,99)")
+    p.add_argument(
         "--other-trials",
         default="",
         help="comma-separated trials of the same session whose frames help the background "
         "(silhouette.background.other_trials), e.g. static",
     )
-    args = parser.parse_args()
-    others = [t for t in args.other_trials.split(",") if t]
+    p.add_argument("--work", type=Path, default=Path("out/pose2sim-silhouettes"))
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument(
+        "--display-scale", type=float, default=0.5, help="figure reduction (default 0.5)"
+    )
+    p.add_argument("--out", type=Path, default=Path("docs/images/pose2sim-silhouettes.png"))
+    return p.parse_args()
+
+
+def main() -> int:
+    args = _args()
     shown = [int(f) for f in args.frames.split(",") if f]
-    config = SilhouetteConfig()
-    progress = Progress()
+    others = [t for t in args.other_trials.split(",") if t]
+    overrides = []
+    if others:
+        listed = ", ".join(f'"../{t}"' for t in others)
+        overrides.append(parse_override(f"silhouette.background.other_trials=[{listed}]"))
+    config = load_config(None, overrides + [parse_override(s) for s in args.set])
+    t0 = time.perf_counter()
+    convert(args.session / args.trial, args.work / "sequence", force=True)
+    for other in others:
+        convert(args.session / other, args.work / other, force=True)
+    seq = open_track_inputs(args.work / "sequence", config).sequence
+    if max(shown) >= seq.n_frames:
+        raise SystemExit(f"{args.trial}: {seq.n_frames} frames, cannot show frame {max(shown)}")
+    names = list(seq.camera_names)
+    backgrounds = calibrated_backgrounds(seq, config.silhouette, log=print)
+    stage = SilhouetteStage(backgrounds, config.silhouette, names, None, ("improved",), seq.cameras)
+    tiles: dict[str, list[np.ndarray]] = {c: [] for c in names}
+    for t in shown:
+        frame = next(iter(seq.frames(t, t + 1)))
+        packet = FramePacket(t, dict(frame.images))
+        stage.process(packet)
+        for cam in names:
+            mask = packet.data["silhouettes"][cam]["improved"]
+            image = frame.images[cam]
+            tile = panel(image, mask, backgrounds[cam].unknown)
+            tiles[cam].append(label(tile, f"{cam} frame {t}"))
+            print(f"{cam} frame {t}: foreground {100 * mask.mean():.1f} % of the image")
     rows = []
-    other_videos = [videos_of(args.folder, t) for t in others]
-    for cam, path in enumerate(videos_of(args.folder, args.trial)):
-        t0 = time.perf_counter()
-        frames = reduced(list(read_video(path)), args.scale)
-        if max(shown) >= len(frames):
-            raise SystemExit(f"{path}: {len(frames)} frames, cannot show frame {max(shown)}")
-        trials = []
-        for k, video in enumerate([path] + [v[cam] for v in other_videos]):
-            stack = frames if k == 0 else reduced(list(read_video(video)), args.scale)
-            stack, padded = fit_to_size(stack, (frames.shape[2], frames.shape[1]))
-            indices = sample_indices(len(stack), config.background)
-            own = background_without_plates(
-                stack[indices], config, progress=progress, label=f"background {video}"
-            )
-            own = dataclasses.replace(own, unknown=own.unknown | padded)
-            trials.append(TrialFrames(own, stack[indices], video.parent.parent.name))
-        estimate = combine_trials(trials)
-        view = estimate.view()
-        tiles = []
-        for t in shown:
-            mask = improved_silhouette(frames[t], view, config).silhouette
-            tiles.append(label(panel(frames[t], mask, estimate.unknown), f"{path.stem} frame {t}"))
-            tiles.append(np.full((frames.shape[1], 10, 3), 255, np.uint8))
-        rows.append(np.concatenate(tiles[:-1], axis=1))
-        rows.append(np.full((6, rows[-1].shape[1], 3), 255, np.uint8))
-        h, w = frames.shape[1:3]
-        print(
-            f"{path.name}: {len(frames)} frames at {w} x {h}; {estimate.summary()}; "
-            f"{time.perf_counter() - t0:.0f} s",
-            flush=True,
-        )
-    # Cameras decode at slightly different widths (1080 or 1088 columns): pad the rows.
-    width = max(row.shape[1] for row in rows)
-    rows = [np.pad(r, ((0, 0), (0, width - r.shape[1]), (0, 0)), constant_values=255) for r in rows]
-    figure = np.concatenate(rows[:-1], axis=0)
+    for cam in names:
+        gap = np.full((tiles[cam][0].shape[0], 10, 3), 255, np.uint8)
+        row = [x for tile in tiles[cam] for x in (tile, gap)][:-1]
+        rows.append(np.concatenate(row, axis=1))
+    # Cameras may decode at slightly different sizes (1080 or 1088 columns): pad the rows.
+    width = max(r.shape[1] for r in rows)
+    rows = [np.pad(r, ((0, 6), (0, width - r.shape[1]), (0, 0)), constant_values=255) for r in rows]
+    figure = np.concatenate(rows, axis=0)[:-6]
     if args.display_scale != 1.0:
         h, w = figure.shape[:2]
         size = (int(round(w * args.display_scale)), int(round(h * args.display_scale)))
@@ -137,7 +122,8 @@ def main() -> int:
     Image.fromarray(figure).quantize(colors=128, dither=Image.Dither.NONE).save(
         args.out, optimize=True
     )
-    print(f"wrote {args.out} ({args.out.stat().st_size / 1024:.0f} KB)")
+    print(f"wrote {args.out} ({args.out.stat().st_size / 1024:.0f} KB) in "
+          f"{time.perf_counter() - t0:.0f} s")  # fmt: skip
     return 0
 
 
