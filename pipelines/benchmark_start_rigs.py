@@ -73,25 +73,9 @@ from humantrack.tracking.body_model import BodyTrackingModel
 from humantrack.tracking.length_fit import fit_lengths
 
 try:  # run as a script: pipelines/ is on the path
-    from start_common import (
-        errors_of,
-        full_silhouettes,
-        track_from,
-        track_run,
-        track_settings,
-        without_body,
-        yaw_error_deg,
-    )
+    import start_common as common
 except ImportError:  # imported as pipelines.benchmark_start_rigs
-    from pipelines.start_common import (
-        errors_of,
-        full_silhouettes,
-        track_from,
-        track_run,
-        track_settings,
-        without_body,
-        yaw_error_deg,
-    )
+    from pipelines import start_common as common
 
 #: Frames whose hull centres give the walking direction.
 HEADING_FRAMES = (0, 3, 6, 9, 12)
@@ -109,13 +93,13 @@ def run_rig(rig: str, args: argparse.Namespace) -> tuple[list[dict], list[dict]]
     truth_state = seq.ground_truth_states()[1][0]
     joints = seq.ground_truth_joints()[1]
     height = args.height or round(rest_height(shape) / 10.0) * 10.0
-    lab = without_body(folder, args.out / "sequences" / rig)  # no groundtruth/shape.toml
+    lab = common.without_body(folder, args.out / "sequences" / rig)  # no groundtruth/shape.toml
     runs_dir = args.out / "runs" / f"seed{args.seed}"
     frames, starts = [], []
     runs: dict[str, tuple[np.ndarray, dict]] = {}
 
     def settings(*extra: str) -> TrackConfig:
-        return track_settings(
+        return common.track_settings(
             args.layers, args.particles, args.seed, args.frames, args.method,
             [f"tracker.scale={args.scale}", *args.set, *extra],
         )  # fmt: skip
@@ -134,14 +118,14 @@ def run_rig(rig: str, args: argparse.Namespace) -> tuple[list[dict], list[dict]]
 
     def start_numbers(state: np.ndarray, body: BodyShape) -> dict:
         return {
-            "start_error_mm": float(errors_of(state, body, joints)[0]),
+            "start_error_mm": float(common.errors_of(state, body, joints)[0]),
             "pelvis_mm": float(np.linalg.norm(state[:3] - truth_state[:3])),
-            "yaw_deg": yaw_error_deg(state[3], truth_state[3]),
+            "yaw_deg": common.yaw_error_deg(state[3], truth_state[3]),
         }
 
     if not args.no_truth:
         t0 = time.perf_counter()
-        truth = track_run(folder, runs_dir / f"{rig}-truth", settings("run.start=truth"))
+        truth = common.track_run(folder, runs_dir / f"{rig}-truth", settings("run.start=truth"))
         add("truth", truth.errors, {"start_error_mm": 0.0, "lost": truth.lost,
             "restarted": truth.restarted, "seconds": time.perf_counter() - t0})  # fmt: skip
     jobs = {  # mode -> (sequence folder, the start's settings)
@@ -153,7 +137,7 @@ def run_rig(rig: str, args: argparse.Namespace) -> tuple[list[dict], list[dict]]
     for mode in modes:
         t0 = time.perf_counter()
         where, extra = jobs[mode]
-        run = track_run(where, runs_dir / f"{rig}-{mode}", settings(*extra))
+        run = common.track_run(where, runs_dir / f"{rig}-{mode}", settings(*extra))
         body = shape if run.start_shape is None else run.start_shape
         add(
             mode,
@@ -175,13 +159,17 @@ def run_rig(rig: str, args: argparse.Namespace) -> tuple[list[dict], list[dict]]
         add("auto_fit", *auto_fit(seq, height, settings(), args, start_numbers, joints))
     if args.fit_track:  # the lengths fitted, then track's own automatic start with that body
         t0 = time.perf_counter()
-        sils = full_silhouettes(seq, args.fit_frames, settings().silhouette)
+        sils = common.full_silhouettes(seq, args.fit_frames, settings().silhouette)
         found = first_start(seq, sils, height, args)[0]
         body, _, fitted = fit_on_track(seq, sils, found, height, settings(), args)
         del fitted["scored_body"]
-        fitted_dir = without_body(folder, args.out / "sequences" / f"{rig}-fitted-seed{args.seed}")
+        fitted_dir = common.without_body(
+            folder, args.out / "sequences" / f"{rig}-fitted-seed{args.seed}"
+        )
         write_shape_toml(fitted_dir / "groundtruth" / "shape.toml", body)
-        run = track_run(fitted_dir, runs_dir / f"{rig}-auto_refit", settings("run.start=auto"))
+        run = common.track_run(
+            fitted_dir, runs_dir / f"{rig}-auto_refit", settings("run.start=auto")
+        )
         add(
             "auto_refit",
             run.errors,
@@ -207,7 +195,7 @@ def auto_fit(seq, height, config, args, start_numbers, joints) -> tuple[np.ndarr
     from the height, the track and the fit of the lengths (:func:`fit_on_track`), the second
     start, and the track with the fitted body; returns the errors and the summary's numbers."""
     t0 = time.perf_counter()
-    sils = full_silhouettes(seq, args.frames, config.silhouette)
+    sils = common.full_silhouettes(seq, args.frames, config.silhouette)
     found, walking = first_start(seq, sils, height, args)
     body, start, fitted = fit_on_track(seq, sils, found, height, config, args)
     if args.fit_restart:  # the automatic start again, with the fitted body
@@ -223,7 +211,9 @@ def auto_fit(seq, height, config, args, start_numbers, joints) -> tuple[np.ndarr
     del fitted["scored_body"]
     seconds = time.perf_counter() - t0
     costs: list[float] = []
-    errors = errors_of(track_from(seq, sils, body, start, config, costs)[0], body, joints)
+    errors = common.errors_of(
+        common.track_from(seq, sils, body, start, config, costs)[0], body, joints
+    )
     extra = {
         **start_numbers(start, body),
         "hull_mm": found.hull.height,
@@ -259,7 +249,7 @@ def fit_on_track(seq, sils, found, height, config, args) -> tuple:
     stop = min(args.fit_frames, len(sils))
     used = list(range(0, stop, args.fit_every))
     for r in range(args.fit_rounds):
-        tracked, tracked_body = track_from(seq, sils[:stop], body, start, config)
+        tracked, tracked_body = common.track_from(seq, sils[:stop], body, start, config)
         fit = fit_lengths(
             tracked[used], height, seq.cameras, [sils[f] for f in used],
             rng=np.random.default_rng([args.seed, 2, r]), radii=tracked_body.radii,
