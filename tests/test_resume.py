@@ -11,6 +11,7 @@ import time
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 from track_helpers import FRAMES, TINY, small_sequence
 
@@ -168,3 +169,20 @@ def test_the_track_script_has_every_option_of_the_command(tmp_path, monkeypatch)
     info = tomllib.loads((out / "run.toml").read_text())
     assert info["frames"] == 2 and info["method"] == "improved+adaptive" and info["complete"]
     assert not (out / "track.rrd").exists()
+
+
+def test_a_checkpoint_taken_while_a_restart_is_held_off_loads(tmp_path):
+    """After a restart that was not kept the doubtful count is negative (hold_off); a checkpoint
+    taken then must load with that count, or --resume would refuse its own file."""
+    from humantrack.pipeline.checkpoint import Checkpoint, save_checkpoint
+
+    tracker = {
+        "particles": np.zeros((3, 4)),
+        "theta": np.full(2, 0.5),
+        "rng": np.random.default_rng(0).bit_generator.state,
+        "doubtful_run": -4,
+    }
+    path = tmp_path / "checkpoint.npz"
+    save_checkpoint(path, Checkpoint(5, {"joints.csv": 10}, tracker, "abc"))
+    loaded = load_checkpoint(path)
+    assert loaded.tracker["doubtful_run"] == -4 and loaded.next_frame == 5

@@ -121,10 +121,12 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
             )
     rng = _field(meta, "rng", dict, path)
     fp = _field(meta, "fingerprint", str, path)
+    # Negative while a restart that was not kept holds the next one off
+    # (BodyTracker.hold_off counts up from -restart_backoff).
     doubtful = meta.get("doubtful_run", 0)
-    if isinstance(doubtful, bool) or not isinstance(doubtful, int) or doubtful < 0:
+    if isinstance(doubtful, bool) or not isinstance(doubtful, int):
         raise InputError(
-            f"expected an integer >= 0, found {doubtful!r}", path=path, field="doubtful_run"
+            f"expected an integer, found {doubtful!r}", path=path, field="doubtful_run"
         )
     for key in ("particles", "theta"):
         if tracker[key] is None:
