@@ -128,9 +128,12 @@ PAPER_METHODS: tuple[Method, ...] = (
 )
 #: Method 4's search (:mod:`humantrack.tracking.search`), chosen by the ablation of
 #: docs/results.md: the motion prior learned from motion capture as the diffusion, and 20 rounds
-#: of local refinement after the last layer. Partitioned annealing and swap moves are available
-#: but left off (they did not help on top of these).
-METHOD4_SEARCH = SearchConfig(prior="mocap", refine_iterations=20)
+#: of local refinement after the last layer whose steps double on the entries a successful round
+#: moved (2026-12-24: better on all three clips over 5 seeds). Partitioned annealing and swap
+#: moves are available but left off (they did not help on top of these).
+METHOD4_SEARCH = SearchConfig(
+    prior="mocap", refine_iterations=20, refine_expand=2.0, refine_expand_moved=True
+)
 #: Humantrack's default: the improved silhouettes, view adaptive fusion and method 4's search.
 METHOD4 = Method(4, "improved", "adaptive", METHOD4_SEARCH)
 #: Every method: the paper's three, then method 4.

@@ -220,3 +220,35 @@ def test_expanding_steps_reach_a_far_optimum_in_fewer_rounds():
     )
     with pytest.raises(InputError, match="expand"):
         refine_state(model, start[None], sigma, 1, groups, expand=0.5)
+
+
+def test_expand_moved_grows_only_the_steps_the_accepted_move_used():
+    """Round 2's trial batch shows each entry's step: doubled where round 1's accepted move
+    changed the entry, unchanged elsewhere (and doubled everywhere without ``expand_moved``)."""
+    rng = np.random.default_rng(2)
+    sigma = default_sigma()
+    target = _target(rng)
+    start = target.copy()
+    far = [dof_index("shoulder_l_flexion"), dof_index("knee_r_flexion")]
+    start[far] = target[far] - 2.0 * sigma[far]  # only these two can improve
+    steps = 0.05 * sigma
+    for moved_only in (True, False):
+        model = Quadratic(target, sigma)
+        batches = []
+        inner = model.log_likelihood
+
+        def record(states, inner=inner, batches=batches):
+            batches.append(np.array(states))
+            return inner(states)
+
+        model.log_likelihood = record
+        refine_state(model, start[None], steps, 2, [np.arange(N_DOF)], expand=2.0,
+                     expand_moved=moved_only)  # fmt: skip
+        second = batches[3]  # starts, round 1's trials, round 1's combinations, round 2's trials
+        n = N_DOF
+        used = 0.5 * (second[np.arange(n), np.arange(n)] - second[n + np.arange(n), np.arange(n)])
+        inside = (second[:n].max(0) < model.upper) & (second[n:].min(0) > model.lower)
+        grown = np.zeros(n, dtype=bool)
+        grown[far] = True
+        expected = np.where(grown | (not moved_only), 2.0, 1.0) * steps
+        np.testing.assert_allclose(used[inside], expected[inside])

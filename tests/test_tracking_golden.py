@@ -56,8 +56,10 @@ def test_method4_search_tracks_the_studio_jog_within_a_tighter_bound(jog):
         search=METHOD4.search, prior=subject_prior("jog"),
     )  # fmt: skip
     assert states.shape == (FRAMES, 32) and np.all(np.isfinite(states))
-    # Measured (2026-12-16): 22.8 mm for seed 0 and 25.5 for seed 1, where the paper's filter
-    # gives 45-61; the bound fails when the search falls back to the paper's accuracy.
+    # Measured (2026-12-24, the refinement's steps growing on the entries it moves): 22.4, 23.4
+    # and 23.9 mm for seeds 0-2 (22.8 and 25.5 for seeds 0-1 without the growth), where the
+    # paper's filter gives 45-61; the bound fails when the search falls back to the paper's
+    # accuracy.
     assert errors.mean() < 35.0, errors.round(1)
 
 

@@ -66,7 +66,8 @@ VARIANTS: dict[str, SearchConfig] = {
     ),
     "method4": METHOD4_SEARCH,
     "method4+step1": replace(METHOD4_SEARCH, refine_step=1.0),
-    "method4+expand2": replace(METHOD4_SEARCH, refine_expand=2.0),
+    "method4-fixed": replace(METHOD4_SEARCH, refine_expand=1.0, refine_expand_moved=False),
+    "method4+expand2all": replace(METHOD4_SEARCH, refine_expand_moved=False),
     "method4+chains": replace(METHOD4_SEARCH, partitions="chains", torso_layers=3, limb_layers=2),
     "method4+partitions": replace(
         METHOD4_SEARCH, partitions="torso_limbs", torso_layers=3, limb_layers=2

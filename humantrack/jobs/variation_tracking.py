@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -49,8 +50,14 @@ from humantrack.tracking.apf import APFConfig
 
 __all__ = ["METHODS", "track_variations", "ratio_table"]
 
-#: The methods compared (module notes).
+#: The methods compared by default (module notes).
 METHODS = ("method3", "method4")
+#: Searches of the method-4 family that ``methods`` may also name: "method4-fixed" is method 4
+#: with the refinement's steps only shrinking (method 4 before 2026-12-24), for comparison.
+SEARCHES = {
+    "method4": METHOD4_SEARCH,
+    "method4-fixed": replace(METHOD4_SEARCH, refine_expand=1.0, refine_expand_moved=False),
+}
 #: The results table, rewritten after every run.
 TABLE = "variation_tracking.csv"
 
@@ -67,7 +74,7 @@ def _track(seq, sils, first, method: str, seed: int, apf: APFConfig, scale: int,
         return track_clip(seq, sils, "adaptive", seed, apf, scale, None, first)
     return track_clip(
         seq, sils, "adaptive", seed, apf, scale, None, first,
-        search=METHOD4_SEARCH, prior=subject_prior(clip),
+        search=SEARCHES[method], prior=subject_prior(clip),
     )  # fmt: skip
 
 
@@ -116,9 +123,10 @@ def track_variations(
     """
     if clip not in CMU_CLIPS:
         raise InputError(f"unknown {clip!r}; expected one of {list(CMU_CLIPS)}", field="clip")
-    bad = [m for m in methods if m not in METHODS]
+    known = ["method3", *SEARCHES]
+    bad = [m for m in methods if m not in known]
     if bad:
-        raise InputError(f"unknown {bad}; expected some of {list(METHODS)}", field="methods")
+        raise InputError(f"unknown {bad}; expected some of {known}", field="methods")
     found = [variation(n) for n in names]  # unknown names fail before any rendering
     apf = APFConfig() if apf is None else apf
     out = Path(out_dir)

@@ -84,6 +84,7 @@ def refine_state(
     groups: Sequence[np.ndarray],
     swap_moves: bool = False,
     expand: float = 1.0,
+    expand_moved: bool = False,
 ) -> np.ndarray:
     """Lower the cost ``-log p(y|x)`` from the best of ``starts`` by a pattern search.
 
@@ -106,6 +107,9 @@ def refine_state(
         Every step is multiplied by ``expand`` (>= 1) after a round that lowered the cost, as
         a generalised pattern search may coarsen its mesh after a success (Torczon). With 2, a
         success undoes one halving; 1 keeps the steps until a round fails.
+    expand_moved : bool
+        Grow only the steps of the entries the accepted move changed (the others keep theirs),
+        so that an entry that keeps moving one way speeds up while the rest stay fine.
 
     Returns
     -------
@@ -168,8 +172,11 @@ def refine_state(
         options.append((float(cc[1]), combos[1]))
         best_c, best_x = min(options, key=lambda o: o[0])
         if best_c < c:
+            if expand_moved:
+                step[best_x != x] *= expand
+            else:
+                step *= expand
             x, c = best_x.copy(), best_c
-            step *= expand
         else:
             step *= 0.5
     return x

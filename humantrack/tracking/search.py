@@ -130,6 +130,9 @@ class SearchConfig:
     refine_expand : float
         The refinement's steps grow by this factor after a round that lowered the cost (1: they
         only shrink; :func:`~humantrack.tracking.refine.refine_state`).
+    refine_expand_moved : bool
+        With ``refine_expand`` > 1, grow only the steps of the entries the accepted move
+        changed.
     swap_moves : bool
         The refinement also tries the estimate with the left and right legs' (and arms')
         angles exchanged.
@@ -146,6 +149,7 @@ class SearchConfig:
     refine_iterations: int = setting(0, low=0, high=100)
     refine_step: float = setting(0.5, above=0.0, high=5.0)
     refine_expand: float = setting(1.0, low=1.0, high=4.0)
+    refine_expand_moved: bool = False
     swap_moves: bool = False
     recentre: bool = True
 
@@ -263,6 +267,7 @@ class SearchFilter:
                 self.groups,
                 swap_moves=srch.swap_moves,
                 expand=srch.refine_expand,
+                expand_moved=srch.refine_expand_moved,
             )
             if srch.recentre:
                 particles = np.clip(particles + (refined - estimate), lower, upper)
