@@ -74,6 +74,7 @@ VARIANTS: dict[str, SearchConfig] = {
     ),
     "method4+chains1": replace(METHOD4_SEARCH, partitions="chains", torso_layers=1, limb_layers=1),
     "method4+layers11": replace(METHOD4_SEARCH, torso_layers=11),
+    "method4+rounds30": replace(METHOD4_SEARCH, refine_iterations=30),
     "all": replace(
         METHOD4_SEARCH,
         partitions="torso_limbs",
