@@ -51,3 +51,15 @@ def test_unknown_names_fail_before_any_rendering(tmp_path):
     with pytest.raises(InputError, match="methods"):
         track_variations(tmp_path, ["default"], frames=2, methods=["method9"])
     assert not any(tmp_path.iterdir())
+
+
+def test_method4_fixed_is_method4_without_the_growing_steps():
+    from dataclasses import replace
+
+    from humantrack.config import METHOD4_SEARCH
+    from humantrack.jobs.variation_tracking import SEARCHES
+
+    assert SEARCHES["method4"] == METHOD4_SEARCH and METHOD4_SEARCH.refine_expand_moved
+    fixed = SEARCHES["method4-fixed"]
+    assert fixed.refine_expand == 1.0 and not fixed.refine_expand_moved
+    assert replace(fixed, refine_expand=2.0, refine_expand_moved=True) == METHOD4_SEARCH
