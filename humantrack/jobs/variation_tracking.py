@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +30,6 @@ import pandas as pd
 
 from humantrack.body.kinematics import markers
 from humantrack.body.layout import MARKER_NAMES
-from humantrack.config import METHOD4_SEARCH
 from humantrack.datasets import CMU_CLIPS
 from humantrack.errors import InputError
 from humantrack.fileio import atomic_write_text
@@ -42,6 +40,7 @@ from humantrack.jobs.experiment import (
     subject_prior,
     track_clip,
 )
+from humantrack.jobs.search_ablation import VARIANTS
 from humantrack.metrics import limb_swaps
 from humantrack.render.studio.synth import synthesize_clip
 from humantrack.render.studio.variations import variation
@@ -52,12 +51,10 @@ __all__ = ["METHODS", "track_variations", "ratio_table"]
 
 #: The methods compared by default (module notes).
 METHODS = ("method3", "method4")
-#: Searches of the method-4 family that ``methods`` may also name: "method4-fixed" is method 4
-#: with the refinement's steps only shrinking (method 4 before 2026-12-24), for comparison.
-SEARCHES = {
-    "method4": METHOD4_SEARCH,
-    "method4-fixed": replace(METHOD4_SEARCH, refine_expand=1.0, refine_expand_moved=False),
-}
+#: Searches of the method-4 family that ``methods`` may also name, from the ablation's
+#: variants: "method4-fixed" is method 4 with the refinement's steps only shrinking (method 4
+#: before 2026-12-24), for comparison.
+SEARCHES = {name: VARIANTS[name] for name in ("method4", "method4-fixed")}
 #: The results table, rewritten after every run.
 TABLE = "variation_tracking.csv"
 
